@@ -1,0 +1,50 @@
+# The paper's scenario with ideal sensing (known positions, as in its MATLAB Fig. 9-10).
+# A ROS 2 params file: each node can also be started by hand with `--ros-args --params-file config/paper_ideal.yaml`.
+/bringup:
+  ros__parameters:
+    perception: ideal        # camera | ideal
+    band_m: 0.005            # headline convergence band (paper: +/-0.005 m)
+
+/**:
+  ros__parameters:
+    use_sim_time: true
+    n_usv: 4
+    formation.slots_m: [-5.0, -5.0, -10.0, 10.0, -10.0, -10.0, -5.0, 5.0]
+    formation.adjacency: [0, 1, 1, 0, 0,
+                          0, 0, 1, 1, 0,
+                          0, 1, 0, 0, 1,
+                          0, 1, 0, 0, 1,
+                          0, 0, 1, 1, 0]
+    v_min_mps: 0.0
+    v_max_mps: 1.5
+    w_max_radps: 10.0
+    lookahead_m: 0.3         # l of T (Eq. 7); see docs/design-notes.md
+
+/sim:
+  ros__parameters:
+    use_sim_time: false      # the sim publishes /clock
+    step_s: 0.05
+    duration_s: 60.0
+    pacing: lockstep
+    usv_initial_poses: [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0]
+    uav.r1: 0.1
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
+    uav.altitude_m: 30.0
+
+/planner:
+  ros__parameters:
+    apf.a: 0.5
+    apf.b: 5.0
+    apf.c: 0.15
+
+/**/controller:
+  ros__parameters:
+    lambda1: 1.0
+    lambda2: 3.0
+    delta: 3.0
+    alpha: 10.0
+    omega: 50000.0
+    r0: 2.0
+    pi0: 1.0

@@ -1,0 +1,244 @@
+"""Message <-> numpy conversion: the one place where ROS message types meet the pure cores.
+
+Times are integer nanoseconds so that lockstep stamps match exactly. Angles in rad, positions in m (frame `map`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo, Image
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+WORLD_FRAME = "map"
+G_MPS2 = 9.80665
+
+
+class MessageError(ValueError):
+    """A received message is malformed (wrong size, encoding, non-finite where a number is required)."""
+
+
+# --- time -----------------------------------------------------------------------------------------------------
+def to_ns(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def to_stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+# --- rotations (REP-103, ZYX: yaw, then pitch, then roll) ----------------------------------------------------
+def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> Quaternion:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return Quaternion(
+        x=sr * cp * cy - cr * sp * sy,
+        y=cr * sp * cy + sr * cp * sy,
+        z=cr * cp * sy - sr * sp * cy,
+        w=cr * cp * cy + sr * sp * sy,
+    )
+
+
+def euler_from_quaternion(q: Quaternion) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) of a unit quaternion; raises MessageError if it is not finite or far from unit norm."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if not math.isfinite(norm) or abs(norm - 1.0) > 1e-3:
+        raise MessageError(f"orientation is not a unit quaternion (norm {norm})")
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+# --- USV poses ------------------------------------------------------------------------------------------------
+def pose_stamped(stamp_ns: int, pose: np.ndarray | None, frame_id: str = WORLD_FRAME) -> PoseStamped:
+    """A PoseStamped for pose [x, y, yaw]; `None` gives the "looked for, not seen" report: every field NaN."""
+    msg = PoseStamped()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    if pose is None:
+        nan = float("nan")
+        msg.pose.position.x = msg.pose.position.y = msg.pose.position.z = nan
+        msg.pose.orientation = Quaternion(x=nan, y=nan, z=nan, w=nan)
+    else:
+        msg.pose.position.x, msg.pose.position.y = float(pose[0]), float(pose[1])
+        msg.pose.orientation = quaternion_from_euler(0.0, 0.0, float(pose[2]))
+    return msg
+
+
+def pose2d(msg: PoseStamped) -> np.ndarray | None:
+    """[x, y, yaw] of a pose report, or None for a "not seen" report (NaN position). Raises MessageError if the
+    message is neither (partly NaN, bad quaternion, wrong frame)."""
+    p = msg.pose.position
+    if math.isnan(p.x) and math.isnan(p.y):
+        return None
+    if not (math.isfinite(p.x) and math.isfinite(p.y)):
+        raise MessageError(f"pose position is not finite: ({p.x}, {p.y})")
+    if msg.header.frame_id != WORLD_FRAME:
+        raise MessageError(f"pose frame_id is '{msg.header.frame_id}', expected '{WORLD_FRAME}'")
+    _, _, yaw = euler_from_quaternion(msg.pose.orientation)
+    return np.array([p.x, p.y, yaw])
+
+
+# --- odometry -------------------------------------------------------------------------------------------------
+def rotation_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R (3x3) mapping body-frame vectors to the world frame, ZYX convention."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),
+                              math.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def odometry(stamp_ns: int, child_frame: str, position: np.ndarray, attitude: tuple[float, float, float],
+             velocity_world: np.ndarray, angular_velocity_world: np.ndarray) -> Odometry:
+    """Odometry: pose in `map`, twist in the child (body) frame as nav_msgs/Odometry specifies."""
+    msg = Odometry()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = child_frame
+    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (float(v) for v in position)
+    msg.pose.pose.orientation = quaternion_from_euler(*attitude)
+    r_t = rotation_from_euler(*attitude).T
+    lin, ang = r_t @ np.asarray(velocity_world, float), r_t @ np.asarray(angular_velocity_world, float)
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (float(v) for v in lin)
+    msg.twist.twist.angular.x, msg.twist.twist.angular.y, msg.twist.twist.angular.z = (float(v) for v in ang)
+    return msg
+
+
+@dataclass(frozen=True)
+class UavObservation:
+    """What the UAV knows of itself: position (3,), velocity (3,), attitude (roll, pitch, yaw), and the horizontal
+    acceleration implied by the attitude (Eq. 9: x_dd = g pitch, y_dd = -g roll)."""
+
+    stamp_ns: int
+    position: np.ndarray
+    velocity: np.ndarray
+    attitude: tuple[float, float, float]
+
+    @property
+    def acceleration_xy(self) -> np.ndarray:
+        roll, pitch, _ = self.attitude
+        return np.array([G_MPS2 * pitch, -G_MPS2 * roll])
+
+
+def uav_observation(msg: Odometry) -> UavObservation:
+    """The UAV's own state from its odometry (twist rotated back from the body frame to `map`)."""
+    p, v = msg.pose.pose.position, msg.twist.twist.linear
+    position = np.array([p.x, p.y, p.z])
+    velocity_body = np.array([v.x, v.y, v.z])
+    if not (np.all(np.isfinite(position)) and np.all(np.isfinite(velocity_body))):
+        raise MessageError("UAV odometry has non-finite position or velocity")
+    attitude = euler_from_quaternion(msg.pose.pose.orientation)
+    return UavObservation(to_ns(msg.header.stamp), position, rotation_from_euler(*attitude) @ velocity_body, attitude)
+
+
+def odometry_pose2d(msg: Odometry) -> np.ndarray:
+    """[x, y, yaw] of an odometry message."""
+    p = msg.pose.pose.position
+    return np.array([p.x, p.y, euler_from_quaternion(msg.pose.pose.orientation)[2]])
+
+
+# --- images ---------------------------------------------------------------------------------------------------
+def image_msg(stamp_ns: int, frame_id: str, rgb: np.ndarray) -> Image:
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"expected an (H, W, 3) uint8 array, got {rgb.shape} {rgb.dtype}")
+    msg = Image()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = int(rgb.shape[0]), int(rgb.shape[1])
+    msg.encoding = "rgb8"
+    msg.is_bigendian = 0
+    msg.step = msg.width * 3
+    msg.data = np.ascontiguousarray(rgb).tobytes()
+    return msg
+
+
+def image_array(msg: Image) -> np.ndarray:
+    """(H, W, 3) uint8 view of an rgb8 Image; raises MessageError on another encoding or an inconsistent size."""
+    if msg.encoding != "rgb8":
+        raise MessageError(f"image encoding '{msg.encoding}' is not supported (expected rgb8)")
+    if msg.step < msg.width * 3 or len(msg.data) != msg.step * msg.height:
+        raise MessageError(f"image data is {len(msg.data)} bytes, expected step {msg.step} x height {msg.height}")
+    buf = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)
+    return buf[:, : msg.width * 3].reshape(msg.height, msg.width, 3)
+
+
+def camera_info_msg(stamp_ns: int, frame_id: str, width: int, height: int, fx: float, fy: float, cx: float,
+                    cy: float) -> CameraInfo:
+    """CameraInfo in ROS's pixel convention (pixel centres at integer coordinates), so cx_ros = cx - 0.5."""
+    msg = CameraInfo()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.width, msg.height = width, height
+    msg.distortion_model = "plumb_bob"
+    msg.d = [0.0] * 5
+    cxr, cyr = cx - 0.5, cy - 0.5
+    msg.k = [fx, 0.0, cxr, 0.0, fy, cyr, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [fx, 0.0, cxr, 0.0, 0.0, fy, cyr, 0.0, 0.0, 0.0, 1.0, 0.0]
+    return msg
+
+
+# --- planner -> controller reference ----------------------------------------------------------------------------
+REFERENCE_JOINTS = ("control_point", "slot")
+
+
+@dataclass(frozen=True)
+class Reference:
+    """One USV's reference at `stamp_ns` (world frame, m and m/s).
+
+    `point`/`velocity`: where the controlled point (l ahead of the hull centre) must be and the feed-forward
+    velocity for it (leader motion minus the APF gradient, Eq. 35); `slot`/`slot_velocity`: the formation slot
+    P_A + delta_i itself, for inspection and evaluation.
+    """
+
+    stamp_ns: int
+    point: np.ndarray
+    velocity: np.ndarray
+    slot: np.ndarray
+    slot_velocity: np.ndarray
+
+
+def _transform(xy: np.ndarray) -> Transform:
+    t = Transform()
+    t.translation.x, t.translation.y = float(xy[0]), float(xy[1])
+    t.rotation.w = 1.0
+    return t
+
+
+def _twist(vxy: np.ndarray) -> Twist:
+    t = Twist()
+    t.linear.x, t.linear.y = float(vxy[0]), float(vxy[1])
+    return t
+
+
+def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp = to_stamp(ref.stamp_ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.joint_names = [f"{usv_name}/{j}" for j in REFERENCE_JOINTS]
+    point = MultiDOFJointTrajectoryPoint()
+    point.transforms = [_transform(ref.point), _transform(ref.slot)]
+    point.velocities = [_twist(ref.velocity), _twist(ref.slot_velocity)]
+    msg.points = [point]
+    return msg
+
+
+def reference(msg: MultiDOFJointTrajectory) -> Reference:
+    if len(msg.points) != 1 or len(msg.points[0].transforms) != 2 or len(msg.points[0].velocities) != 2:
+        raise MessageError("reference must hold one point with 2 transforms and 2 velocities "
+                           f"({', '.join(REFERENCE_JOINTS)})")
+    pt = msg.points[0]
+    arr = np.array([[pt.transforms[k].translation.x, pt.transforms[k].translation.y,
+                     pt.velocities[k].linear.x, pt.velocities[k].linear.y] for k in range(2)])
+    if not np.all(np.isfinite(arr)):
+        raise MessageError("reference holds non-finite values")
+    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 2:], arr[1, :2], arr[1, 2:])

@@ -1,0 +1,42 @@
+"""Topic names (relative, so a whole graph can be pushed into a namespace) and QoS profiles shared by the nodes."""
+
+from __future__ import annotations
+
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"
+UAV_ODOM = "uav/odom"
+IMAGE = "uav/camera/image_raw"
+CAMERA_INFO = "uav/camera/camera_info"
+
+# Reliable with room for a slow recorder or evaluator; lockstep itself never has more than one step in flight.
+STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200)
+IMAGE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=20)
+
+
+def usv_name(i: int) -> str:
+    """Name (and namespace) of USV i, counted from 1 as in the paper."""
+    return f"usv_{i}"
+
+
+def ground_truth(i: int) -> str:
+    return f"{usv_name(i)}/ground_truth/odom"
+
+
+def pose(i: int) -> str:
+    return f"{usv_name(i)}/pose"
+
+
+def reference(i: int) -> str:
+    return f"{usv_name(i)}/reference"
+
+
+def cmd_vel(i: int) -> str:
+    return f"{usv_name(i)}/cmd_vel"
+
+
+def ack(i: int) -> str:
+    """geometry_msgs/TwistStamped: the command just published on cmd_vel, stamped with the observation time it
+    answers; the sim's lockstep barrier and the evaluator's record of which step a command belongs to."""
+    return f"{usv_name(i)}/lockstep/ack"

@@ -1,0 +1,68 @@
+"""Per-USV controller node (run in namespace /usv_<i>): from the USV's own pose estimate (`pose`) and its
+reference (`reference`), publishes `cmd_vel` (geometry_msgs/Twist) and then `lockstep/ack` (the same Twist,
+stamped with the frame it answers). A USV reported "not seen" is commanded to stop and its controller state is
+held until it is seen again. Sees no ground truth."""
+
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from hawkeye_common import conversions as cv
+from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.node_main import HawkeyeNode, run
+from hawkeye_common.ros_params import declare_config
+from hawkeye_common.topics import STATE_QOS
+from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
+
+
+class ControllerNode(HawkeyeNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("controller", **kwargs)
+        self.cfg = declare_config(self, FsmcConfig)
+        self.core = FuzzySlidingModeController(self.cfg)
+        self.cmd_pub = self.create_publisher(Twist, "cmd_vel", STATE_QOS)
+        self.ack_pub = self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)
+        self._last: TwistStamped | None = None
+        self._prev_stamp: int | None = None
+        self.join = StampJoin(["pose", "reference"], self._control, self._republish)
+        self.create_subscription(PoseStamped, "pose", lambda m: self._on("pose", m), STATE_QOS)
+        self.create_subscription(MultiDOFJointTrajectory, "reference", lambda m: self._on("reference", m), STATE_QOS)
+
+    def _on(self, key: str, msg) -> None:
+        self.join.add(key, cv.to_ns(msg.header.stamp), msg)
+
+    def _control(self, stamp_ns: int, msgs: dict) -> None:
+        try:
+            pose = cv.pose2d(msgs["pose"])
+            ref = cv.reference(msgs["reference"])
+        except cv.MessageError as exc:
+            self.get_logger().warn(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
+            return
+        dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
+        self._prev_stamp = stamp_ns
+        ack = TwistStamped()
+        ack.header.stamp = cv.to_stamp(stamp_ns)
+        ack.header.frame_id = "base_link"
+        if pose is None:
+            self.get_logger().warn("own USV not seen: stopping", throttle_duration_sec=2.0)
+        else:
+            out = self.core.step(dt, pose, ref.point, ref.velocity, ref.slot_velocity)
+            ack.twist.linear.x, ack.twist.angular.z = out.v, out.w
+        self._last = ack
+        self._republish(stamp_ns)
+
+    def _republish(self, _stamp_ns: int) -> None:
+        if self._last is not None:
+            self.cmd_pub.publish(self._last.twist)
+            self.ack_pub.publish(self._last)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(ControllerNode, "controller", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

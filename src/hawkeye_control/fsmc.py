@@ -1,0 +1,132 @@
+"""Fuzzy adaptive terminal sliding-mode controller of one USV (paper Eq. 26-35; design.md readings).
+
+Per axis of the world frame: sliding surface S = E + integral(lambda1 sgn^(1+1/delta)(E) + lambda2
+sgn^(1-1/delta)(E)) (Eq. 26), fuzzy reaching term R (w1 - w3) with triangular memberships over S in [-1, 1]
+(Eq. 30-31), adaptive gains R_dot = (w1 - w3) S / alpha and Pi_dot = S^2 / Omega, and the world-velocity command of
+Eq. 35 mapped to (v, w) through T^-1 (Eq. 7). E is the error of the USV's control point, `lookahead_m` ahead of
+the hull centre, against the planner's reference for that point.
+
+Anti-windup: while the command is saturated the integral and the adaptation are frozen. The adapted gains are kept
+in [r_min, r_max] and [pi_min, pi_max] by projection, and do not adapt inside a dead zone |S| < s_deadzone_m, so
+measurement noise cannot make them grow without bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hawkeye_common.config import param, require, require_positive
+
+
+KEEP_FF = False
+
+
+def sgn_pow(x: np.ndarray, sigma: float) -> np.ndarray:
+    """sgn^sigma(x) = |x|^sigma sign(x), elementwise (Remark 1)."""
+    return np.sign(x) * np.abs(x) ** sigma
+
+
+@dataclass(frozen=True)
+class FsmcConfig:
+    lambda1: float = param(0.4, "gain of the sgn^(1+1/delta)(E) term of the sliding surface (Eq. 26)", "1/s")
+    lambda2: float = param(1.2, "gain of the sgn^(1-1/delta)(E) term (Eq. 26), gives finite-time convergence",
+                           "m^(1/delta)/s")
+    delta: float = param(3.0, "terminal exponent parameter delta > 1 (Eq. 26)")
+    alpha: float = param(10.0, "adaptation constant of R: R_dot = (w1 - w3) S / alpha")
+    omega: float = param(50000.0, "adaptation constant of Pi: Pi_dot = S^2 / Omega")
+    r0: float = param(1.0, "initial fuzzy output width R (Eq. 31)", "m/s")
+    pi0: float = param(0.5, "initial linear reaching gain Pi (Eq. 34)", "1/s")
+    r_min: float = param(0.1, "lower bound of the adapted R", "m/s")
+    r_max: float = param(5.0, "upper bound of the adapted R", "m/s")
+    pi_min: float = param(0.05, "lower bound of the adapted Pi", "1/s")
+    pi_max: float = param(5.0, "upper bound of the adapted Pi", "1/s")
+    s_deadzone_m: float = param(0.0, "no adaptation while |S| is below this (noise dead zone)", "m")
+    lookahead_m: float = param(1.0, "distance l of the controlled point ahead of the hull centre (T of Eq. 7)", "m")
+    v_min_mps: float = param(0.0, "lower limit of the linear velocity command", "m/s")
+    v_max_mps: float = param(1.5, "upper limit of the linear velocity command", "m/s")
+    w_max_radps: float = param(10.0, "limit of |angular velocity command|", "rad/s")
+
+    def __post_init__(self) -> None:
+        require_positive(self, "lambda1", "lambda2", "alpha", "omega", "r0", "pi0", "r_max", "pi_max",
+                         "lookahead_m", "v_max_mps", "w_max_radps")
+        require(self.delta > 1.0, "delta", f"must be > 1, got {self.delta}")
+        require(0.0 <= self.r_min <= self.r0 <= self.r_max, "r0", "need 0 <= r_min <= r0 <= r_max")
+        require(0.0 <= self.pi_min <= self.pi0 <= self.pi_max, "pi0", "need 0 <= pi_min <= pi0 <= pi_max")
+        require(self.s_deadzone_m >= 0.0, "s_deadzone_m", "must be >= 0")
+        require(0.0 <= self.v_min_mps < self.v_max_mps, "v_min_mps", "need 0 <= v_min_mps < v_max_mps")
+
+
+@dataclass(frozen=True)
+class FsmcOutput:
+    """One step's command and internals (for logging and plots; never fed back to the planner)."""
+
+    v: float
+    w: float
+    E: np.ndarray
+    S: np.ndarray
+    R: np.ndarray
+    Pi: np.ndarray
+    saturated: bool
+
+
+class FuzzySlidingModeController:
+    """State: the sliding-surface integral and the adapted gains R, Pi (diagonal, per world axis)."""
+
+    def __init__(self, cfg: FsmcConfig) -> None:
+        self.cfg = cfg
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral = np.zeros(2)
+        self.R = np.full(2, self.cfg.r0)
+        self.Pi = np.full(2, self.cfg.pi0)
+
+    def control_point(self, pose: np.ndarray) -> np.ndarray:
+        """World position of the point `lookahead_m` ahead of the hull centre."""
+        l = self.cfg.lookahead_m
+        return pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
+
+    def _limit_speed(self, u: np.ndarray, u_ff: np.ndarray) -> np.ndarray:
+        """Largest u_ff + beta (u - u_ff), beta in [0, 1], with |.| = v_max: the slot's own motion is kept and only
+        the corrective part is scaled back. Towards a slot moving at constant velocity this is parallel
+        navigation (the relative velocity points at the slot), the time-optimal interception; scaling u as a whole
+        would instead slow the USV down along the slot's motion and make it chase the slot."""
+        v_max = self.cfg.v_max_mps
+        ff2 = float(u_ff @ u_ff)
+        if ff2 >= v_max ** 2:
+            return u_ff * (v_max / np.sqrt(ff2))
+        fb = u - u_ff
+        fb2, ff_fb = float(fb @ fb), float(u_ff @ fb)
+        beta = (-ff_fb + np.sqrt(ff_fb ** 2 - fb2 * (ff2 - v_max ** 2))) / fb2
+        return u_ff + beta * fb
+
+    def step(self, dt: float, pose: np.ndarray, ref_point: np.ndarray, ref_velocity: np.ndarray,
+             ref_slot_velocity: np.ndarray) -> FsmcOutput:
+        """Command for pose [x, y, yaw] against the control-point reference (`ref_velocity` = its feed-forward,
+        `ref_slot_velocity` = the slot's own velocity); then advance the internal states by `dt` seconds (the time
+        until the next step) unless saturated."""
+        c = self.cfg
+        E = self.control_point(pose) - ref_point
+        f_E = c.lambda1 * sgn_pow(E, 1 + 1 / c.delta) + c.lambda2 * sgn_pow(E, 1 - 1 / c.delta)
+        S = E + self.integral  # Eq. 26
+        fuzzy = np.clip(S, -1.0, 1.0)  # w1 - w3 of Eq. 31 for triangular memberships on [-1, 1]
+        u = ref_velocity - f_E - self.R * fuzzy - self.Pi * S  # Eq. 35 (ref_velocity = dP_A/dt - grad J)
+        saturated = False
+        if float(u @ u) > c.v_max_mps ** 2:
+            u = self._limit_speed(u, ref_slot_velocity) if KEEP_FF else u * (c.v_max_mps / np.hypot(*u))
+            saturated = True
+        cos_t, sin_t = np.cos(pose[2]), np.sin(pose[2])
+        v = cos_t * u[0] + sin_t * u[1]  # T^-1 (Eq. 7) for the point l ahead
+        w = (-sin_t * u[0] + cos_t * u[1]) / c.lookahead_m
+        v_sat = min(max(v, c.v_min_mps), c.v_max_mps)
+        w_sat = min(max(w, -c.w_max_radps), c.w_max_radps)
+        saturated = saturated or v_sat != v or w_sat != w
+        out = FsmcOutput(v_sat, w_sat, E, S, self.R.copy(), self.Pi.copy(), saturated)
+        if not saturated and dt > 0.0:
+            self.integral = self.integral + dt * f_E
+            adapt = np.abs(S) >= c.s_deadzone_m
+            self.R = np.where(adapt, np.clip(self.R + dt * fuzzy * S / c.alpha, c.r_min, c.r_max), self.R)
+            self.Pi = np.where(adapt, np.clip(self.Pi + dt * S * S / c.omega, c.pi_min, c.pi_max), self.Pi)
+        return out

@@ -1,0 +1,78 @@
+"""Per-USV references from the leader state and the USV estimates (pure core of the planner node).
+
+The controller drives a point `lookahead_m` ahead of the hull (Eq. 35 through T of Eq. 7). For that point's
+reference this planner uses the slot shifted by l along the slot's direction of motion, r = s + l t_hat, with
+feed-forward r_dot = s_dot + l theta_dot_ref n_hat (flatness of the unicycle: theta_ref is the heading of the slot
+path, theta_dot_ref = (s_dot x s_ddot) / |s_dot|^2). When the control point tracks r and the heading has settled on
+t_hat, the hull centre is on the slot, which is where the formation error is judged. The velocity sent is
+r_dot - grad_i J (Eq. 20, 35), the APF attraction taken about r and the repulsion between hull centres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hawkeye_common.config import param, require, require_positive
+from hawkeye_planner.apf import ApfConfig, apf_gradient
+from hawkeye_planner.formation import FormationConfig, slot_positions
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    lookahead_m: float = param(1.0, "distance l of the controlled point ahead of the hull centre (T of Eq. 7)", "m")
+    min_path_speed_mps: float = param(0.05, "below this slot speed the path direction t_hat is held", "m/s")
+    initial_direction_rad: float = param(0.0, "path direction t_hat assumed before the leader moves", "rad")
+    repulsion: str = param("all_visible", "which USVs repel each other: 'all_visible' (every USV the camera "
+                           "sees) or 'topology' (only communication neighbours)")
+
+    def __post_init__(self) -> None:
+        require_positive(self, "lookahead_m", "min_path_speed_mps")
+        require(self.repulsion in ("all_visible", "topology"), "repulsion",
+                f"must be 'all_visible' or 'topology', got {self.repulsion!r}")
+
+
+@dataclass(frozen=True)
+class PlanOutput:
+    """(N, 2) arrays in the world frame: control-point reference and its feed-forward velocity (NaN rows for
+    USVs not seen), slots and slot velocity."""
+
+    point: np.ndarray
+    velocity: np.ndarray
+    slot: np.ndarray
+    slot_velocity: np.ndarray
+
+
+class FormationPlanner:
+    """Stateful only in the held path direction (so t_hat is continuous while the leader is at rest)."""
+
+    def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig) -> None:
+        self.cfg, self.formation, self.apf = cfg, formation, apf
+        adj = formation.adjacency_matrix[1:, 1:].astype(bool)
+        self._mask = None if cfg.repulsion == "all_visible" else (adj | adj.T)
+        self._theta = cfg.initial_direction_rad
+
+    def plan(self, leader_xy: np.ndarray, leader_vel: np.ndarray, leader_acc: np.ndarray,
+             usv_poses: np.ndarray) -> PlanOutput:
+        """leader_*: (2,) ground projection of the UAV and its derivatives; usv_poses (N, 3) [x, y, yaw] estimates,
+        NaN rows for USVs not seen in this frame."""
+        slots = slot_positions(leader_xy, self.formation.slots)  # world-fixed formation: s_dot = leader_vel
+        speed2 = float(leader_vel @ leader_vel)
+        if speed2 >= self.cfg.min_path_speed_mps ** 2:
+            self._theta = float(np.arctan2(leader_vel[1], leader_vel[0]))
+            theta_dot = float(leader_vel[0] * leader_acc[1] - leader_vel[1] * leader_acc[0]) / speed2
+        else:
+            theta_dot = 0.0
+        l = self.cfg.lookahead_m
+        t_hat = np.array([np.cos(self._theta), np.sin(self._theta)])
+        n_hat = np.array([-t_hat[1], t_hat[0]])
+        point = slots + l * t_hat
+        point_vel = leader_vel + l * theta_dot * n_hat
+        valid = np.all(np.isfinite(usv_poses), axis=1)
+        hulls = np.where(valid[:, None], usv_poses[:, :2], np.nan)
+        yaw = np.where(valid, usv_poses[:, 2], 0.0)
+        control_points = hulls + l * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
+        grad = apf_gradient(control_points, point, hulls, valid, self.apf, self._mask)
+        n = len(slots)
+        return PlanOutput(point, point_vel[None, :] - grad, slots, np.tile(leader_vel, (n, 1)))

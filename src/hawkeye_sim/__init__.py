@@ -1,0 +1,1 @@
+"""hawkeye_sim."""

@@ -1,0 +1,79 @@
+"""Simulated hawk-eye camera: renders the true scene at each sim step and publishes it as sensor_msgs/Image (rgb8)
+with its CameraInfo, stamped with the step's time. It reads ground truth: it is part of the simulated world."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo, Image
+
+from hawkeye_common import conversions as cv
+from hawkeye_common import topics
+from hawkeye_common.config import param, require
+from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.node_main import HawkeyeNode, run
+from hawkeye_common.ros_params import declare_config
+from hawkeye_perception.scene import AppearanceConfig, CameraConfig
+from hawkeye_sim.renderer import HawkEyeRenderer
+
+OPTICAL_FRAME = "uav/camera_optical_frame"
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    n_usv: int = param(4, "number of USVs to draw")
+    supersample: int = param(8, "sub-samples per pixel side for anti-aliasing (area coverage)")
+
+    def __post_init__(self) -> None:
+        require(self.n_usv >= 1, "n_usv", "must be >= 1")
+        require(self.supersample >= 1, "supersample", "must be >= 1")
+
+
+class CameraNode(HawkeyeNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("camera", **kwargs)
+        self.cfg = declare_config(self, RenderConfig)
+        self.camera = declare_config(self, CameraConfig, "camera.")
+        self.look = declare_config(self, AppearanceConfig, "appearance.")
+        n = self.cfg.n_usv
+        intr = self.camera.intrinsics
+        self.renderer = HawkEyeRenderer(intr, self.look.hulls(n), tuple(self.look.sea_rgb), self.cfg.supersample)
+        self.image_pub = self.create_publisher(Image, topics.IMAGE, topics.IMAGE_QOS)
+        self.info_pub = self.create_publisher(CameraInfo, topics.CAMERA_INFO, topics.STATE_QOS)
+        self._last: tuple[Image, CameraInfo] | None = None
+        self.join = StampJoin(["uav", *range(n)], self._render, self._republish)
+        self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on_odom("uav", m), topics.STATE_QOS)
+        for i in range(n):
+            self.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: self._on_odom(i, m),
+                                     topics.STATE_QOS)
+        self.get_logger().info(f"{intr.width_px}x{intr.height_px} px, fx = {intr.fx:.2f} px, {n} hulls")
+
+    def _on_odom(self, key: object, msg: Odometry) -> None:
+        self.join.add(key, cv.to_ns(msg.header.stamp), msg)
+
+    def _render(self, stamp_ns: int, msgs: dict) -> None:
+        uav = cv.uav_observation(msgs["uav"])
+        states = np.array([cv.odometry_pose2d(msgs[i]) for i in range(self.cfg.n_usv)])
+        rgb = self.renderer.render(uav.position, self.camera.rotation(uav.attitude), states)
+        intr = self.camera.intrinsics
+        image = cv.image_msg(stamp_ns, OPTICAL_FRAME, rgb)
+        info = cv.camera_info_msg(stamp_ns, OPTICAL_FRAME, intr.width_px, intr.height_px, intr.fx, intr.fy,
+                                  intr.cx, intr.cy)
+        self._last = (image, info)
+        self._republish(stamp_ns)
+
+    def _republish(self, _stamp_ns: int) -> None:
+        if self._last is not None:
+            self.info_pub.publish(self._last[1])
+            self.image_pub.publish(self._last[0])
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(CameraNode, "camera", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,209 @@
+"""Plant simulation node: integrates the UAV (Eq. 9) and the USVs (Eq. 6-7), publishes /clock, the UAV's odometry
+and the USVs' ground truth, and applies /usv_<i>/cmd_vel.
+
+Pacing. `lockstep`: step k+1 is integrated only once every controller has answered step k (its ack on
+`usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
+arrive within `lockstep_timeout_s` of wall time is re-sent. `realtime`: steps run on a wall timer and a USV whose
+answer to the previous step has not arrived keeps its last command, which is counted as a stale command.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from hawkeye_common import conversions as cv
+from hawkeye_common import topics
+from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.node_main import EXIT_OK, HawkeyeNode, run
+from hawkeye_common.ros_params import declare_config
+from hawkeye_sim.uav import UavConfig, UavModel
+from hawkeye_sim.usv import UsvLimits, saturate, step_unicycle
+
+PACINGS = ("lockstep", "realtime")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    step_s: float = param(0.05, "simulation (and camera, control) step", "s")
+    duration_s: float = param(60.0, "simulated time after which the sim ends the run", "s")
+    pacing: str = param("lockstep", "'lockstep' (deterministic, as fast as the graph can go) or 'realtime'")
+    lockstep_timeout_s: float = param(2.0, "wall time after which an unanswered step is re-sent", "s")
+    usv_initial_poses: tuple[float, ...] = param(
+        [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0],
+        "initial [x, y, yaw] of USV 1..N, flattened", "m, m, rad")
+    progress_period_s: float = param(5.0, "simulated time between progress log lines", "s")
+
+    def __post_init__(self) -> None:
+        require_positive(self, "step_s", "duration_s", "lockstep_timeout_s", "progress_period_s")
+        require(self.pacing in PACINGS, "pacing", f"must be one of {PACINGS}, got {self.pacing!r}")
+        require(len(self.usv_initial_poses) >= 3 and len(self.usv_initial_poses) % 3 == 0, "usv_initial_poses",
+                f"needs 3 numbers [x, y, yaw] per USV, got {len(self.usv_initial_poses)}")
+        require(all(np.isfinite(self.usv_initial_poses)), "usv_initial_poses", "must be finite")
+
+    @property
+    def n_usv(self) -> int:
+        return len(self.usv_initial_poses) // 3
+
+    @property
+    def step_ns(self) -> int:
+        return int(round(self.step_s * 1e9))
+
+
+def _twist_tuple(t: Twist) -> tuple[float, ...]:
+    return (t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z)
+
+
+class SimNode(HawkeyeNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("sim", **kwargs)
+        self.cfg = declare_config(self, SimConfig)
+        self.uav_cfg = declare_config(self, UavConfig, "uav.")
+        self.limits = declare_config(self, UsvLimits)
+        n = self.cfg.n_usv
+        self.uav = UavModel(self.uav_cfg)
+        self.usv = np.asarray(self.cfg.usv_initial_poses, float).reshape(n, 3)
+        self.k = 0
+        self.commands = np.zeros((n, 2))  # (v, w) applied over the current step
+        self._last_twist: list[tuple[float, ...] | None] = [None] * n
+        self._ack: list[tuple[int, tuple[float, ...]] | None] = [None] * n
+        self.stale_commands = 0
+        self.resends = 0
+        self.rejected_commands = 0
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._t_start = time.monotonic()
+        self._sent_at = 0.0
+        self._next_progress = self.cfg.progress_period_s
+        self._done = False
+
+        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, 10)
+        self.odom_pub = self.create_publisher(cv.Odometry, topics.UAV_ODOM, topics.STATE_QOS)
+        self.gt_pubs = [self.create_publisher(cv.Odometry, topics.ground_truth(i + 1), topics.STATE_QOS)
+                        for i in range(n)]
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        for i in range(n):
+            self.create_subscription(Twist, topics.cmd_vel(i + 1), lambda m, i=i: self._on_cmd(i, m),
+                                     topics.STATE_QOS)
+            self.create_subscription(TwistStamped, topics.ack(i + 1), lambda m, i=i: self._on_ack(i, m),
+                                     topics.STATE_QOS)
+        if self.cfg.pacing == "lockstep":
+            self.create_timer(self.cfg.lockstep_timeout_s / 4, self._check_timeout, clock=self._wall)
+        else:
+            self.create_timer(self.cfg.step_s, self._realtime_tick, clock=self._wall)
+        self.get_logger().info(
+            f"{n} USVs, step {self.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}")
+        self._publish_step()
+
+    @property
+    def t_ns(self) -> int:
+        return self.k * self.cfg.step_ns
+
+    # --- inputs ------------------------------------------------------------------------------------------------
+    def _on_cmd(self, i: int, msg: Twist) -> None:
+        self._last_twist[i] = _twist_tuple(msg)
+        self._maybe_advance()
+
+    def _on_ack(self, i: int, msg: TwistStamped) -> None:
+        self._ack[i] = (cv.to_ns(msg.header.stamp), _twist_tuple(msg.twist))
+        self._maybe_advance()
+
+    def _answered(self, i: int) -> bool:
+        """USV i's controller answered the current step and its cmd_vel for that answer has arrived."""
+        ack = self._ack[i]
+        return ack is not None and ack[0] == self.t_ns and self._last_twist[i] == ack[1]
+
+    # --- stepping ----------------------------------------------------------------------------------------------
+    def _maybe_advance(self) -> None:
+        if self.cfg.pacing == "lockstep" and not self._done and all(self._answered(i) for i in range(self.cfg.n_usv)):
+            self._advance()
+
+    def _realtime_tick(self) -> None:
+        if self._done:
+            return
+        for i in range(self.cfg.n_usv):
+            if not self._answered(i):
+                self.stale_commands += 1
+        self._advance()
+
+    def _advance(self) -> None:
+        for i, tw in enumerate(self._last_twist):
+            if tw is None:
+                continue
+            v, w = tw[0], tw[5]
+            if not (np.isfinite(v) and np.isfinite(w)):
+                self.rejected_commands += 1
+                self.get_logger().warn(f"usv_{i + 1}: non-finite cmd_vel ignored", throttle_duration_sec=1.0)
+                continue
+            self.commands[i] = [v, w]
+        v, w = saturate(self.commands[:, 0], self.commands[:, 1], self.limits)
+        dt = self.cfg.step_s
+        t = self.k * dt
+        self.usv = step_unicycle(self.usv, v, w, dt)
+        self.uav.step(t, dt)
+        self.k += 1
+        self._publish_step()
+
+    def _publish_step(self) -> None:
+        t_ns = self.t_ns
+        self.clock_pub.publish(ClockMsg(clock=cv.to_stamp(t_ns)))
+        self.odom_pub.publish(cv.odometry(t_ns, "uav/base_link", self.uav.position, tuple(self.uav.attitude),
+                                          self.uav.velocity, self.uav.angular_velocity))
+        for i, pub in enumerate(self.gt_pubs):
+            x, y, yaw = self.usv[i]
+            v, w = self.commands[i]
+            pub.publish(cv.odometry(t_ns, f"{topics.usv_name(i + 1)}/base_link", np.array([x, y, 0.0]),
+                                    (0.0, 0.0, float(yaw)), np.array([v * np.cos(yaw), v * np.sin(yaw), 0.0]),
+                                    np.array([0.0, 0.0, w])))
+        self._sent_at = time.monotonic()
+        t = t_ns * 1e-9
+        if t + 1e-9 >= self._next_progress:
+            self._next_progress += self.cfg.progress_period_s
+            wall = time.monotonic() - self._t_start
+            self.get_logger().info(f"t = {t:6.2f} s of {self.cfg.duration_s:g} s, real-time factor "
+                                   f"{t / max(wall, 1e-9):.2f}, re-sent steps {self.resends}, "
+                                   f"stale commands {self.stale_commands}")
+        if t + 1e-9 >= self.cfg.duration_s:
+            self._finish()
+
+    def _check_timeout(self) -> None:
+        if not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:
+            missing = [i + 1 for i in range(self.cfg.n_usv) if not self._answered(i)]
+            self.resends += 1
+            self.get_logger().warn(f"step {self.k} (t = {self.t_ns * 1e-9:.2f} s) unanswered by USV {missing}; "
+                                   "re-sending", throttle_duration_sec=5.0)
+            self._publish_step()
+
+    def _finish(self) -> None:
+        self._done = True
+        wall = time.monotonic() - self._t_start
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="sim: run complete", hardware_id="hawkeye_sim")
+        status.message = "done"
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in (
+            ("steps", self.k), ("sim_time_s", self.t_ns * 1e-9), ("stale_commands", self.stale_commands),
+            ("resent_steps", self.resends), ("rejected_commands", self.rejected_commands),
+            ("pacing", self.cfg.pacing), ("wall_time_s", round(wall, 3)))]
+        diag = DiagnosticArray(status=[status])
+        diag.header.stamp = cv.to_stamp(self.t_ns)
+        self.diag_pub.publish(diag)
+        self.get_logger().info(f"run complete: {self.k} steps, {self.t_ns * 1e-9:g} s simulated in {wall:.1f} s "
+                               f"wall, stale commands {self.stale_commands}, re-sent steps {self.resends}")
+        # Let reliable readers (evaluator, recorder) take the last step before this process exits.
+        for pub in [self.odom_pub, self.diag_pub, *self.gt_pubs]:
+            pub.wait_for_all_acked(Duration(seconds=5.0))
+        self.finish(EXIT_OK)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(SimNode, "sim", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,317 @@
+"""A rosbag2 bag writer with MCAP storage, without rosbag2: serialized CDR messages in, a bag `ros2 bag` can read out.
+
+The bag is a directory holding ``<name>_0.mcap`` (MCAP profile "ros2", one ``ros2msg`` schema per message type,
+one ``cdr`` channel per topic) and ``metadata.yaml`` in rosbag2's version-9 format, written on close.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import threading
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import yaml
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+
+ROSBAG2_METADATA_VERSION = 9
+ROS_DISTRO = "jazzy"
+DEFINITION_SEPARATOR = "=" * 80
+LIBRARY = f"hawkeye_tools.bag; {LIBRARY_IDENTIFIER}"
+
+# .msg builtin types (ROS 2 interface spec); anything else on a field line names another message.
+_BUILTIN_TYPES = frozenset(
+    {
+        "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+        "int32", "uint32", "int64", "uint64", "string", "wstring",
+    }
+)
+# A field type: base name, optional string bound "<=N", optional array suffix "[]", "[N]" or "[<=N]".
+_FIELD_TYPE = re.compile(
+    r"^(?P<base>[A-Za-z][A-Za-z0-9_]*(?:/[A-Za-z][A-Za-z0-9_]*){0,2})(?:<=\d+)?(?:\[(?:<=)?\d*\])?$"
+)
+_TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/(?:msg/)?([A-Za-z][A-Za-z0-9_]*)$")
+
+_COMPRESSION = {"none": CompressionType.NONE, "lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD}
+
+
+class MessageDefinitionError(LookupError):
+    """A message type's .msg file cannot be found or its name is malformed."""
+
+
+def split_type_name(type_name: str) -> tuple[str, str]:
+    """("pkg", "Type") from "pkg/msg/Type" or "pkg/Type"; raises MessageDefinitionError on anything else."""
+    m = _TYPE_NAME.match(type_name)
+    if m is None:
+        raise MessageDefinitionError(f"message type '{type_name}' is not of the form pkg/msg/Type or pkg/Type")
+    return m.group(1), m.group(2)
+
+
+def _default_share_dirs() -> list[Path]:
+    """<sys.prefix>/share first, then <prefix>/share for every AMENT_PREFIX_PATH entry."""
+    dirs = [Path(sys.prefix) / "share"]
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if prefix and (Path(prefix) / "share") not in dirs:
+            dirs.append(Path(prefix) / "share")
+    return dirs
+
+
+def _msg_dependencies(text: str, package: str) -> list[str]:
+    """Sorted, unique "pkg/Type" names of the non-builtin field types in a .msg text of `package`."""
+    deps: set[str] = set()
+    for line in text.splitlines():
+        words = line.split()
+        if not words or words[0].startswith("#"):
+            continue
+        m = _FIELD_TYPE.match(words[0])
+        if m is None:
+            continue
+        base = m.group("base")
+        if base in _BUILTIN_TYPES:
+            continue
+        parts = base.split("/")
+        if len(parts) == 1:
+            # "Header" is the one bare name that means another package's type.
+            deps.add("std_msgs/Header" if base == "Header" else f"{package}/{base}")
+        else:
+            deps.add(f"{parts[0]}/{parts[-1]}")
+    return sorted(deps)
+
+
+def _read_msg(package: str, name: str, share_dirs: Sequence[Path], root: str) -> str:
+    for share in share_dirs:
+        path = Path(share) / package / "msg" / f"{name}.msg"
+        if path.is_file():
+            return path.read_text(encoding="utf-8")
+    where = ", ".join(str(Path(s) / package / "msg") for s in share_dirs)
+    context = "" if root == f"{package}/{name}" else f" (needed by {root})"
+    raise MessageDefinitionError(f"no .msg file for message type '{package}/msg/{name}'{context}; looked in {where}")
+
+
+def message_definition(type_name: str, share_dirs: Sequence[Path] | None = None) -> str:
+    """The complete ``ros2msg`` definition of `type_name` as rosbag2 concatenates it.
+
+    The type's own .msg text comes first; then, depth first in sorted order and each once, every message it
+    depends on as a line of 80 '=', a line ``MSG: pkg/Type`` and that type's .msg text. Texts are kept verbatim
+    (so, as in rosbag2, a blank line precedes each separator); only trailing whitespace at the very end is removed.
+    `share_dirs` defaults to <sys.prefix>/share then the AMENT_PREFIX_PATH shares.
+    """
+    package, name = split_type_name(type_name)
+    dirs = list(share_dirs) if share_dirs is not None else _default_share_dirs()
+    root = f"{package}/{name}"
+    seen = {root}
+
+    def expand(pkg: str, typ: str, depth: int) -> str:
+        if depth > 64:
+            raise MessageDefinitionError(f"message type '{type_name}' nests deeper than 64 levels")
+        text = _read_msg(pkg, typ, dirs, root)
+        out = [text]
+        for dep in _msg_dependencies(text, pkg):
+            if dep in seen:
+                continue
+            seen.add(dep)
+            dep_pkg, dep_name = dep.split("/")
+            out.append(f"\n{DEFINITION_SEPARATOR}\nMSG: {dep}\n")
+            out.append(expand(dep_pkg, dep_name, depth + 1))
+        return "".join(out)
+
+    return expand(package, name, 0).rstrip()
+
+
+def offered_qos_yaml(profiles: Iterable[Mapping[str, Any]]) -> str:
+    """rosbag2's serialized `offered_qos_profiles` string: a YAML sequence of QoS mappings ("" for none).
+
+    Each mapping holds history, depth, reliability, durability, deadline, lifespan, liveliness,
+    liveliness_lease_duration, avoid_ros_namespace_conventions; durations as {sec, nsec}, policies as
+    rosbag2 v9 strings ("keep_last", "reliable", "volatile", "automatic", ...)."""
+    items = [dict(p) for p in profiles]
+    if not items:
+        return ""
+    return yaml.safe_dump(items, default_flow_style=False, sort_keys=False)
+
+
+def _parse_qos(topic: str, qos_profiles: str) -> list[Any]:
+    if not qos_profiles.strip():
+        return []
+    try:
+        parsed = yaml.safe_load(qos_profiles)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"offered QoS profiles of topic '{topic}' are not valid YAML: {exc}") from None
+    if not isinstance(parsed, list):
+        raise ValueError(
+            f"offered QoS profiles of topic '{topic}' must be a YAML sequence, got {type(parsed).__name__}"
+        )
+    return parsed
+
+
+class BagWriter:
+    """Writes one rosbag2 bag directory (MCAP storage) from already serialized CDR messages.
+
+    Not a ROS node: callers hand in bytes and nanosecond timestamps. Thread-safe. Use as a context manager or
+    call close(); metadata.yaml exists only after close.
+    """
+
+    def __init__(self, directory: Path | str, compression: str = "none", chunk_size: int = 4 * 1024 * 1024) -> None:
+        if compression not in _COMPRESSION:
+            raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, got {compression!r}")
+        if not isinstance(chunk_size, int) or chunk_size <= 0:
+            raise ValueError(f"chunk_size must be a positive number of bytes, got {chunk_size!r}")
+        self.directory = Path(directory)
+        if self.directory.exists():
+            if not self.directory.is_dir():
+                raise FileExistsError(f"bag path '{self.directory}' exists and is not a directory")
+            if any(self.directory.iterdir()):
+                raise FileExistsError(
+                    f"bag directory '{self.directory}' already exists and is not empty; refusing to overwrite"
+                )
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self.file_name = f"{self.directory.name}_0.mcap"
+        self.path = self.directory / self.file_name
+        self._lock = threading.Lock()
+        self._stream = open(self.path, "xb")  # noqa: SIM115 - closed in close()
+        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=_COMPRESSION[compression])
+        self._writer.start(profile="ros2", library=LIBRARY)
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._topics: dict[str, dict[str, Any]] = {}
+        self._counts: dict[str, int] = {}
+        self._t_min: int | None = None
+        self._t_max: int | None = None
+        self._closed = False
+
+    @staticmethod
+    def _ros2_type(type_name: str) -> str:
+        pkg, name = split_type_name(type_name)
+        return f"{pkg}/msg/{name}"
+
+    def add_topic(self, name: str, type_name: str, qos_profiles: str = "") -> int:
+        """Register topic `name` of message type `type_name` ("pkg/msg/Type"); returns its MCAP channel id.
+
+        The type's ros2msg schema is stored once per type; `qos_profiles` is rosbag2's serialized offered-QoS
+        YAML (see offered_qos_yaml). Registering the same topic and type again returns the existing channel."""
+        if not name.startswith("/"):
+            raise ValueError(f"topic name must be fully qualified (start with '/'), got {name!r}")
+        ros_type = self._ros2_type(type_name)
+        offered = _parse_qos(name, qos_profiles)
+        with self._lock:
+            self._check_open()
+            if name in self._topics:
+                if self._topics[name]["type"] != ros_type:
+                    raise ValueError(
+                        f"topic '{name}' is already registered with type {self._topics[name]['type']}, not {ros_type}"
+                    )
+                return self._channels[name]
+            if ros_type not in self._schemas:
+                definition = message_definition(ros_type)
+                self._schemas[ros_type] = self._writer.register_schema(
+                    name=ros_type, encoding="ros2msg", data=definition.encode("utf-8")
+                )
+            self._channels[name] = self._writer.register_channel(
+                topic=name,
+                message_encoding="cdr",
+                schema_id=self._schemas[ros_type],
+                metadata={"offered_qos_profiles": qos_profiles, "topic_type_hash": ""},
+            )
+            self._topics[name] = {
+                "name": name,
+                "type": ros_type,
+                "serialization_format": "cdr",
+                "offered_qos_profiles": offered,
+                "type_description_hash": "",
+            }
+            self._counts[name] = 0
+            return self._channels[name]
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int, sequence: int = 0) -> None:
+        """Append one serialized message; log_time_ns is the receive time, publish_time_ns the send time (ns)."""
+        if log_time_ns < 0 or publish_time_ns < 0:
+            raise ValueError(f"timestamps must be >= 0 ns, got log {log_time_ns} and publish {publish_time_ns}")
+        with self._lock:
+            self._check_open()
+            channel = self._channels.get(topic)
+            if channel is None:
+                raise KeyError(f"topic '{topic}' was not registered with add_topic")
+            self._writer.add_message(
+                channel_id=channel,
+                log_time=int(log_time_ns),
+                data=bytes(data),
+                publish_time=int(publish_time_ns),
+                sequence=int(sequence) & 0xFFFFFFFF,
+            )
+            self._counts[topic] += 1
+            self._t_min = log_time_ns if self._t_min is None else min(self._t_min, log_time_ns)
+            self._t_max = log_time_ns if self._t_max is None else max(self._t_max, log_time_ns)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written so far per topic (a copy)."""
+        with self._lock:
+            return dict(self._counts)
+
+    @property
+    def closed(self) -> bool:
+        """True once close() has run."""
+        return self._closed
+
+    def metadata(self) -> dict[str, Any]:
+        """The rosbag2 (version 9) bag information for what has been written so far."""
+        start = self._t_min if self._t_min is not None else 0
+        duration = (self._t_max - self._t_min) if self._t_min is not None and self._t_max is not None else 0
+        total = sum(self._counts.values())
+        return {
+            "rosbag2_bagfile_information": {
+                "version": ROSBAG2_METADATA_VERSION,
+                "storage_identifier": "mcap",
+                "duration": {"nanoseconds": duration},
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "message_count": total,
+                "topics_with_message_count": [
+                    {"topic_metadata": dict(meta), "message_count": self._counts[name]}
+                    for name, meta in self._topics.items()
+                ],
+                "compression_format": "",
+                "compression_mode": "",
+                "relative_file_paths": [self.file_name],
+                "files": [
+                    {
+                        "path": self.file_name,
+                        "starting_time": {"nanoseconds_since_epoch": start},
+                        "duration": {"nanoseconds": duration},
+                        "message_count": total,
+                    }
+                ],
+                "custom_data": {},
+                "ros_distro": ROS_DISTRO,
+            }
+        }
+
+    def close(self) -> None:
+        """Finish the MCAP file (summary, CRCs) and write metadata.yaml. Safe to call more than once."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            try:
+                text = yaml.safe_dump(self.metadata(), default_flow_style=False, sort_keys=False)
+                # rosbag2_storage_mcap also keeps the bag information inside the file.
+                self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+                self._writer.finish()
+            finally:
+                self._stream.close()
+            (self.directory / "metadata.yaml").write_text(text, encoding="utf-8")
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"bag '{self.directory}' is closed")
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()

@@ -1,0 +1,277 @@
+"""Launcher: runs a scenario as one process per node, prefixes their log lines, records the run, writes a summary.
+
+    python3 scripts/bringup.py [--config config/paper.yaml] [--duration S] [--realtime] [--no-record] ...
+
+Each node is started as `python -m <module> --ros-args --params-file <scenario> -r __node:=<name> ...`. The
+scenario file is an ordinary ROS 2 params file; its `/bringup` section (ignored by the nodes) says which perception
+to run (`camera` or `ideal`) and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
+SIGTERM and SIGKILL for a node that does not exit. Exit status: 0 on a complete run, 1 if a node failed, 2 on a
+bad scenario file, 130 when interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+PERCEPTIONS = ("camera", "ideal")
+
+
+class ScenarioError(ValueError):
+    pass
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    proc: subprocess.Popen | None = None
+    reader: threading.Thread | None = None
+    expected_exit: bool = False
+    extra: list[str] = field(default_factory=list)
+
+
+def load_scenario(path: Path) -> tuple[dict, dict]:
+    """(bringup settings, shared `/**` parameters) of a scenario params file."""
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: not a ROS 2 params file (top level must map node names to sections)")
+
+    def section(name: str) -> dict:
+        sec = data.get(name, {}) or {}
+        params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else None
+        if not isinstance(params, dict):
+            raise ScenarioError(f"{path}: section '{name}' needs a 'ros__parameters' mapping")
+        return params
+
+    bringup, shared = section("/bringup"), section("/**")
+    perception = bringup.get("perception", "camera")
+    if perception not in PERCEPTIONS:
+        raise ScenarioError(f"{path}: /bringup perception must be one of {PERCEPTIONS}, got {perception!r}")
+    n = shared.get("n_usv")
+    if not isinstance(n, int) or n < 1:
+        raise ScenarioError(f"{path}: /** n_usv must be a positive integer, got {n!r}")
+    return bringup, shared
+
+
+def _pump(child: Child, width: int) -> None:
+    assert child.proc is not None and child.proc.stdout is not None
+    prefix = f"[{child.name}]".ljust(width)
+    for line in child.proc.stdout:
+        sys.stdout.write(f"{prefix} {line}")
+        sys.stdout.flush()
+
+
+def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, metrics_path: Path,
+                   bag_dir: Path | None) -> list[Child]:
+    cfg = str(args.config)
+    py = sys.executable
+
+    def node(name: str, module: str, *extra: str, ns: str | None = None) -> Child:
+        argv = [py, "-m", module, "--ros-args", "--params-file", cfg, "-r", f"__node:={name.split('/')[-1]}"]
+        if ns:
+            argv += ["-r", f"__ns:=/{ns}"]
+        argv += list(extra)
+        if args.log_level:
+            argv += ["--log-level", args.log_level]
+        return Child(name, argv)
+
+    sim_params = ["-p", "use_sim_time:=false"]
+    if args.duration is not None:
+        sim_params += ["-p", f"duration_s:={args.duration}"]
+    if args.realtime:
+        sim_params += ["-p", "pacing:=realtime"]
+    children = [node("sim", "hawkeye_sim.sim_node", *sim_params)]
+    if bringup.get("perception", "camera") == "camera":
+        children += [node("camera", "hawkeye_sim.camera_node"), node("detector", "hawkeye_perception.detector_node")]
+    else:
+        children.append(node("ideal_sensor", "hawkeye_sim.ideal_sensor_node"))
+    children.append(node("planner", "hawkeye_planner.apf_node"))
+    children += [node(f"usv_{i}/controller", "hawkeye_control.controller_node", ns=f"usv_{i}")
+                 for i in range(1, n_usv + 1)]
+    band = float(bringup.get("band_m", 0.005))
+    children.append(node("evaluator", "hawkeye_tools.evaluator_node", "-p", f"output:={metrics_path}",
+                         "-p", f"band_m:={band}"))
+    if bag_dir is not None:
+        children.append(node("recorder", "hawkeye_tools.recorder_node", "-p", f"output:={bag_dir}"))
+    return children
+
+
+class Launcher:
+    def __init__(self, children: list[Child]) -> None:
+        self.children = children
+        self.interrupted = False
+
+    def start(self, env: dict[str, str]) -> None:
+        width = max(len(c.name) for c in self.children) + 2
+        for c in self.children:
+            c.proc = subprocess.Popen(c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                      bufsize=1, env=env, start_new_session=True)
+            c.reader = threading.Thread(target=_pump, args=(c, width), daemon=True)
+            c.reader.start()
+
+    def child(self, name: str) -> Child:
+        return next(c for c in self.children if c.name == name)
+
+    def unexpected_exit(self) -> Child | None:
+        for c in self.children:
+            if c.proc is not None and c.proc.poll() is not None and not c.expected_exit:
+                return c
+        return None
+
+    def stop(self, grace_s: float = 5.0) -> None:
+        """SIGINT every running child, then SIGTERM, then SIGKILL, each after a grace period."""
+        for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            running = [c for c in self.children if c.proc is not None and c.proc.poll() is None]
+            if not running:
+                break
+            if sig != signal.SIGINT:
+                print(f"[bringup] {', '.join(c.name for c in running)} still running: sending "
+                      f"{signal.Signals(sig).name}", flush=True)
+            for c in running:
+                c.expected_exit = True
+                try:
+                    c.proc.send_signal(sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(c.proc.poll() is None for c in running):
+                time.sleep(0.05)
+        for c in self.children:
+            if c.reader is not None:
+                c.reader.join(timeout=1.0)
+
+
+def print_table(summary: dict) -> None:
+    rows = [
+        ("convergence time (band %g m)" % summary["band_m"], summary["convergence_time_s"], "s"),
+        *[(f"  at +/-{band} m", t, "s") for band, t in summary["convergence_times_s"].items()],
+        ("physical bound", summary["physical_bound_s"], "s"),
+        ("max |error| after convergence", summary["max_abs_error_after_convergence_m"], "m"),
+        ("steady-state max |error| (last 20 s)", summary["steady_state_max_error_m"], "m"),
+        ("min separation", summary["min_separation_m"], "m"),
+        ("saturated commands", summary["saturation_fraction"], ""),
+        ("perception RMS error", summary["perception_rms_error_m"], "m"),
+        ("heading RMS error", summary["heading_rms_error_rad"], "rad"),
+        ("stale commands", summary["stale_commands"], ""),
+        ("sim time / wall time", f"{summary['sim_time_s']:.2f} / {summary['wall_time_s']:.2f}", "s"),
+        ("real-time factor", summary["real_time_factor"], ""),
+    ]
+    print("[bringup] summary")
+    for label, value, unit in rows:
+        text = "n/a" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
+        print(f"  {label:<40} {text} {unit}".rstrip())
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="bringup", description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", type=Path, default=ROOT / "config" / "paper.yaml", help="scenario params file")
+    p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's sim duration_s)")
+    p.add_argument("--realtime", action="store_true", help="pace the sim by the wall clock instead of lockstep")
+    p.add_argument("--no-record", action="store_true", help="do not record an MCAP bag")
+    p.add_argument("--bag", type=Path, help="bag directory (default results/<scenario>/bag, replaced each run)")
+    p.add_argument("--summary", type=Path, help="summary JSON (default results/<scenario>/summary.json)")
+    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the run's nodes")
+    p.add_argument("--log-level", choices=["debug", "info", "warn", "error"], help="log level of every node")
+    args = p.parse_args(argv)
+    if args.duration is not None and not args.duration > 0:
+        p.error("--duration must be > 0")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    args.config = args.config.resolve()
+    try:
+        bringup, shared = load_scenario(args.config)
+    except ScenarioError as exc:
+        print(f"[bringup] {exc}", file=sys.stderr)
+        return 2
+    run_dir = ROOT / "results" / args.config.stem
+    summary_path = (args.summary or run_dir / "summary.json").resolve()
+    metrics_path = summary_path.with_name(summary_path.stem + ".metrics.json")
+    bag_dir = None
+    if not args.no_record:
+        bag_dir = (args.bag or run_dir / "bag").resolve()
+        if args.bag is None and bag_dir.exists():
+            shutil.rmtree(bag_dir)  # the default location holds only the previous run of this scenario
+        elif bag_dir.exists() and any(bag_dir.iterdir()):
+            print(f"[bringup] bag directory {bag_dir} exists and is not empty", file=sys.stderr)
+            return 2
+        bag_dir.parent.mkdir(parents=True, exist_ok=True)
+    metrics_path.parent.mkdir(parents=True, exist_ok=True)
+    metrics_path.unlink(missing_ok=True)
+
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    if args.domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(args.domain_id)
+    children = build_children(args, bringup, int(shared["n_usv"]), metrics_path, bag_dir)
+    launcher = Launcher(children)
+
+    def on_signal(signum, _frame) -> None:
+        launcher.interrupted = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    print(f"[bringup] scenario {args.config.name}: {', '.join(c.name for c in children)}", flush=True)
+    t0 = time.monotonic()
+    launcher.start(env)
+    sim, evaluator = launcher.child("sim"), launcher.child("evaluator")
+    sim.expected_exit = evaluator.expected_exit = True
+    failed: str | None = None
+    while not launcher.interrupted:
+        time.sleep(0.05)
+        dead = launcher.unexpected_exit()
+        if dead is not None:
+            failed = f"{dead.name} exited unexpectedly with code {dead.proc.returncode}"
+            break
+        if sim.proc.poll() not in (None, 0):
+            failed = f"sim failed with code {sim.proc.returncode}"
+            break
+        if evaluator.proc.poll() is not None:
+            if evaluator.proc.returncode != 0:
+                failed = f"evaluator failed with code {evaluator.proc.returncode}"
+            break
+    wall = time.monotonic() - t0
+    launcher.stop()
+    if launcher.interrupted:
+        print("[bringup] interrupted: all nodes stopped", flush=True)
+        return 130
+    if failed:
+        print(f"[bringup] FAILED: {failed}", file=sys.stderr, flush=True)
+        return 1
+    recorder = next((c for c in children if c.name == "recorder"), None)
+    if recorder is not None and recorder.proc.returncode != 0:
+        print(f"[bringup] FAILED: recorder exited with code {recorder.proc.returncode}", file=sys.stderr)
+        return 1
+    summary = json.loads(metrics_path.read_text())
+    summary["wall_time_s"] = round(wall, 3)
+    summary["real_time_factor"] = round(summary["sim_time_s"] / wall, 3)
+    summary["bag"] = str(bag_dir) if bag_dir is not None else None
+    summary["scenario"] = str(args.config)
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    metrics_path.unlink()
+    print_table(summary)
+    print(f"[bringup] summary written to {summary_path}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

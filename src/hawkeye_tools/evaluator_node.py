@@ -1,0 +1,136 @@
+"""Evaluator node: records ground truth, perception estimates and commands per sim step and, when the sim reports
+the end of the run on /diagnostics, writes the run's metrics as JSON (`output`) and ends. It is the only consumer
+of ground truth besides the camera simulation and the recorder."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry
+
+from hawkeye_common import conversions as cv
+from hawkeye_common import topics
+from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.node_main import EXIT_FAILURE, EXIT_OK, HawkeyeNode, run
+from hawkeye_common.ros_params import declare_config
+from hawkeye_planner.formation import FormationConfig
+from hawkeye_sim.usv import UsvLimits
+from hawkeye_tools.evaluate import RunRecord, summarize
+
+
+@dataclass(frozen=True)
+class EvaluatorConfig:
+    output: str = param("", "path of the metrics JSON written at the end of the run")
+    band_m: float = param(0.005, "formation error band of the headline convergence time", "m")
+    completion_timeout_s: float = param(10.0, "wall time to wait for the last samples after the sim ended", "s")
+
+    def __post_init__(self) -> None:
+        require(bool(self.output), "output", "must name the metrics JSON file")
+        require_positive(self, "band_m", "completion_timeout_s")
+
+
+class EvaluatorNode(HawkeyeNode):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("evaluator", **kwargs)
+        self.cfg = declare_config(self, EvaluatorConfig)
+        self.formation = declare_config(self, FormationConfig, "formation.")
+        self.limits = declare_config(self, UsvLimits)
+        n = self.n = self.formation.n_usv
+        self.leader: dict[int, np.ndarray] = {}
+        self.usv: dict[int, np.ndarray] = {}
+        self.est: dict[int, np.ndarray] = {}
+        self.cmd: dict[int, np.ndarray] = {}
+        self.sim_report: dict[str, str] | None = None
+        self._deadline = None
+        self.create_subscription(Odometry, topics.UAV_ODOM, self._on_uav, topics.STATE_QOS)
+        for i in range(n):
+            self.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: self._on_gt(i, m),
+                                     topics.STATE_QOS)
+            self.create_subscription(PoseStamped, topics.pose(i + 1), lambda m, i=i: self._on_pose(i, m),
+                                     topics.STATE_QOS)
+            self.create_subscription(TwistStamped, topics.ack(i + 1), lambda m, i=i: self._on_ack(i, m),
+                                     topics.STATE_QOS)
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 10)
+        self.create_timer(0.1, self._check_complete)
+
+    def _row(self, table: dict[int, np.ndarray], stamp: int, width: tuple[int, ...]) -> np.ndarray:
+        if stamp not in table:
+            table[stamp] = np.full(width, np.nan)
+        return table[stamp]
+
+    def _on_uav(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        self.leader[cv.to_ns(msg.header.stamp)] = np.array([p.x, p.y])
+
+    def _on_gt(self, i: int, msg: Odometry) -> None:
+        self._row(self.usv, cv.to_ns(msg.header.stamp), (self.n, 3))[i] = cv.odometry_pose2d(msg)
+
+    def _on_pose(self, i: int, msg: PoseStamped) -> None:
+        try:
+            pose = cv.pose2d(msg)
+        except cv.MessageError as exc:
+            self.get_logger().warn(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
+            return
+        if pose is not None:
+            self._row(self.est, cv.to_ns(msg.header.stamp), (self.n, 3))[i] = pose
+
+    def _on_ack(self, i: int, msg: TwistStamped) -> None:
+        self._row(self.cmd, cv.to_ns(msg.header.stamp), (self.n, 2))[i] = (msg.twist.linear.x, msg.twist.angular.z)
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == "sim: run complete" and self.sim_report is None:
+                self.sim_report = {kv.key: kv.value for kv in status.values}
+                self.final_stamp = cv.to_ns(msg.header.stamp)
+                self._deadline = self.get_clock().now().nanoseconds + int(self.cfg.completion_timeout_s * 1e9)
+
+    def _complete(self) -> bool:
+        f = self.final_stamp
+        return f in self.leader and f in self.usv and not np.isnan(self.usv[f]).any()
+
+    def _check_complete(self) -> None:
+        if self.sim_report is None:
+            return
+        timed_out = self.get_clock().now().nanoseconds > self._deadline
+        if not (self._complete() or timed_out):
+            return
+        stamps = sorted(s for s in self.leader if s in self.usv and s <= self.final_stamp)
+        expected = int(self.sim_report["steps"]) + 1
+        if len(stamps) != expected:
+            self.get_logger().error(f"have ground truth for {len(stamps)} of {expected} steps: metrics not written")
+            self.finish(EXIT_FAILURE)
+            return
+        nan3, nan2 = np.full((self.n, 3), np.nan), np.full((self.n, 2), np.nan)
+        cmd = np.array([self.cmd.get(s, nan2) for s in stamps])
+        rec = RunRecord(
+            t=np.array(stamps) * 1e-9,
+            leader_xy=np.array([self.leader[s] for s in stamps]),
+            usv=np.array([self.usv[s] for s in stamps]),
+            est=np.array([self.est.get(s, nan3) for s in stamps]),
+            v=cmd[:, :, 0], w=cmd[:, :, 1])
+        lim = self.limits
+        summary = summarize(rec, self.formation.slots, self.cfg.band_m, (lim.v_min_mps, lim.v_max_mps),
+                            (-lim.w_max_radps, lim.w_max_radps))
+        summary["stale_commands"] = int(self.sim_report["stale_commands"])
+        summary["resent_steps"] = int(self.sim_report["resent_steps"])
+        summary["sim_time_s"] = float(self.sim_report["sim_time_s"])
+        summary["pacing"] = self.sim_report["pacing"]
+        out = Path(self.cfg.output)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(summary, indent=2) + "\n")
+        self.get_logger().info(f"metrics of {len(stamps)} steps written to {out}")
+        self.finish(EXIT_OK)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(EvaluatorNode, "evaluator", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

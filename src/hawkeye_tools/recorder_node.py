@@ -1,0 +1,275 @@
+"""Node `recorder`: records every topic of the graph (or a chosen list) into a rosbag2 bag with MCAP storage.
+
+Run as ``python -m hawkeye_tools.recorder_node --ros-args -p output:=DIR [-p topics:="['/a','/b']"]
+[-p compression:=zstd] [-p discovery_period_s:=0.2]``. Messages are taken raw (serialized CDR, never
+deserialized) and written with log time = wall-clock receive time and publish time = the sender's source
+timestamp. Topics appearing later are picked up by a discovery poll. The bag is closed cleanly on Ctrl-C,
+SIGTERM or context shutdown.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.expand_topic_name import expand_topic_name
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options
+from rclpy.timer import Timer
+from rclpy.topic_endpoint_info import TopicEndpointInfo
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+from hawkeye_common.config import ConfigError, param, require, require_positive
+from hawkeye_common.ros_params import declare_config
+from hawkeye_tools.bag import BagWriter, MessageDefinitionError, offered_qos_yaml, split_type_name
+
+NODE_NAME = "recorder"
+COMPRESSIONS = ("none", "lz4", "zstd")
+# Every node publishes these two; recording them is wanted even though this node publishes them too.
+_SHARED_TOPICS = frozenset({"/rosout", "/parameter_events"})
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    """Parameters of the recorder node."""
+
+    output: str = param("", "bag directory to create; must not exist or be empty")
+    topics: tuple[str, ...] = param([], "topics to record; empty records every topic in the graph")
+    compression: str = param("none", "MCAP chunk compression: none, lz4 or zstd")
+    discovery_period_s: float = param(0.2, "period of the poll that finds new topics", "s")
+
+    def __post_init__(self) -> None:
+        require(bool(self.output.strip()), "output", "must name the bag directory to write, got an empty string")
+        require(
+            self.compression in COMPRESSIONS,
+            "compression",
+            f"must be one of {', '.join(COMPRESSIONS)}, got {self.compression!r}",
+        )
+        require_positive(self, "discovery_period_s")
+        for name in self.topics:
+            require(bool(name.strip()), "topics", f"topic names must be non-empty, got {list(self.topics)!r}")
+
+
+def _duration_yaml(ns: int) -> dict[str, int]:
+    """rmw_time_t as rosbag2 writes it; the infinite duration (INT64_MAX ns) becomes {9223372036, 854775807}."""
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def qos_profile_dict(qos: QoSProfile) -> dict[str, Any]:
+    """A publisher's QoS in rosbag2's metadata version-9 form (policies as strings, durations as {sec, nsec})."""
+    return {
+        "history": HistoryPolicy(int(qos.history)).short_key,
+        "depth": int(qos.depth),
+        "reliability": ReliabilityPolicy(int(qos.reliability)).short_key,
+        "durability": DurabilityPolicy(int(qos.durability)).short_key,
+        "deadline": _duration_yaml(qos.deadline.nanoseconds),
+        "lifespan": _duration_yaml(qos.lifespan.nanoseconds),
+        "liveliness": LivelinessPolicy(int(qos.liveliness)).short_key,
+        "liveliness_lease_duration": _duration_yaml(qos.liveliness_lease_duration.nanoseconds),
+        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def subscription_qos(publishers: list[TopicEndpointInfo]) -> QoSProfile:
+    """Keep-all QoS that matches every publisher: reliable unless some publisher is best effort, transient-local
+    only when all publishers are (rosbag2's adaptation), volatile otherwise."""
+    reliable = all(int(p.qos_profile.reliability) == ReliabilityPolicy.RELIABLE for p in publishers)
+    latched = bool(publishers) and all(
+        int(p.qos_profile.durability) == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers
+    )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+class RecorderNode(Node):
+    """Subscribes raw to the graph's topics and writes them into a BagWriter; call close() before destroying."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self._closed = True  # nothing to finish until the bag exists
+        self._timer: Timer | None = None
+        try:
+            self.config: RecorderConfig = declare_config(self, RecorderConfig)
+            self._wanted = self._expand_topics(self.config.topics)
+            try:
+                self._bag = BagWriter(Path(self.config.output).expanduser(), compression=self.config.compression)
+            except OSError as exc:  # FileExistsError included: never overwrite a bag
+                raise ConfigError("output", str(exc)) from None
+        except BaseException:
+            super().destroy_node()
+            raise
+        self._closed = False
+        self._subscriptions_by_topic: dict[str, Any] = {}
+        self._skipped: set[str] = set()  # topics reported once as unrecordable
+        try:
+            self._timer = self.create_timer(self.config.discovery_period_s, self.discover)
+            self.get_logger().info(
+                f"recording {'all topics' if self._wanted is None else sorted(self._wanted)} into "
+                f"{self._bag.directory} (compression {self.config.compression})"
+            )
+            self.discover()
+        except BaseException:
+            # A shutdown racing the start (or any failure) must still leave a finished, readable bag.
+            self.close()
+            super().destroy_node()
+            raise
+
+    def _expand_topics(self, topics: tuple[str, ...]) -> frozenset[str] | None:
+        """Fully qualified names of the requested topics (relative ones resolve in this node's namespace)."""
+        if not topics:
+            return None
+        try:
+            return frozenset(expand_topic_name(t, self.get_name(), self.get_namespace()) for t in topics)
+        except (ValueError, RuntimeError) as exc:
+            raise ConfigError("topics", f"invalid topic name: {exc}") from None
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages recorded so far per topic."""
+        return self._bag.counts
+
+    @property
+    def bag_path(self) -> Path:
+        """The bag directory being written."""
+        return self._bag.directory
+
+    def _is_self(self, info: TopicEndpointInfo) -> bool:
+        return info.node_name == self.get_name() and info.node_namespace == self.get_namespace()
+
+    def _skip_once(self, topic: str, reason: str) -> None:
+        if topic not in self._skipped:
+            self._skipped.add(topic)
+            self.get_logger().warning(f"not recording '{topic}': {reason}")
+
+    def _import_type(self, type_name: str) -> type | None:
+        try:
+            pkg, name = split_type_name(type_name)
+            return getattr(importlib.import_module(f"{pkg}.msg"), name)
+        except (ImportError, AttributeError, MessageDefinitionError):
+            return None
+
+    def discover(self) -> None:
+        """Subscribe to every wanted topic that has a publisher (other than this node) and no subscription yet."""
+        if self._closed:
+            return
+        try:
+            self._discover()
+        except Exception:
+            if self.context.ok():
+                raise
+            # The context was shut down mid-poll (Ctrl-C / SIGTERM): nothing left to subscribe to.
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscriptions_by_topic or topic in self._skipped:
+                continue
+            if self._wanted is not None:
+                if topic not in self._wanted:
+                    continue
+            elif topic_or_service_is_hidden(topic):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if topic not in _SHARED_TOPICS and all(self._is_self(p) for p in publishers):
+                continue  # nobody else publishes it (yet): its QoS is unknown, and our own output is not data
+            if len(types) != 1:
+                self._skip_once(topic, f"it carries several types {types}")
+                continue
+            type_name = types[0]
+            msg_type = self._import_type(type_name)
+            if msg_type is None:
+                self._skip_once(topic, f"message type {type_name} cannot be imported")
+                continue
+            offered = offered_qos_yaml(qos_profile_dict(p.qos_profile) for p in publishers)
+            try:
+                self._bag.add_topic(topic, type_name, offered)
+            except MessageDefinitionError as exc:
+                self._skip_once(topic, str(exc))
+                continue
+            self._subscriptions_by_topic[topic] = self.create_subscription(
+                msg_type, topic, partial(self._on_message, topic), subscription_qos(publishers), raw=True
+            )
+            self.get_logger().info(f"recording '{topic}' ({type_name})")
+
+    def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        """Raw callback: `data` is the serialized message, `info` rclpy's MessageInfo dict."""
+        log_time = time.time_ns()
+        if self._closed:
+            return
+        source = info.get("source_timestamp") if isinstance(info, dict) else None
+        publish_time = int(source) if isinstance(source, int) and source > 0 else log_time
+        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
+        self._bag.write(topic, data, log_time, publish_time, sequence=int(sequence or 0))
+
+    def close(self) -> None:
+        """Stop recording, finish the bag (MCAP summary and metadata.yaml) and log per-topic counts."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._timer is not None:
+            self._timer.cancel()
+        self._bag.close()
+        counts = self._bag.counts
+        summary = ", ".join(f"{t}: {n}" for t, n in sorted(counts.items())) or "no topics"
+        text = f"bag {self._bag.directory} closed, {sum(counts.values())} messages ({summary})"
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:
+            # After a context shutdown the node logger's /rosout publisher is gone and would report an error.
+            print(f"[INFO] [{self.get_name()}]: {text}", file=sys.stderr, flush=True)
+
+
+def _shutdown_on_sigterm(signum: int, frame: FrameType | None) -> None:
+    rclpy.try_shutdown()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: spin the recorder until Ctrl-C, SIGTERM or shutdown; 2 on a bad parameter, else 0."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rclpy.init(args=argv)
+    # Jazzy's rclpy already turns SIGTERM into a context shutdown (spin then raises ExternalShutdownException);
+    # only if its handlers were narrowed to SIGINT do we add the same behaviour ourselves.
+    if get_current_signal_handlers_options() not in (SignalHandlerOptions.ALL, SignalHandlerOptions.SIGTERM):
+        signal.signal(signal.SIGTERM, _shutdown_on_sigterm)
+    node = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        return 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Shut down while starting (e.g. SIGTERM during discovery): the node already finished its bag.
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

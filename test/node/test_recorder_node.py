@@ -1,0 +1,237 @@
+"""Recorder node: in-process recording on a private context, and the process entry point (exit codes, SIGTERM)."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from geometry_msgs.msg import Twist
+from mcap.reader import make_reader
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from hawkeye_common.config import ConfigError
+from hawkeye_tools.recorder_node import RecorderNode
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+DOMAIN_IN_PROCESS = 73
+DOMAIN_SUBPROCESS = 74
+DEADLINE_S = 20.0
+N = 25
+
+
+@pytest.fixture
+def ctx() -> Iterator[rclpy.Context]:
+    context = rclpy.Context()
+    context.init(domain_id=DOMAIN_IN_PROCESS)
+    yield context
+    context.try_shutdown()
+
+
+def _spin_until(executor: SingleThreadedExecutor, done: Callable[[], bool], what: str) -> None:
+    deadline = time.monotonic() + DEADLINE_S
+    while not done():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _twist(i: int) -> Twist:
+    msg = Twist()
+    msg.linear.x = float(i)
+    msg.angular.z = -0.25 * i
+    return msg
+
+
+def _read_bag(bag_dir: Path) -> dict[str, list[tuple[int, int, int, bytes]]]:
+    """topic -> [(log_time, publish_time, sequence, data)] read with CRC validation."""
+    out: dict[str, list[tuple[int, int, int, bytes]]] = {}
+    with open(bag_dir / f"{bag_dir.name}_0.mcap", "rb") as f:
+        for schema, channel, message in make_reader(f, validate_crcs=True).iter_messages():
+            assert schema is not None and schema.encoding == "ros2msg"
+            assert channel.message_encoding == "cdr"
+            out.setdefault(channel.topic, []).append(
+                (message.log_time, message.publish_time, message.sequence, message.data)
+            )
+    return out
+
+
+def test_records_topic_created_after_start(ctx: rclpy.Context, tmp_path: Path) -> None:
+    bag_dir = tmp_path / "bag"
+    executor = SingleThreadedExecutor(context=ctx)
+    recorder = RecorderNode(
+        context=ctx,
+        parameter_overrides=[Parameter("output", value=str(bag_dir)), Parameter("discovery_period_s", value=0.05)],
+    )
+    talker = Node("talker", context=ctx)
+    try:
+        executor.add_node(recorder)
+        executor.add_node(talker)
+        executor.spin_once(timeout_sec=0.05)
+        # Both topics appear only now, after the recorder started.
+        reliable = talker.create_publisher(Twist, "/test/cmd_vel", QoSProfile(depth=N))
+        lossy = talker.create_publisher(
+            Twist, "/test/lossy", QoSProfile(depth=N, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
+        _spin_until(
+            executor,
+            lambda: reliable.get_subscription_count() >= 1 and lossy.get_subscription_count() >= 1,
+            "the recorder to subscribe to both topics",
+        )
+        sent = [_twist(i) for i in range(N)]
+        for msg in sent:
+            reliable.publish(msg)
+        _spin_until(executor, lambda: recorder.counts.get("/test/cmd_vel", 0) >= N, f"{N} recorded messages")
+        lossy_sent: list[Twist] = []
+        while recorder.counts.get("/test/lossy", 0) == 0:
+            lossy_sent.append(_twist(1000 + len(lossy_sent)))
+            lossy.publish(lossy_sent[-1])
+            executor.spin_once(timeout_sec=0.05)
+            assert len(lossy_sent) < 400, "best-effort topic never recorded"
+        counts = recorder.counts
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        talker.destroy_node()
+
+    assert counts["/test/cmd_vel"] == N
+    assert sorted(p.name for p in bag_dir.iterdir()) == ["bag_0.mcap", "metadata.yaml"]
+    recorded = _read_bag(bag_dir)
+    got = recorded["/test/cmd_vel"]
+    assert [deserialize_message(data, Twist) for *_, data in got] == sent
+    assert all(log > 0 and pub > 0 for log, pub, _, _ in got)
+    sequences = [seq for _, _, seq, _ in got]
+    assert sequences == sorted(set(sequences))
+    lossy_got = [deserialize_message(data, Twist) for *_, data in recorded["/test/lossy"]]
+    assert lossy_got and all(m in lossy_sent for m in lossy_got)
+
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert topics["/test/cmd_vel"]["message_count"] == N
+    assert topics["/test/cmd_vel"]["topic_metadata"]["type"] == "geometry_msgs/msg/Twist"
+    offered = {name: t["topic_metadata"]["offered_qos_profiles"] for name, t in topics.items()}
+    assert [q["reliability"] for q in offered["/test/cmd_vel"]] == ["reliable"]
+    assert [q["reliability"] for q in offered["/test/lossy"]] == ["best_effort"]
+    assert info["message_count"] == sum(t["message_count"] for t in topics.values())
+
+
+def test_topic_list_limits_recording(ctx: rclpy.Context, tmp_path: Path) -> None:
+    bag_dir = tmp_path / "only"
+    executor = SingleThreadedExecutor(context=ctx)
+    recorder = RecorderNode(
+        context=ctx,
+        parameter_overrides=[
+            Parameter("output", value=str(bag_dir)),
+            Parameter("topics", value=["wanted"]),  # relative names resolve against the recorder's namespace
+            Parameter("compression", value="zstd"),
+        ],
+    )
+    talker = Node("talker", context=ctx)
+    try:
+        executor.add_node(recorder)
+        executor.add_node(talker)
+        wanted = talker.create_publisher(Twist, "/wanted", 10)
+        other = talker.create_publisher(Twist, "/other", 10)
+        _spin_until(executor, lambda: wanted.get_subscription_count() >= 1, "the recorder to subscribe to /wanted")
+        wanted.publish(_twist(1))
+        other.publish(_twist(2))
+        _spin_until(executor, lambda: recorder.counts.get("/wanted", 0) == 1, "one message on /wanted")
+        assert other.get_subscription_count() == 0
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        talker.destroy_node()
+    recorded = _read_bag(bag_dir)
+    assert list(recorded) == ["/wanted"]
+    assert deserialize_message(recorded["/wanted"][0][3], Twist) == _twist(1)
+
+
+@pytest.mark.parametrize(
+    ("extra", "key"),
+    [
+        ({"output": ""}, "output"),
+        ({"compression": "gzip"}, "compression"),
+        ({"discovery_period_s": 0.0}, "discovery_period_s"),
+        ({"topics": ["bad topic"]}, "topics"),
+    ],
+)
+def test_bad_parameters_name_the_key(ctx: rclpy.Context, tmp_path: Path, extra: dict, key: str) -> None:
+    values = {"output": str(tmp_path / "x"), **extra}
+    with pytest.raises(ConfigError) as info:
+        RecorderNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+    assert info.value.key == key
+    assert not (tmp_path / "x").exists()
+
+
+def test_refuses_existing_non_empty_output(ctx: rclpy.Context, tmp_path: Path) -> None:
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "keep.txt").write_text("data")
+    with pytest.raises(ConfigError, match="not empty") as info:
+        RecorderNode(context=ctx, parameter_overrides=[Parameter("output", value=str(tmp_path / "old"))])
+    assert info.value.key == "output"
+
+
+def _process_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(
+        ROS_DOMAIN_ID=str(DOMAIN_SUBPROCESS),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        RCUTILS_LOGGING_BUFFERED_STREAM="0",
+        PYTHONUNBUFFERED="1",
+    )
+    return env
+
+
+def _recorder_process(*params: str) -> subprocess.Popen[str]:
+    args = [sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, env=_process_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def test_process_bad_parameter_exits_2() -> None:
+    proc = _recorder_process("output:=/nonexistent/never", "compression:=gzip")
+    _, err = proc.communicate(timeout=DEADLINE_S)
+    assert proc.returncode == 2
+    assert "recorder: parameter 'compression'" in err
+
+
+def test_process_sigterm_closes_bag(tmp_path: Path) -> None:
+    bag_dir = tmp_path / "proc_bag"
+    proc = _recorder_process(f"output:={bag_dir}")
+    try:
+        assert proc.stderr is not None
+        deadline = time.monotonic() + DEADLINE_S
+        seen = ""
+        while "recording all topics" not in seen:
+            ready, _, _ = select.select([proc.stderr], [], [], max(0.0, deadline - time.monotonic()))
+            line = proc.stderr.readline() if ready else ""
+            if not line:
+                raise AssertionError(f"recorder did not start; output so far: {seen!r}")
+            seen += line
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=DEADLINE_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "closed" in err
+    assert sorted(p.name for p in bag_dir.iterdir()) == ["metadata.yaml", "proc_bag_0.mcap"]
+    _read_bag(bag_dir)  # CRC-validated read of a properly finished file
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["storage_identifier"] == "mcap"

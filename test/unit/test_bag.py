@@ -1,0 +1,221 @@
+"""rosbag2/MCAP bag writer and ros2msg message definitions, read back with the mcap reader."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from geometry_msgs.msg import Twist
+from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import Image
+
+from hawkeye_tools.bag import BagWriter, MessageDefinitionError, message_definition, offered_qos_yaml
+
+SEP = "=" * 80
+SHARE = Path(sys.prefix) / "share"
+
+
+def _twist(i: int) -> Twist:
+    msg = Twist()
+    msg.linear.x = 0.1 * i
+    msg.linear.y = -0.5
+    msg.angular.z = 1.0 + i
+    return msg
+
+
+def _image() -> Image:
+    msg = Image()
+    msg.header.stamp.sec = 12
+    msg.header.stamp.nanosec = 345
+    msg.header.frame_id = "camera_optical"
+    msg.height, msg.width = 2, 3
+    msg.encoding = "rgb8"
+    msg.step = 9
+    msg.data = bytes(range(18))
+    return msg
+
+
+QOS = offered_qos_yaml(
+    [
+        {
+            "history": "keep_last",
+            "depth": 10,
+            "reliability": "reliable",
+            "durability": "volatile",
+            "deadline": {"sec": 9223372036, "nsec": 854775807},
+            "lifespan": {"sec": 9223372036, "nsec": 854775807},
+            "liveliness": "automatic",
+            "liveliness_lease_duration": {"sec": 9223372036, "nsec": 854775807},
+            "avoid_ros_namespace_conventions": False,
+        }
+    ]
+)
+
+
+def test_twist_definition_is_twist_then_vector3_section() -> None:
+    twist = (SHARE / "geometry_msgs/msg/Twist.msg").read_text()
+    vector3 = (SHARE / "geometry_msgs/msg/Vector3.msg").read_text()
+    expected = (twist + "\n" + SEP + "\nMSG: geometry_msgs/Vector3\n" + vector3).rstrip()
+    assert message_definition("geometry_msgs/msg/Twist") == expected
+    assert message_definition("geometry_msgs/Twist") == expected
+
+
+def _write_msgs(root: Path, files: dict[str, str]) -> None:
+    for name, text in files.items():
+        pkg, typ = name.split("/")
+        (root / pkg / "msg").mkdir(parents=True, exist_ok=True)
+        (root / pkg / "msg" / f"{typ}.msg").write_text(text)
+
+
+def test_definition_dependencies_depth_first_sorted_once(tmp_path: Path) -> None:
+    _write_msgs(
+        tmp_path,
+        {
+            "demo_msgs/Outer": (
+                "# Outer uses Fake in a comment only\n"
+                "Header header\n"
+                "string<=10 name  # bounded string\n"
+                "float64[9] cov\n"
+                "wstring w\n"
+                "uint8 MODE_A=3\n"
+                "  Inner[] items\n"
+                "demo_msgs/Inner[<=5] few\n"
+                "other_msgs/Leaf leaf\n"
+            ),
+            "demo_msgs/Inner": "other_msgs/Leaf leaf\nbool[] flags\n",
+            "other_msgs/Leaf": "int64 v\n\n",
+            "std_msgs/Header": "builtin_interfaces/Time stamp\nstring frame_id\n",
+            "builtin_interfaces/Time": "int32 sec\nuint32 nanosec\n",
+        },
+    )
+    got = message_definition("demo_msgs/msg/Outer", share_dirs=[tmp_path])
+    outer = (tmp_path / "demo_msgs/msg/Outer.msg").read_text()
+    expected = (
+        outer
+        + f"\n{SEP}\nMSG: demo_msgs/Inner\nother_msgs/Leaf leaf\nbool[] flags\n"
+        + f"\n{SEP}\nMSG: other_msgs/Leaf\nint64 v\n\n"
+        + f"\n{SEP}\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n"
+        + f"\n{SEP}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec"
+    )
+    assert got == expected
+
+
+def test_image_definition_sections() -> None:
+    text = message_definition("sensor_msgs/msg/Image")
+    headers = [line for line in text.splitlines() if line.startswith("MSG: ")]
+    assert headers == ["MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
+    assert text.count(SEP) == 2
+    assert text.startswith((SHARE / "sensor_msgs/msg/Image.msg").read_text())
+
+
+def test_missing_definition_names_the_type(tmp_path: Path) -> None:
+    with pytest.raises(MessageDefinitionError, match="nope_msgs/msg/Missing"):
+        message_definition("nope_msgs/msg/Missing")
+    _write_msgs(tmp_path, {"a_msgs/Top": "a_msgs/Gone g\n"})
+    with pytest.raises(MessageDefinitionError, match=r"a_msgs/msg/Gone.*needed by a_msgs/Top"):
+        message_definition("a_msgs/msg/Top", share_dirs=[tmp_path])
+    with pytest.raises(MessageDefinitionError, match="not of the form"):
+        message_definition("Twist")
+
+
+@pytest.mark.parametrize("compression", ["none", "lz4", "zstd"])
+def test_bag_round_trip(tmp_path: Path, compression: str) -> None:
+    bag_dir = tmp_path / "run1"
+    twists = [_twist(i) for i in range(5)]
+    image = _image()
+    with BagWriter(bag_dir, compression=compression, chunk_size=256) as bag:
+        bag.add_topic("/usv_1/cmd_vel", "geometry_msgs/msg/Twist", QOS)
+        bag.add_topic("/usv_2/cmd_vel", "geometry_msgs/msg/Twist")
+        bag.add_topic("/uav/camera/image_raw", "sensor_msgs/msg/Image", QOS)
+        for i, msg in enumerate(twists):
+            bag.write("/usv_1/cmd_vel", serialize_message(msg), 1_000 + 10 * i, 990 + 10 * i)
+        bag.write("/uav/camera/image_raw", serialize_message(image), 1_025, 1_020)
+        assert bag.counts == {"/usv_1/cmd_vel": 5, "/usv_2/cmd_vel": 0, "/uav/camera/image_raw": 1}
+    assert sorted(p.name for p in bag_dir.iterdir()) == ["metadata.yaml", "run1_0.mcap"]
+
+    with open(bag_dir / "run1_0.mcap", "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        header = reader.get_header()
+        assert header.profile == "ros2"
+        assert "hawkeye" in header.library
+        summary = reader.get_summary()
+        assert summary is not None
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert set(schemas) == {"geometry_msgs/msg/Twist", "sensor_msgs/msg/Image"}
+        assert {s.encoding for s in schemas.values()} == {"ros2msg"}
+        assert schemas["geometry_msgs/msg/Twist"].data.decode() == message_definition("geometry_msgs/msg/Twist")
+        channels = {c.topic: c for c in summary.channels.values()}
+        assert {c.message_encoding for c in channels.values()} == {"cdr"}
+        assert channels["/usv_1/cmd_vel"].metadata["offered_qos_profiles"] == QOS
+        assert channels["/usv_2/cmd_vel"].metadata["offered_qos_profiles"] == ""
+        assert channels["/usv_1/cmd_vel"].schema_id == channels["/usv_2/cmd_vel"].schema_id
+        got_twists, got_images = [], []
+        for schema, channel, message in reader.iter_messages():
+            if channel.topic == "/usv_1/cmd_vel":
+                assert schema.name == "geometry_msgs/msg/Twist"
+                got_twists.append((message.log_time, message.publish_time, deserialize_message(message.data, Twist)))
+            else:
+                assert channel.topic == "/uav/camera/image_raw"
+                got_images.append((message.log_time, message.publish_time, deserialize_message(message.data, Image)))
+        meta_records = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert got_twists == [(1_000 + 10 * i, 990 + 10 * i, m) for i, m in enumerate(twists)]
+    assert got_images == [(1_025, 1_020, image)]
+
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert yaml.safe_load(meta_records["rosbag2"]["serialized_metadata"])["rosbag2_bagfile_information"] == info
+    assert info["version"] == 9
+    assert info["storage_identifier"] == "mcap"
+    assert info["ros_distro"] == "jazzy"
+    assert info["message_count"] == 6
+    assert info["starting_time"] == {"nanoseconds_since_epoch": 1_000}
+    assert info["duration"] == {"nanoseconds": 40}
+    assert info["relative_file_paths"] == ["run1_0.mcap"]
+    assert info["files"] == [
+        {"path": "run1_0.mcap", "starting_time": {"nanoseconds_since_epoch": 1_000}, "duration": {"nanoseconds": 40},
+         "message_count": 6}
+    ]
+    assert (info["compression_format"], info["compression_mode"]) == ("", "")
+    topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert {n: t["message_count"] for n, t in topics.items()} == {
+        "/usv_1/cmd_vel": 5, "/usv_2/cmd_vel": 0, "/uav/camera/image_raw": 1
+    }
+    tm = topics["/usv_1/cmd_vel"]["topic_metadata"]
+    assert tm["type"] == "geometry_msgs/msg/Twist"
+    assert tm["serialization_format"] == "cdr"
+    assert tm["type_description_hash"] == ""
+    assert tm["offered_qos_profiles"] == yaml.safe_load(QOS)
+    assert tm["offered_qos_profiles"][0]["reliability"] == "reliable"
+    assert topics["/usv_2/cmd_vel"]["topic_metadata"]["offered_qos_profiles"] == []
+
+
+def test_refuses_to_overwrite_non_empty_directory(tmp_path: Path) -> None:
+    bag_dir = tmp_path / "bag"
+    bag_dir.mkdir()
+    BagWriter(bag_dir).close()  # an existing empty directory is fine
+    with pytest.raises(FileExistsError, match="not empty"):
+        BagWriter(bag_dir)
+    assert sorted(p.name for p in bag_dir.iterdir()) == ["bag_0.mcap", "metadata.yaml"]
+
+
+def test_writer_misuse_is_reported(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="compression"):
+        BagWriter(tmp_path / "a", compression="gzip")
+    bag = BagWriter(tmp_path / "b")
+    bag.add_topic("/x", "geometry_msgs/msg/Twist")
+    assert bag.add_topic("/x", "geometry_msgs/Twist") == bag.add_topic("/x", "geometry_msgs/msg/Twist")
+    with pytest.raises(ValueError, match="already registered"):
+        bag.add_topic("/x", "sensor_msgs/msg/Image")
+    with pytest.raises(KeyError, match="/y"):
+        bag.write("/y", b"", 0, 0)
+    with pytest.raises(ValueError, match="YAML sequence"):
+        bag.add_topic("/z", "geometry_msgs/msg/Twist", "reliability: reliable")
+    bag.close()
+    bag.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        bag.write("/x", b"", 0, 0)
+    info = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == 0
+    assert [t["topic_metadata"]["name"] for t in info["topics_with_message_count"]] == ["/x"]
