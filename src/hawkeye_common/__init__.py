@@ -1,1 +1,1 @@
-"""hawkeye_common."""
+"""Small shared layer: config dataclasses, ROS parameter declaration, message conversion, topics, lockstep join, node main."""

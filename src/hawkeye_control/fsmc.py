@@ -20,9 +20,6 @@ import numpy as np
 from hawkeye_common.config import param, require, require_positive
 
 
-KEEP_FF = False
-
-
 def sgn_pow(x: np.ndarray, sigma: float) -> np.ndarray:
     """sgn^sigma(x) = |x|^sigma sign(x), elementwise (Remark 1)."""
     return np.sign(x) * np.abs(x) ** sigma
@@ -88,25 +85,9 @@ class FuzzySlidingModeController:
         l = self.cfg.lookahead_m
         return pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
 
-    def _limit_speed(self, u: np.ndarray, u_ff: np.ndarray) -> np.ndarray:
-        """Largest u_ff + beta (u - u_ff), beta in [0, 1], with |.| = v_max: the slot's own motion is kept and only
-        the corrective part is scaled back. Towards a slot moving at constant velocity this is parallel
-        navigation (the relative velocity points at the slot), the time-optimal interception; scaling u as a whole
-        would instead slow the USV down along the slot's motion and make it chase the slot."""
-        v_max = self.cfg.v_max_mps
-        ff2 = float(u_ff @ u_ff)
-        if ff2 >= v_max ** 2:
-            return u_ff * (v_max / np.sqrt(ff2))
-        fb = u - u_ff
-        fb2, ff_fb = float(fb @ fb), float(u_ff @ fb)
-        beta = (-ff_fb + np.sqrt(ff_fb ** 2 - fb2 * (ff2 - v_max ** 2))) / fb2
-        return u_ff + beta * fb
-
-    def step(self, dt: float, pose: np.ndarray, ref_point: np.ndarray, ref_velocity: np.ndarray,
-             ref_slot_velocity: np.ndarray) -> FsmcOutput:
-        """Command for pose [x, y, yaw] against the control-point reference (`ref_velocity` = its feed-forward,
-        `ref_slot_velocity` = the slot's own velocity); then advance the internal states by `dt` seconds (the time
-        until the next step) unless saturated."""
+    def step(self, dt: float, pose: np.ndarray, ref_point: np.ndarray, ref_velocity: np.ndarray) -> FsmcOutput:
+        """Command for pose [x, y, yaw] against the control-point reference and its feed-forward velocity; then,
+        unless saturated, advance the integral and the gains by the step length `dt` (s)."""
         c = self.cfg
         E = self.control_point(pose) - ref_point
         f_E = c.lambda1 * sgn_pow(E, 1 + 1 / c.delta) + c.lambda2 * sgn_pow(E, 1 - 1 / c.delta)
@@ -115,7 +96,8 @@ class FuzzySlidingModeController:
         u = ref_velocity - f_E - self.R * fuzzy - self.Pi * S  # Eq. 35 (ref_velocity = dP_A/dt - grad J)
         saturated = False
         if float(u @ u) > c.v_max_mps ** 2:
-            u = self._limit_speed(u, ref_slot_velocity) if KEEP_FF else u * (c.v_max_mps / np.hypot(*u))
+            # Keep the demanded direction: clipping v and w separately would turn the hull away from it.
+            u = u * (c.v_max_mps / np.hypot(*u))
             saturated = True
         cos_t, sin_t = np.cos(pose[2]), np.sin(pose[2])
         v = cos_t * u[0] + sin_t * u[1]  # T^-1 (Eq. 7) for the point l ahead

@@ -4,8 +4,10 @@ A hull is a flat rectangle on the water plane z = 0 centred on the USV position 
 USV yaw; its bow patch (the front `marker_fraction` of the length) has a second colour so that heading is
 observable from the image. Each pixel's colour is sea + sum_k frac_k (colour_k - sea), where frac_k is the
 fraction of the pixel's area covered by region k (hull body or bow marker), estimated from
-`supersample x supersample` sub-pixel samples back-projected onto the water plane. Pixel conventions are those of
-:mod:`hawkeye_perception.camera_model`.
+`supersample x supersample` sub-pixel samples per pixel, each back-projected onto the water plane through
+pixel_to_ground (so tilted cameras are exact too) and tested against the hull rectangle. The samples form a
+rank-1 lattice rather than a square grid, shifted per pixel; see `_sample_lattice`. Where hulls overlap, the
+later hull wins sample by sample. Pixel conventions are those of :mod:`hawkeye_perception.camera_model`.
 """
 
 from __future__ import annotations
@@ -252,7 +254,9 @@ class HawkEyeRenderer:
                 continue
             h, w = cov.body.shape
             region = (slice(cov.row0, cov.row0 + h), slice(cov.col0, cov.col0 + w))
-            self._delta[region] += cov.body[..., None] * self._body_delta[i] + cov.marker[..., None] * self._marker_delta[i]
+            self._delta[region] += (
+                cov.body[..., None] * self._body_delta[i] + cov.marker[..., None] * self._marker_delta[i]
+            )
             touched.append(region)
         for region in touched:
             colour = np.rint(self._sea + self._delta[region])

@@ -1,1 +1,1 @@
-"""hawkeye_tools."""
+"""Launcher, evaluator, metrics, rosbag2/MCAP recording."""

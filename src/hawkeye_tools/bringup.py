@@ -20,13 +20,14 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 PERCEPTIONS = ("camera", "ideal")
+EVALUATOR_TIMEOUT_S = 30.0
 
 
 class ScenarioError(ValueError):
@@ -40,7 +41,6 @@ class Child:
     proc: subprocess.Popen | None = None
     reader: threading.Thread | None = None
     expected_exit: bool = False
-    extra: list[str] = field(default_factory=list)
 
 
 def load_scenario(path: Path) -> tuple[dict, dict]:
@@ -77,26 +77,38 @@ def _pump(child: Child, width: int) -> None:
         sys.stdout.flush()
 
 
-def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, metrics_path: Path,
-                   bag_dir: Path | None) -> list[Child]:
-    cfg = str(args.config)
+def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None) -> dict:
+    """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
+    node sections (a `-p` argument would not: it applies as `/**` and loses to them)."""
+    sim: dict = {}
+    if args.duration is not None:
+        sim["duration_s"] = float(args.duration)
+    if args.realtime:
+        sim["pacing"] = "realtime"
+    out = {"/evaluator": {"output": str(metrics_path), "band_m": float(bringup.get("band_m", 0.005))}}
+    if sim:
+        out["/sim"] = sim
+    if bag_dir is not None:
+        out["/recorder"] = {"output": str(bag_dir)}
+    return {name: {"ros__parameters": params} for name, params in out.items()}
+
+
+def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, overrides_file: Path,
+                   record: bool) -> list[Child]:
     py = sys.executable
 
-    def node(name: str, module: str, *extra: str, ns: str | None = None) -> Child:
-        argv = [py, "-m", module, "--ros-args", "--params-file", cfg, "-r", f"__node:={name.split('/')[-1]}"]
+    def node(name: str, module: str, ns: str | None = None) -> Child:
+        argv = [py, "-m", module, "--ros-args", "--params-file", str(args.config), "--params-file",
+                str(overrides_file), "-r", f"__node:={name.split('/')[-1]}"]
         if ns:
             argv += ["-r", f"__ns:=/{ns}"]
-        argv += list(extra)
         if args.log_level:
             argv += ["--log-level", args.log_level]
         return Child(name, argv)
 
-    sim_params = ["-p", "use_sim_time:=false"]
-    if args.duration is not None:
-        sim_params += ["-p", f"duration_s:={args.duration}"]
-    if args.realtime:
-        sim_params += ["-p", "pacing:=realtime"]
-    children = [node("sim", "hawkeye_sim.sim_node", *sim_params)]
+    # Observers first, so that they are subscribed before the sim's first step.
+    children = [node("recorder", "hawkeye_tools.recorder_node")] if record else []
+    children += [node("evaluator", "hawkeye_tools.evaluator_node"), node("sim", "hawkeye_sim.sim_node")]
     if bringup.get("perception", "camera") == "camera":
         children += [node("camera", "hawkeye_sim.camera_node"), node("detector", "hawkeye_perception.detector_node")]
     else:
@@ -104,11 +116,6 @@ def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, metrics_
     children.append(node("planner", "hawkeye_planner.apf_node"))
     children += [node(f"usv_{i}/controller", "hawkeye_control.controller_node", ns=f"usv_{i}")
                  for i in range(1, n_usv + 1)]
-    band = float(bringup.get("band_m", 0.005))
-    children.append(node("evaluator", "hawkeye_tools.evaluator_node", "-p", f"output:={metrics_path}",
-                         "-p", f"band_m:={band}"))
-    if bag_dir is not None:
-        children.append(node("recorder", "hawkeye_tools.recorder_node", "-p", f"output:={bag_dir}"))
     return children
 
 
@@ -222,7 +229,9 @@ def main(argv: list[str] | None = None) -> int:
     env["PYTHONUNBUFFERED"] = "1"
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
-    children = build_children(args, bringup, int(shared["n_usv"]), metrics_path, bag_dir)
+    overrides_file = summary_path.with_name(summary_path.stem + ".overrides.yaml")
+    overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir)))
+    children = build_children(args, bringup, int(shared["n_usv"]), overrides_file, bag_dir is not None)
     launcher = Launcher(children)
 
     def on_signal(signum, _frame) -> None:
@@ -236,6 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     sim, evaluator = launcher.child("sim"), launcher.child("evaluator")
     sim.expected_exit = evaluator.expected_exit = True
     failed: str | None = None
+    sim_done_at: float | None = None
     while not launcher.interrupted:
         time.sleep(0.05)
         dead = launcher.unexpected_exit()
@@ -244,6 +254,11 @@ def main(argv: list[str] | None = None) -> int:
             break
         if sim.proc.poll() not in (None, 0):
             failed = f"sim failed with code {sim.proc.returncode}"
+            break
+        if sim_done_at is None and sim.proc.poll() == 0:
+            sim_done_at = time.monotonic()
+        if sim_done_at is not None and time.monotonic() - sim_done_at > EVALUATOR_TIMEOUT_S:
+            failed = f"evaluator did not finish within {EVALUATOR_TIMEOUT_S:g} s after the sim"
             break
         if evaluator.proc.poll() is not None:
             if evaluator.proc.returncode != 0:
@@ -268,6 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["scenario"] = str(args.config)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     metrics_path.unlink()
+    overrides_file.unlink()
     print_table(summary)
     print(f"[bringup] summary written to {summary_path}", flush=True)
     return 0

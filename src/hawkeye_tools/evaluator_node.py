@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
@@ -57,7 +59,8 @@ class EvaluatorNode(HawkeyeNode):
             self.create_subscription(TwistStamped, topics.ack(i + 1), lambda m, i=i: self._on_ack(i, m),
                                      topics.STATE_QOS)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 10)
-        self.create_timer(0.1, self._check_complete)
+        # Steady clock: sim time stops when the sim ends, and that is when this timer matters.
+        self.create_timer(0.1, self._check_complete, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _row(self, table: dict[int, np.ndarray], stamp: int, width: tuple[int, ...]) -> np.ndarray:
         if stamp not in table:
@@ -88,7 +91,7 @@ class EvaluatorNode(HawkeyeNode):
             if status.name == "sim: run complete" and self.sim_report is None:
                 self.sim_report = {kv.key: kv.value for kv in status.values}
                 self.final_stamp = cv.to_ns(msg.header.stamp)
-                self._deadline = self.get_clock().now().nanoseconds + int(self.cfg.completion_timeout_s * 1e9)
+                self._deadline = time.monotonic() + self.cfg.completion_timeout_s
 
     def _complete(self) -> bool:
         f = self.final_stamp
@@ -97,7 +100,7 @@ class EvaluatorNode(HawkeyeNode):
     def _check_complete(self) -> None:
         if self.sim_report is None:
             return
-        timed_out = self.get_clock().now().nanoseconds > self._deadline
+        timed_out = time.monotonic() > self._deadline
         if not (self._complete() or timed_out):
             return
         stamps = sorted(s for s in self.leader if s in self.usv and s <= self.final_stamp)

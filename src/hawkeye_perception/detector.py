@@ -1,0 +1,388 @@
+"""Colour detector: finds each USV hull in a hawk-eye image and measures its world position and heading.
+
+Per USV i, with sea colour s, body colour b_i and bow-marker colour m_i (all rgb8):
+
+1. Seeds: pixels whose colour lies within ``colour_tolerance`` of the segment s -> b_i and at least
+   ``min_body_fraction`` of the way to b_i (a mix of sea and body, not sea itself).
+2. Connected components (8-connected) of the seeds with at least ``min_area_px`` pixels are candidates. With a
+   live track the candidate nearest to the last position within ``max_jump_m`` is taken, otherwise none; without a
+   track the largest one is.
+3. In the candidate's box, grown by the marker length and ``roi_margin_px``, every pixel is unmixed by least
+   squares into fractions of {s, b_i, m_i} summing to one, clipped to [0, 1]. The hull's support is the
+   8-connected region of explained pixels (residual <= ``colour_tolerance``) with a hull fraction of at least
+   ``min_fraction`` that contains the seeds, grown by one pixel so faint anti-aliased edges count too.
+4. Touching hulls usually share the marker colour, so a neighbour's marker can join the support. The body colour
+   is unique: pixels farther than a pixel's size outside the hull rectangle placed on the body's centroid and
+   principal axis (bow towards the marker) are dropped.
+5. Image centroid (u, v) = centroid of f_body + f_marker at pixel centres (i + 0.5, j + 0.5). The world position
+   is the same centroid taken on the water plane, each pixel's ground centre (via the pixel rays) weighted by
+   its ground area, which is exact for any camera rotation (back-projecting the image centroid is biased by
+   perspective when the camera is tilted). The heading points from it to the marker's world centroid.
+
+Pixel conventions are those of :mod:`hawkeye_perception.camera_model`. A USV that is not seen, is only seen
+beyond the gate, is cut by the image border (``reject_truncated``) or shows no marker is reported as None.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from hawkeye_common.config import param, require, require_positive
+from hawkeye_perception.camera_model import CameraIntrinsics, ray_plane_intersection
+from hawkeye_sim.renderer import HullAppearance
+
+_KERNEL_3X3 = np.ones((3, 3), dtype=np.uint8)
+# Smallest ratio of the body's principal second moments for its long axis to be trusted; a 0.7 L x B body
+# with the default 2 m x 1 m hull has (1.4 / 1.0)^2 = 1.96.
+_MIN_AXIS_RATIO = 1.3
+
+
+def _centroid(weights: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    total = float(weights.sum())
+    return float((weights * x).sum()) / total, float((weights * y).sum()) / total
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Thresholds of the colour detector."""
+
+    min_area_px: float = param(4.0, "smallest seed component, and smallest hull area, taken as a USV", "px")
+    colour_tolerance: float = param(
+        60.0, "largest RGB distance of a pixel from the sea/body/marker mixtures of a USV", "rgb8 units"
+    )
+    min_body_fraction: float = param(0.5, "smallest body fraction of a seed pixel (separates hulls from sea)")
+    min_fraction: float = param(
+        0.02, "hull fraction below which a pixel does not connect the support region (rejects sensor noise)"
+    )
+    min_marker_area_px: float = param(1.0, "smallest bow-marker area that defines a heading", "px")
+    max_jump_m: float = param(3.0, "gate: largest distance from the track's last position to a candidate", "m")
+    max_missed_frames: int = param(
+        10, "consecutive frames without a detection after which a track is dropped and re-acquired afresh"
+    )
+    roi_margin_px: int = param(3, "margin around a candidate's box, beyond the marker length, for unmixing", "px")
+    reject_truncated: bool = param(True, "report a hull touching the image border as not seen (biased centroid)")
+
+    def __post_init__(self) -> None:
+        require_positive(self, "min_area_px", "colour_tolerance", "max_jump_m", "min_marker_area_px")
+        require(
+            0.0 < self.min_body_fraction <= 1.0,
+            "min_body_fraction",
+            f"must be in (0, 1], got {self.min_body_fraction!r}",
+        )
+        require(0.0 <= self.min_fraction < 1.0, "min_fraction", f"must be in [0, 1), got {self.min_fraction!r}")
+        require(
+            isinstance(self.max_missed_frames, int) and self.max_missed_frames >= 0,
+            "max_missed_frames",
+            f"must be an integer >= 0, got {self.max_missed_frames!r}",
+        )
+        require(
+            isinstance(self.roi_margin_px, int) and self.roi_margin_px >= 0,
+            "roi_margin_px",
+            f"must be an integer >= 0, got {self.roi_margin_px!r}",
+        )
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One USV seen in one image: hull centroid (u, v) in px, world position (x, y) in m, yaw in rad, area in px."""
+
+    index: int
+    u: float
+    v: float
+    x: float
+    y: float
+    yaw: float
+    area_px: float
+
+
+@dataclass
+class _Track:
+    x: float
+    y: float
+    missed: int = 0
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    label: int
+    area: int
+    box: tuple[int, int, int, int]  # r0, r1, c0, c1 in image pixels, end-exclusive
+    x: float
+    y: float
+    depth_m: float
+
+
+class ColourDetector:
+    """Finds the configured USVs by colour in rgb8 images of the given camera; keeps one track per USV."""
+
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        hulls: Sequence[HullAppearance],
+        sea_rgb: Sequence[int],
+        config: DetectorConfig | None = None,
+    ) -> None:
+        if len(hulls) == 0:
+            raise ValueError("ColourDetector needs at least one hull")
+        self.intrinsics = intrinsics
+        self.hulls = tuple(hulls)
+        self.config = config if config is not None else DetectorConfig()
+        self._sea = np.asarray(tuple(sea_rgb), dtype=np.float64)
+        if self._sea.shape != (3,) or np.any(self._sea < 0) or np.any(self._sea > 255):
+            raise ValueError(f"sea_rgb must be 3 values in [0, 255], got {sea_rgb!r}")
+        tol = self.config.colour_tolerance
+        self._body_dir: list[np.ndarray] = []  # b_i - s
+        self._unmix: list[np.ndarray] = []  # pseudo-inverse of [b_i - s, m_i - s], (2, 3)
+        self._mix: list[np.ndarray] = []  # [b_i - s, m_i - s], (3, 2)
+        for i, hull in enumerate(self.hulls):
+            a = np.column_stack((np.subtract(hull.body_rgb, self._sea), np.subtract(hull.marker_rgb, self._sea)))
+            sigma_min = float(np.linalg.svd(a, compute_uv=False)[-1])
+            if sigma_min < 0.5 * tol:
+                raise ValueError(
+                    f"hull {i}: sea {tuple(sea_rgb)}, body {hull.body_rgb} and marker {hull.marker_rgb} are too"
+                    f" close to collinear to unmix (smallest singular value {sigma_min:.1f} < colour_tolerance / 2)"
+                )
+            self._mix.append(a)
+            self._unmix.append(np.linalg.pinv(a))
+            self._body_dir.append(a[:, 0].copy())
+        for i, hull in enumerate(self.hulls):
+            for j, other in enumerate(self.hulls):
+                for name, colour in (("body", other.body_rgb), ("marker", other.marker_rgb)):
+                    if (j != i or name == "marker") and self._is_seed(i, np.asarray([colour], float))[0]:
+                        raise ValueError(
+                            f"the {name} colour {colour} of hull {j} would be taken for the body {hull.body_rgb} of"
+                            f" hull {i}: choose more distinct colours or a smaller colour_tolerance"
+                        )
+        # Seeds are at least min_body_fraction |b - s| - tol from the sea in RGB, so at least that / sqrt(3) in
+        # the largest channel: a cheap box test around the sea colour discards the water before per-USV tests.
+        reach = min(self.config.min_body_fraction * float(np.linalg.norm(d)) for d in self._body_dir) - tol
+        box = math.ceil(reach / math.sqrt(3.0)) - 1  # inRange is inclusive: keep box strictly below the bound
+        self._sea_box: tuple[np.ndarray, np.ndarray] | None = None
+        if box >= 0:
+            self._sea_box = (np.clip(self._sea - box, 0, 255), np.clip(self._sea + box, 0, 255))
+        self._tracks: list[_Track | None] = [None] * len(self.hulls)
+
+    def reset(self) -> None:
+        """Forget all tracks: the next detection of each USV is a first detection."""
+        self._tracks = [None] * len(self.hulls)
+
+    def _is_seed(self, i: int, colours: np.ndarray) -> np.ndarray:
+        """Mask of colours (K, 3) that are sea/body mixes of hull i with at least min_body_fraction body."""
+        d = self._body_dir[i]
+        q = colours - self._sea
+        t = (q @ d) / float(d @ d)
+        off = q - np.clip(t, 0.0, 1.0)[:, None] * d
+        near = np.einsum("ij,ij->i", off, off) <= self.config.colour_tolerance**2
+        return (t >= self.config.min_body_fraction) & near
+
+    def detect(self, image: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray) -> list[Detection | None]:
+        """Detections in index order (None = not seen) in an rgb8 image (H, W, 3) taken from cam_pos (m), R_wc."""
+        intr = self.intrinsics
+        if image.shape != (intr.height_px, intr.width_px, 3) or image.dtype != np.uint8:
+            raise ValueError(
+                f"image must be uint8 of shape ({intr.height_px}, {intr.width_px}, 3), got {image.dtype} {image.shape}"
+            )
+        cam_pos = np.asarray(cam_pos, dtype=float)
+        R_wc = np.asarray(R_wc, dtype=float)
+        if cam_pos.shape != (3,) or R_wc.shape != (3, 3):
+            raise ValueError(f"cam_pos must be (3,) and R_wc (3, 3), got {cam_pos.shape} and {R_wc.shape}")
+        image = np.ascontiguousarray(image)
+        if self._sea_box is None:
+            not_sea = np.full(image.shape[:2], 255, dtype=np.uint8)
+        else:
+            not_sea = cv2.bitwise_not(cv2.inRange(image, *self._sea_box))
+        points = cv2.findNonZero(not_sea)
+        if points is None:
+            rows = cols = np.zeros(0, dtype=np.intp)
+        else:
+            points = points.reshape(-1, 2)  # (x, y) = (column, row); OpenCV 4 adds a middle axis, 5 does not
+            cols, rows = points[:, 0].astype(np.intp), points[:, 1].astype(np.intp)
+        colours = image[rows, cols].astype(np.float64)
+        results: list[Detection | None] = []
+        for i in range(len(self.hulls)):
+            seeds = self._is_seed(i, colours) if rows.size else np.zeros(0, dtype=bool)
+            detection = None
+            if np.any(seeds):
+                detection = self._detect_one(i, image, rows[seeds], cols[seeds], cam_pos, R_wc)
+            self._update_track(i, detection)
+            results.append(detection)
+        return results
+
+    def _update_track(self, i: int, detection: Detection | None) -> None:
+        track = self._tracks[i]
+        if detection is not None:
+            self._tracks[i] = _Track(detection.x, detection.y)
+        elif track is not None:
+            track.missed += 1
+            if track.missed > self.config.max_missed_frames:
+                self._tracks[i] = None
+
+    def _candidates(
+        self, rows: np.ndarray, cols: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray
+    ) -> tuple[list[_Candidate], np.ndarray, int, int]:
+        """Seed components of sufficient area, their label image over the seeds' bounding box and its origin."""
+        r_min, c_min = int(rows.min()), int(cols.min())
+        mask = np.zeros((int(rows.max()) - r_min + 1, int(cols.max()) - c_min + 1), dtype=np.uint8)
+        mask[rows - r_min, cols - c_min] = 1
+        count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        keep = [k for k in range(1, count) if stats[k, cv2.CC_STAT_AREA] >= self.config.min_area_px]
+        if not keep:
+            return [], labels, r_min, c_min
+        # cv2 centroids are in pixel indices; +0.5 converts them to the continuous pixel convention.
+        centres = centroids[keep] + np.array([c_min + 0.5, r_min + 0.5])
+        ground, valid = ray_plane_intersection(centres, cam_pos, R_wc, self.intrinsics, 0.0)
+        out = []
+        for n, k in enumerate(keep):
+            if not valid[n]:
+                continue
+            left, top = stats[k, cv2.CC_STAT_LEFT] + c_min, stats[k, cv2.CC_STAT_TOP] + r_min
+            box = (top, top + stats[k, cv2.CC_STAT_HEIGHT], left, left + stats[k, cv2.CC_STAT_WIDTH])
+            depth = float((ground[n] - cam_pos) @ R_wc[:, 2])
+            out.append(_Candidate(k, int(stats[k, cv2.CC_STAT_AREA]), box, ground[n, 0], ground[n, 1], depth))
+        return out, labels, r_min, c_min
+
+    def _select(self, i: int, candidates: list[_Candidate]) -> _Candidate | None:
+        track = self._tracks[i]
+        if track is None:
+            return max(candidates, key=lambda c: c.area)
+        dist = [math.hypot(c.x - track.x, c.y - track.y) for c in candidates]
+        best = int(np.argmin(dist))
+        return candidates[best] if dist[best] <= self.config.max_jump_m else None
+
+    def _detect_one(
+        self, i: int, image: np.ndarray, rows: np.ndarray, cols: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray
+    ) -> Detection | None:
+        candidates, labels, r_min, c_min = self._candidates(rows, cols, cam_pos, R_wc)
+        if not candidates:
+            return None
+        chosen = self._select(i, candidates)
+        if chosen is None:
+            return None
+        cfg, intr, hull = self.config, self.intrinsics, self.hulls[i]
+        # The seeds cover at most the body: grow the box by the marker's length in px at the seeds' depth.
+        px_per_m = max(intr.fx, intr.fy) / max(chosen.depth_m, 1e-6)
+        grow = int(math.ceil(hull.marker_fraction * hull.length_m * px_per_m)) + cfg.roi_margin_px
+        r0, r1 = max(chosen.box[0] - grow, 0), min(chosen.box[1] + grow, intr.height_px)
+        c0, c1 = max(chosen.box[2] - grow, 0), min(chosen.box[3] + grow, intr.width_px)
+        q = image[r0:r1, c0:c1].astype(np.float64) - self._sea
+        f = q @ self._unmix[i].T  # least-squares fractions of body and marker, sea = 1 - sum
+        resid = q - f @ self._mix[i].T
+        explained = np.einsum("ijk,ijk->ij", resid, resid) <= cfg.colour_tolerance**2
+        f = np.clip(f, 0.0, 1.0)
+        total = f.sum(axis=2)
+        over = total > 1.0
+        f[over] /= total[over, None]
+        total = np.minimum(total, 1.0)
+        support = (explained & (total >= max(cfg.min_fraction, 1e-12))).astype(np.uint8)
+        _, regions = cv2.connectedComponents(support, connectivity=8)
+        seed_mask = np.zeros(support.shape, dtype=bool)
+        br0, br1, bc0, bc1 = chosen.box  # inside the ROI by construction
+        seed_mask[br0 - r0 : br1 - r0, bc0 - c0 : bc1 - c0] = (
+            labels[br0 - r_min : br1 - r_min, bc0 - c_min : bc1 - c_min] == chosen.label
+        )
+        keep_labels = np.unique(regions[seed_mask & (regions > 0)])
+        if keep_labels.size == 0:
+            return None
+        region = np.isin(regions, keep_labels).astype(np.uint8)
+        region = (cv2.dilate(region, _KERNEL_3X3) > 0) & explained
+        if cfg.reject_truncated and (
+            (r0 == 0 and region[0].any())
+            or (c0 == 0 and region[:, 0].any())
+            or (r1 == intr.height_px and region[-1].any())
+            or (c1 == intr.width_px and region[:, -1].any())
+        ):
+            return None
+        cells = self._ground_cells(cam_pos, R_wc, r0, r1, c0, c1)
+        if cells is None:
+            return None
+        cell_area, gx, gy = cells
+        w_body = np.where(region, f[..., 0], 0.0)
+        w_marker = np.where(region, f[..., 1], 0.0)
+        strip = self._hull_strip(i, w_body * cell_area, w_marker * cell_area, cell_area, gx, gy, region)
+        if strip is not None:
+            w_body *= strip
+            w_marker *= strip
+        w_hull = w_body + w_marker
+        area, marker_area = float(w_hull.sum()), float(w_marker.sum())
+        if area < cfg.min_area_px or marker_area < cfg.min_marker_area_px:
+            return None
+        u_grid = np.arange(c0, c1, dtype=np.float64) + 0.5
+        v_grid = np.arange(r0, r1, dtype=np.float64) + 0.5
+        u = float(u_grid @ w_hull.sum(axis=0)) / area
+        v = float(v_grid @ w_hull.sum(axis=1)) / area
+        # World centroids weight each pixel by its ground area, which removes the perspective bias of
+        # back-projecting an image centroid when the camera is tilted.
+        x, y = _centroid(w_hull * cell_area, gx, gy)
+        x_m, y_m = _centroid(w_marker * cell_area, gx, gy)
+        yaw = math.atan2(y_m - y, x_m - x)
+        return Detection(i, u, v, x, y, yaw, area)
+
+    def _ground_cells(
+        self, cam_pos: np.ndarray, R_wc: np.ndarray, r0: int, r1: int, c0: int, c1: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Ground area (m^2) and ground centroid x, y (m) of every pixel in rows r0:r1, columns c0:c1."""
+        cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
+        ground, valid = ray_plane_intersection(
+            np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, self.intrinsics, 0.0
+        )
+        if not np.all(valid):
+            return None
+        gx = ground[:, 0].reshape(cu.shape)
+        gy = ground[:, 1].reshape(cu.shape)
+        # A pixel maps to a ground quadrilateral (a homography keeps lines straight): two triangles give its
+        # area and centroid.
+        ax, ay = gx[:-1, :-1], gy[:-1, :-1]
+        bx, by = gx[:-1, 1:], gy[:-1, 1:]
+        cx, cy = gx[1:, 1:], gy[1:, 1:]
+        dx, dy = gx[1:, :-1], gy[1:, :-1]
+        a1 = 0.5 * np.abs((bx - ax) * (cy - ay) - (by - ay) * (cx - ax))
+        a2 = 0.5 * np.abs((cx - ax) * (dy - ay) - (cy - ay) * (dx - ax))
+        area = a1 + a2
+        mx = (a1 * (ax + bx + cx) + a2 * (ax + cx + dx)) / (3.0 * area)
+        my = (a1 * (ay + by + cy) + a2 * (ay + cy + dy)) / (3.0 * area)
+        return area, mx, my
+
+    def _hull_strip(
+        self,
+        i: int,
+        body: np.ndarray,
+        marker: np.ndarray,
+        cell_area: np.ndarray,
+        gx: np.ndarray,
+        gy: np.ndarray,
+        region: np.ndarray,
+    ) -> np.ndarray | None:
+        """Mask of the pixels that can belong to hull i given its body's position and long axis, or None.
+
+        Markers usually share one colour, so a touching neighbour's marker joins the support region; the body
+        colour is unique, and the body's principal axis tells where this hull's marker can be. None when the
+        body is too close to isotropic for an axis.
+        """
+        hull = self.hulls[i]
+        total = float(body.sum())
+        if total <= 0.0:
+            return None
+        bx, by = _centroid(body, gx, gy)
+        ex, ey = gx - bx, gy - by
+        cov = np.array([[(body * ex * ex).sum(), (body * ex * ey).sum()], [0.0, (body * ey * ey).sum()]]) / total
+        cov[1, 0] = cov[0, 1]
+        evals, evecs = np.linalg.eigh(cov)
+        if evals[1] < _MIN_AXIS_RATIO * evals[0]:
+            return None
+        axis = evecs[:, 1]
+        along = ex * axis[0] + ey * axis[1]
+        across = -ex * axis[1] + ey * axis[0]
+        # One pixel's ground size of slack keeps the anti-aliased edge pixels, whose centres lie up to
+        # sqrt(2)/2 px beyond the edge.
+        slack = float(np.sqrt(np.median(cell_area[region])))
+        in_beam = np.abs(across) <= 0.5 * hull.beam_m + slack
+        if (marker * along * in_beam).sum() < 0.0:
+            along = -along  # the marker is at the bow: point the axis at it
+        # Relative to the body centroid the hull spans [-(1 - mf) L / 2, (1 + mf) L / 2] along the axis.
+        half_l, shift = 0.5 * hull.length_m, 0.5 * hull.marker_fraction * hull.length_m
+        return in_beam & (along >= -half_l + shift - slack) & (along <= half_l + shift + slack)

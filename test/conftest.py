@@ -1,0 +1,51 @@
+"""Shared fixtures: every test that touches DDS uses its own domain and stays on loopback."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import time
+from collections.abc import Callable
+
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+# Domains 73/74 are used by the recorder tests; node tests draw from 110 upwards, launcher tests from 150.
+_domains = itertools.count(110)
+
+
+@pytest.fixture
+def ros_context():
+    import rclpy
+
+    ctx = rclpy.Context()
+    ctx.init(domain_id=next(_domains))
+    yield ctx
+    ctx.try_shutdown()
+
+
+@pytest.fixture
+def executor(ros_context):
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor(context=ros_context)
+    yield ex
+    for node in list(ex.get_nodes()):
+        ex.remove_node(node)
+        node.destroy_node()
+    ex.shutdown()
+
+
+def spin_until(executor, condition: Callable[[], bool], timeout_s: float = 20.0, on_idle=None) -> None:
+    """Spin until `condition()` holds; fail after `timeout_s` of wall time. `on_idle` runs every 0.5 s of
+    waiting (to re-send inputs a fresh DDS match may have dropped)."""
+    deadline = time.monotonic() + timeout_s
+    last = time.monotonic()
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f"condition not met within {timeout_s} s")
+        executor.spin_once(timeout_sec=0.05)
+        if on_idle is not None and time.monotonic() - last > 0.5:
+            last = time.monotonic()
+            on_idle()

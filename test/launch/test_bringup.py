@@ -1,0 +1,58 @@
+"""Multi-process tests through the real launcher."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+SUMMARY_KEYS = {
+    "convergence_time_s", "convergence_times_s", "band_m", "physical_bound_s", "max_abs_error_after_convergence_m",
+    "steady_state_max_error_m", "min_separation_m", "saturation_fraction", "perception_rms_error_m",
+    "heading_rms_error_rad", "stale_commands", "sim_time_s", "wall_time_s", "real_time_factor", "bag",
+}
+
+
+def _bringup(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "hawkeye_tools.bringup", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_short_ideal_run_records_and_summarises(tmp_path):
+    summary_path, bag = tmp_path / "summary.json", tmp_path / "bag"
+    proc = _bringup("--config", str(ROOT / "config" / "paper_ideal.yaml"), "--duration", "2", "--domain-id", "150",
+                    "--summary", str(summary_path), "--bag", str(bag))
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    summary = json.loads(summary_path.read_text())
+    assert SUMMARY_KEYS <= summary.keys()
+    assert summary["sim_time_s"] == 2.0 and summary["stale_commands"] == 0
+    assert set(summary["convergence_times_s"]) == {"0.005", "0.01", "0.02", "0.05"}
+    assert summary["perception_rms_error_m"] == 0.0  # ideal sensing
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    # 40 steps and the initial state; the recorder may still miss the first steps while it discovers the topics.
+    assert 20 <= counts["/usv_1/ground_truth/odom"] and counts["/usv_1/cmd_vel"] >= 20
+    assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
+
+
+def test_bad_scenario_is_refused_with_exit_2(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/bringup:\n  ros__parameters:\n    perception: sonar\n/**:\n  ros__parameters:\n    n_usv: 4\n")
+    proc = _bringup("--config", str(bad), "--no-record", timeout=60)
+    assert proc.returncode == 2
+    assert "perception" in proc.stderr
+
+
+def test_bad_node_parameter_fails_the_run(tmp_path):
+    cfg = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
+    cfg["/**/controller"]["ros__parameters"]["delta"] = 0.5
+    path = tmp_path / "bad_delta.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    proc = _bringup("--config", str(path), "--no-record", "--duration", "1", "--domain-id", "151",
+                    "--summary", str(tmp_path / "s.json"), timeout=120)
+    assert proc.returncode == 1
+    assert "parameter 'delta'" in proc.stdout

@@ -1,0 +1,187 @@
+"""Node-level tests: each node kind in-process with a private Context, messages in, messages out."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from conftest import spin_until
+from hawkeye_common import conversions as cv
+from hawkeye_common import topics
+from hawkeye_common.config import ConfigError
+from hawkeye_common.topics import STATE_QOS
+from hawkeye_control.controller_node import ControllerNode
+from hawkeye_planner.apf_node import PlannerNode
+from hawkeye_sim.ideal_sensor_node import IdealSensorNode
+from hawkeye_sim.sim_node import SimNode
+
+SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])
+
+
+class Collector:
+    """Subscriptions that keep every message per topic."""
+
+    def __init__(self, node, specs: list[tuple[type, str]]) -> None:
+        self.msgs: dict[str, list] = {name: [] for _, name in specs}
+        for msg_type, name in specs:
+            node.create_subscription(msg_type, name, lambda m, name=name: self.msgs[name].append(m), STATE_QOS)
+
+
+def _gt(stamp_ns: int, i: int, xyyaw) -> Odometry:
+    x, y, yaw = xyyaw
+    return cv.odometry(stamp_ns, f"usv_{i}/base_link", np.array([x, y, 0.0]), (0.0, 0.0, yaw), np.zeros(3),
+                       np.zeros(3))
+
+
+def _uav(stamp_ns: int, xy=(0.0, 0.0), vel=(0.0, 0.0)) -> Odometry:
+    return cv.odometry(stamp_ns, "uav/base_link", np.array([xy[0], xy[1], 30.0]), (0.0, 0.0, 0.0),
+                       np.array([vel[0], vel[1], 0.0]), np.zeros(3))
+
+
+def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, executor):
+    ctrl = ControllerNode(context=ros_context, namespace="/usv_1",
+                          parameter_overrides=[Parameter("lookahead_m", value=0.3)])
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(ctrl)
+    executor.add_node(driver)
+    pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
+    ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
+    out = Collector(driver, [(Twist, "/usv_1/cmd_vel"), (TwistStamped, "/usv_1/lockstep/ack")])
+    ref = cv.Reference(0, np.array([3.0, 0.0]), np.array([1.0, 0.0]), np.array([2.7, 0.0]), np.array([1.0, 0.0]))
+
+    def send(stamp_ns: int, pose) -> None:
+        pose_pub.publish(cv.pose_stamped(stamp_ns, pose))
+        ref_pub.publish(cv.reference_msg(cv.Reference(stamp_ns, *list(vars(ref).values())[1:]), "usv_1"))
+
+    send(0, np.array([0.0, 0.0, 0.0]))
+    acks = out.msgs["/usv_1/lockstep/ack"]
+    spin_until(executor, lambda: len(acks) >= 1, on_idle=lambda: send(0, np.array([0.0, 0.0, 0.0])))
+    first = acks[0]
+    assert cv.to_ns(first.header.stamp) == 0
+    assert 0.0 < first.twist.linear.x <= 1.5
+    spin_until(executor, lambda: len(out.msgs["/usv_1/cmd_vel"]) >= 1)
+    assert out.msgs["/usv_1/cmd_vel"][0] == first.twist
+    # A re-sent step is answered again with the same command (no second integration of the controller state).
+    integral = ctrl.core.integral.copy()
+    n = len(acks)
+    send(0, np.array([0.0, 0.0, 0.0]))
+    spin_until(executor, lambda: len(acks) > n)
+    assert acks[-1].twist == first.twist
+    np.testing.assert_array_equal(ctrl.core.integral, integral)
+    # A USV reported "not seen" is told to stop.
+    n = len(acks)
+    send(50_000_000, None)
+    spin_until(executor, lambda: len(acks) > n and cv.to_ns(acks[-1].header.stamp) == 50_000_000)
+    assert acks[-1].twist.linear.x == 0.0 and acks[-1].twist.angular.z == 0.0
+
+
+def test_planner_publishes_a_reference_per_usv(ros_context, executor):
+    planner = PlannerNode(context=ros_context, parameter_overrides=[Parameter("lookahead_m", value=0.3)])
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(planner)
+    executor.add_node(driver)
+    uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
+    pose_pubs = [driver.create_publisher(PoseStamped, topics.pose(i), STATE_QOS) for i in range(1, 5)]
+    out = Collector(driver, [(MultiDOFJointTrajectory, topics.reference(i)) for i in range(1, 5)])
+    stamp = 1_500_000_000
+    poses = [np.array([-20.0, y, 0.0]) for y in (-2.5, 7.5, -7.5, 2.5)]
+
+    def send() -> None:
+        uav_pub.publish(_uav(stamp, xy=(1.0, 0.5), vel=(1.0, 0.0)))
+        for pub, pose in zip(pose_pubs, poses):
+            pub.publish(cv.pose_stamped(stamp, pose if pub is not pose_pubs[2] else None))
+
+    send()
+    spin_until(executor, lambda: all(out.msgs[topics.reference(i)] for i in range(1, 5)), on_idle=send)
+    for i in range(4):
+        ref = cv.reference(out.msgs[topics.reference(i + 1)][0])
+        assert ref.stamp_ns == stamp
+        np.testing.assert_allclose(ref.slot, np.array([1.0, 0.5]) + SLOTS[i], atol=1e-12)
+        np.testing.assert_allclose(ref.point, ref.slot + [0.3, 0.0], atol=1e-12)  # l along the leader's motion
+        np.testing.assert_allclose(ref.slot_velocity, [1.0, 0.0], atol=1e-12)
+    # Seen USVs are attracted towards their slots (ahead in +x); the unseen one gets the leader motion only.
+    assert cv.reference(out.msgs[topics.reference(1)][0]).velocity[0] > 1.0
+    np.testing.assert_allclose(cv.reference(out.msgs[topics.reference(3)][0]).velocity, [1.0, 0.0], atol=1e-12)
+
+
+def test_ideal_sensor_republishes_ground_truth_as_pose_reports(ros_context, executor):
+    node = IdealSensorNode(context=ros_context)
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(node)
+    executor.add_node(driver)
+    gt_pubs = [driver.create_publisher(Odometry, topics.ground_truth(i), STATE_QOS) for i in range(1, 5)]
+    out = Collector(driver, [(PoseStamped, topics.pose(i)) for i in range(1, 5)])
+    truth = [(1.0 * i, -2.0 * i, 0.1 * i) for i in range(1, 5)]
+
+    def send() -> None:
+        for i, pub in enumerate(gt_pubs):
+            pub.publish(_gt(7, i + 1, truth[i]))
+
+    send()
+    spin_until(executor, lambda: all(out.msgs[topics.pose(i)] for i in range(1, 5)), on_idle=send)
+    for i in range(4):
+        np.testing.assert_allclose(cv.pose2d(out.msgs[topics.pose(i + 1)][0]), truth[i], atol=1e-12)
+
+
+def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
+    sim = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("duration_s", value=0.5), Parameter("lockstep_timeout_s", value=0.5),
+        Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0, 0.0, 5.0, math.pi / 2])])
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(driver)
+    cmd = [driver.create_publisher(Twist, topics.cmd_vel(i), STATE_QOS) for i in (1, 2)]
+    ack = [driver.create_publisher(TwistStamped, topics.ack(i), STATE_QOS) for i in (1, 2)]
+    gt = Collector(driver, [(Odometry, topics.ground_truth(1)), (Odometry, topics.ground_truth(2))])
+
+    def answer(m: Odometry, i: int) -> None:
+        tw = Twist()
+        tw.linear.x, tw.angular.z = 1.0, 0.0
+        cmd[i].publish(tw)
+        a = TwistStamped()
+        a.header.stamp, a.twist = m.header.stamp, tw
+        ack[i].publish(a)
+
+    for i in (0, 1):
+        driver.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: answer(m, i), STATE_QOS)
+    spin_until(executor, sim.finished.done, timeout_s=30.0)
+    assert sim.finished.result() == 0
+    assert sim.k == 10 and sim.stale_commands == 0
+    # 10 steps of 0.05 s at 1 m/s (the first step may have been re-sent, never integrated twice)
+    np.testing.assert_allclose(sim.usv[0], [0.5, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(sim.usv[1], [0.0, 5.5, math.pi / 2], atol=1e-12)
+    def stamps() -> list[int]:
+        return sorted({cv.to_ns(m.header.stamp) for m in gt.msgs[topics.ground_truth(1)]})
+
+    spin_until(executor, lambda: stamps() and stamps()[-1] == 500_000_000)
+    assert stamps() == [k * 50_000_000 for k in range(11)]
+
+
+@pytest.mark.parametrize("factory,key,value", [
+    (ControllerNode, "delta", 0.5),
+    (SimNode, "pacing", "fast"),
+    (PlannerNode, "formation.adjacency", [0] * 25),
+])
+def test_bad_parameter_stops_startup_naming_the_key(ros_context, factory, key, value):
+    with pytest.raises(ConfigError) as info:
+        factory(context=ros_context, parameter_overrides=[Parameter(key, value=value)])
+    assert key.split(".")[-1] in str(info.value)
+
+
+@pytest.mark.parametrize("factory,ns", [(ControllerNode, "/usv_1"), (PlannerNode, None)])
+def test_control_path_subscribes_to_no_ground_truth(ros_context, factory, ns):
+    kwargs = {"namespace": ns} if ns else {}
+    node = factory(context=ros_context, **kwargs)
+    try:
+        names = [s.topic_name for s in node.subscriptions]
+        assert names, "the node should subscribe to something"
+        assert not [n for n in names if "ground_truth" in n], names
+    finally:
+        node.destroy_node()

@@ -1,0 +1,114 @@
+"""Core-only closed loop of the paper scenario (no ROS graph): UAV plant, unicycle USVs, formation planner and one
+fuzzy sliding-mode controller per USV, stepped in the sim node's order with ideal (ground-truth) sensing, judged by
+hawkeye_tools.metrics as design.md "How results are judged" defines."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
+from hawkeye_planner.apf import ApfConfig
+from hawkeye_planner.formation import FormationConfig
+from hawkeye_planner.planner import FormationPlanner, PlannerConfig
+from hawkeye_sim.uav import UavConfig, UavModel
+from hawkeye_sim.usv import UsvLimits, saturate, step_unicycle
+from hawkeye_tools import metrics
+
+STEP_S = 0.05
+DURATION_S = 60.0
+BAND_M = 0.005
+# config/paper_ideal.yaml
+LOOKAHEAD_M = 0.3
+# The sim node integrates the UAV with 10 RK4 substeps per step; 2 keep this test fast and move the UAV state by
+# less than 3e-8 (m, m/s, ...) over the 60 s run, far below every tolerance here (test_uav covers the integrator).
+UAV_SUBSTEPS = 2
+PAPER_FSMC = FsmcConfig(lookahead_m=LOOKAHEAD_M, lambda1=1.0, lambda2=3.0, delta=3.0, alpha=10.0, omega=50000.0,
+                        r0=2.0, pi0=1.0, v_min_mps=0.0, v_max_mps=1.5, w_max_radps=10.0)
+INITIAL_POSES = np.array([[-20.0, -2.5, 0.0], [-20.0, 7.5, 0.0], [-20.0, -7.5, 0.0], [-20.0, 2.5, 0.0]])
+
+
+@dataclass(frozen=True)
+class Run:
+    """Sampled run: t (K+1,) s, leader_xy (K+1, 2) m, usv (K+1, N, 3) [x, y, yaw], commands (K, N) and FSMC
+    internals (K, N, 2) of the step starting at t[k]."""
+
+    t: np.ndarray
+    leader_xy: np.ndarray
+    usv: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    saturated: np.ndarray
+    S: np.ndarray
+    R: np.ndarray
+    Pi: np.ndarray
+
+
+def _simulate(duration_s: float) -> Run:
+    formation = FormationConfig()
+    planner = FormationPlanner(PlannerConfig(lookahead_m=LOOKAHEAD_M), formation, ApfConfig())
+    controllers = [FuzzySlidingModeController(PAPER_FSMC) for _ in range(formation.n_usv)]
+    limits = UsvLimits()
+    uav = UavModel(UavConfig())
+    usv = INITIAL_POSES.copy()
+    k_end = int(round(duration_s / STEP_S))
+    n = len(usv)
+    t = np.arange(k_end + 1) * STEP_S
+    leader = np.empty((k_end + 1, 2))
+    poses = np.empty((k_end + 1, n, 3))
+    cmd = np.empty((k_end, n, 2))
+    sat = np.empty((k_end, n), dtype=bool)
+    internals = np.empty((3, k_end, n, 2))
+    for k in range(k_end + 1):
+        leader[k], poses[k] = uav.position[:2], usv
+        if k == k_end:
+            break
+        # The sim publishes the state at t_k; planner and controllers answer; then the plant advances to t_k+1.
+        plan = planner.plan(uav.position[:2], uav.velocity[:2], uav.acceleration[:2], usv)
+        for i, ctl in enumerate(controllers):
+            # The controller node passes dt = 0 at its first stamp; step 0 saturates, which freezes the state anyway.
+            out = ctl.step(STEP_S, usv[i], plan.point[i], plan.velocity[i])
+            cmd[k, i] = out.v, out.w
+            sat[k, i] = out.saturated
+            internals[:, k, i] = out.S, out.R, out.Pi
+        v, w = saturate(cmd[k, :, 0], cmd[k, :, 1], limits)
+        usv = step_unicycle(usv, v, w, STEP_S)
+        uav.step(k * STEP_S, STEP_S, UAV_SUBSTEPS)
+    return Run(t, leader, poses, cmd[..., 0], cmd[..., 1], sat, *internals)
+
+
+@pytest.fixture(scope="module")
+def paper_run() -> Run:
+    return _simulate(DURATION_S)
+
+
+def test_paper_scenario_converges_within_band(paper_run: Run) -> None:
+    slots = FormationConfig().slots
+    errors = metrics.formation_errors(paper_run.leader_xy, paper_run.usv[..., :2], slots)
+    t_c = metrics.convergence_time(paper_run.t, errors, BAND_M)
+    assert t_c is not None and t_c <= 36.0, f"convergence to +/-{BAND_M} m at {t_c} s"
+    assert metrics.steady_state_max_error(paper_run.t, errors) <= 0.002
+    bound = metrics.physical_bound(paper_run.t, paper_run.leader_xy, slots, INITIAL_POSES[:, :2], 1.5)
+    assert np.all(np.isfinite(bound))
+    assert t_c >= float(np.max(bound)), f"converged at {t_c} s, faster than the physical bound {bound} s"
+
+
+def test_paper_scenario_is_safe_and_within_limits(paper_run: Run) -> None:
+    assert metrics.min_separation(paper_run.usv[..., :2]) >= 2.0
+    assert np.all((paper_run.v >= 0.0) & (paper_run.v <= 1.5))
+    assert np.all(np.abs(paper_run.w) <= 10.0)
+    # Far from the slots the commands saturate; once in formation they must not (anti-windup is then released).
+    assert np.all(paper_run.saturated[0])
+    assert not np.any(paper_run.saturated[paper_run.t[:-1] >= 40.0])
+    c = PAPER_FSMC
+    assert np.all((paper_run.R >= c.r_min) & (paper_run.R <= c.r_max))
+    assert np.all((paper_run.Pi >= c.pi_min) & (paper_run.Pi <= c.pi_max))
+
+
+def test_run_is_bit_for_bit_deterministic(paper_run: Run) -> None:
+    # A second, independent run must reproduce every sample exactly: nothing depends on hidden state or randomness.
+    again = _simulate(DURATION_S)
+    for name in ("t", "leader_xy", "usv", "v", "w", "saturated", "S", "R", "Pi"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(paper_run, name), err_msg=name)

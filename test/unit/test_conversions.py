@@ -1,0 +1,261 @@
+"""Unit tests for hawkeye_common.conversions (message <-> numpy; no ROS graph, no rclpy.init)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Quaternion, Transform, Twist
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from hawkeye_common import conversions as cv
+
+G = 9.80665
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def _random_angles(rng: np.random.Generator, n: int) -> np.ndarray:
+    """(n, 3) roll, pitch, yaw with |pitch| < pi/2 kept away from gimbal lock."""
+    return np.column_stack([rng.uniform(-math.pi, math.pi, n), rng.uniform(-1.5, 1.5, n),
+                            rng.uniform(-math.pi, math.pi, n)])
+
+
+def _matrix_from_quaternion(q: Quaternion) -> np.ndarray:
+    x, y, z, w = q.x, q.y, q.z, q.w
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def _matrix_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rz(yaw) Ry(pitch) Rx(roll) from the elementary rotations."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),
+                              math.sin(yaw))
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+# --- time -------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("ns", [0, 1, 999_999_999, 1_000_000_000, 12_345_678_901, 3_600_000_000_050])
+def test_stamp_round_trip(ns: int) -> None:
+    stamp = cv.to_stamp(ns)
+    assert 0 <= stamp.nanosec < 1_000_000_000
+    assert cv.to_ns(stamp) == ns
+
+
+# --- rotations --------------------------------------------------------------------------------------------------
+def test_quaternion_euler_round_trip() -> None:
+    rng = np.random.default_rng(7)
+    for roll, pitch, yaw in _random_angles(rng, 300):
+        q = cv.quaternion_from_euler(roll, pitch, yaw)
+        assert math.sqrt(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2) == pytest.approx(1.0, abs=1e-12)
+        out = np.array(cv.euler_from_quaternion(q))
+        np.testing.assert_allclose(_wrap(out - [roll, pitch, yaw]), 0.0, atol=1e-9)
+
+
+def test_rotation_is_orthonormal_and_matches_quaternion() -> None:
+    rng = np.random.default_rng(8)
+    for roll, pitch, yaw in _random_angles(rng, 200):
+        r = cv.rotation_from_euler(roll, pitch, yaw)
+        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
+        assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_allclose(r, _matrix_from_quaternion(cv.quaternion_from_euler(roll, pitch, yaw)),
+                                   atol=1e-12)
+        np.testing.assert_allclose(r, _matrix_zyx(roll, pitch, yaw), atol=1e-12)
+
+
+def test_pure_yaw_quaternion() -> None:
+    q = cv.quaternion_from_euler(0.0, 0.0, 1.2)
+    np.testing.assert_allclose([q.x, q.y, q.z, q.w], [0.0, 0.0, math.sin(0.6), math.cos(0.6)], atol=1e-15)
+
+
+@pytest.mark.parametrize("q", [Quaternion(x=0.0, y=0.0, z=0.0, w=2.0), Quaternion(x=0.0, y=0.0, z=0.0, w=0.0),
+                               Quaternion(x=math.nan, y=0.0, z=0.0, w=1.0)])
+def test_non_unit_quaternion_raises(q: Quaternion) -> None:
+    with pytest.raises(cv.MessageError, match="unit quaternion"):
+        cv.euler_from_quaternion(q)
+
+
+# --- USV poses --------------------------------------------------------------------------------------------------
+def test_pose_round_trip() -> None:
+    rng = np.random.default_rng(9)
+    for k in range(50):
+        pose = np.array([*rng.uniform(-100, 100, 2), rng.uniform(-math.pi, math.pi)])
+        stamp = 1_000_000_007 * k
+        msg = cv.pose_stamped(stamp, pose)
+        assert msg.header.frame_id == "map"
+        assert cv.to_ns(msg.header.stamp) == stamp
+        out = cv.pose2d(msg)
+        assert out is not None
+        np.testing.assert_allclose(out[:2], pose[:2], rtol=0, atol=0)
+        assert _wrap(out[2] - pose[2]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_not_seen_report_is_all_nan_and_reads_back_as_none() -> None:
+    msg = cv.pose_stamped(5_000, None)
+    p, q = msg.pose.position, msg.pose.orientation
+    assert all(math.isnan(v) for v in (p.x, p.y, p.z, q.x, q.y, q.z, q.w))
+    assert msg.header.frame_id == "map" and cv.to_ns(msg.header.stamp) == 5_000
+    assert cv.pose2d(msg) is None
+
+
+@pytest.mark.parametrize(("x", "y"), [(math.nan, 1.0), (1.0, math.nan), (math.inf, 1.0), (1.0, -math.inf)])
+def test_partly_nan_position_raises(x: float, y: float) -> None:
+    msg = cv.pose_stamped(0, np.array([0.0, 0.0, 0.3]))
+    msg.pose.position.x, msg.pose.position.y = x, y
+    with pytest.raises(cv.MessageError, match="not finite"):
+        cv.pose2d(msg)
+
+
+def test_nan_orientation_with_finite_position_raises() -> None:
+    msg = cv.pose_stamped(0, np.array([1.0, 2.0, 0.3]))
+    msg.pose.orientation = Quaternion(x=math.nan, y=math.nan, z=math.nan, w=math.nan)
+    with pytest.raises(cv.MessageError):
+        cv.pose2d(msg)
+
+
+def test_wrong_frame_raises() -> None:
+    msg = cv.pose_stamped(0, np.array([1.0, 2.0, 0.3]), frame_id="odom")
+    with pytest.raises(cv.MessageError, match="odom"):
+        cv.pose2d(msg)
+
+
+# --- odometry ---------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("attitude", [(0.2, -0.3, 1.1), (-0.05, 0.4, -2.8), (0.0, 0.0, 0.0)])
+def test_odometry_round_trip_through_body_twist(attitude: tuple[float, float, float]) -> None:
+    position = np.array([3.0, -4.0, 30.0])
+    vel = np.array([1.0, -2.0, 0.5])
+    ang = np.array([0.1, -0.2, 0.3])
+    msg = cv.odometry(123_456_789_000, "uav/base_link", position, attitude, vel, ang)
+    assert msg.header.frame_id == "map" and msg.child_frame_id == "uav/base_link"
+    r = _matrix_zyx(*attitude)  # body -> world
+    tw = msg.twist.twist
+    np.testing.assert_allclose([tw.linear.x, tw.linear.y, tw.linear.z], r.T @ vel, atol=1e-12)
+    np.testing.assert_allclose([tw.angular.x, tw.angular.y, tw.angular.z], r.T @ ang, atol=1e-12)
+    obs = cv.uav_observation(msg)
+    assert obs.stamp_ns == 123_456_789_000
+    np.testing.assert_allclose(obs.position, position, rtol=0, atol=0)
+    np.testing.assert_allclose(obs.velocity, vel, atol=1e-12)
+    np.testing.assert_allclose(obs.attitude, attitude, atol=1e-12)
+    roll, pitch, _ = attitude
+    np.testing.assert_allclose(obs.acceleration_xy, [G * pitch, -G * roll], atol=1e-11)
+    np.testing.assert_allclose(cv.odometry_pose2d(msg), [3.0, -4.0, attitude[2]], atol=1e-12)
+
+
+def test_uav_observation_rejects_non_finite() -> None:
+    msg = cv.odometry(0, "uav/base_link", np.array([0.0, 0.0, 30.0]), (0.0, 0.0, 0.0), np.zeros(3), np.zeros(3))
+    msg.twist.twist.linear.y = math.nan
+    with pytest.raises(cv.MessageError):
+        cv.uav_observation(msg)
+
+
+# --- images -----------------------------------------------------------------------------------------------------
+def test_image_round_trip() -> None:
+    rgb = np.random.default_rng(10).integers(0, 256, size=(5, 7, 3), dtype=np.uint8)
+    msg = cv.image_msg(42, "uav/camera_optical", rgb)
+    assert (msg.height, msg.width, msg.step, msg.encoding) == (5, 7, 21, "rgb8")
+    assert msg.header.frame_id == "uav/camera_optical" and cv.to_ns(msg.header.stamp) == 42
+    out = cv.image_array(msg)
+    assert out.shape == (5, 7, 3) and out.dtype == np.uint8
+    np.testing.assert_array_equal(out, rgb)
+
+
+def test_image_with_row_padding() -> None:
+    rgb = np.random.default_rng(12).integers(0, 256, size=(4, 3, 3), dtype=np.uint8)
+    msg = cv.image_msg(0, "cam", rgb)
+    padded = np.concatenate([rgb.reshape(4, 9), np.full((4, 3), 77, np.uint8)], axis=1)
+    msg.step = 12
+    msg.data = padded.tobytes()
+    np.testing.assert_array_equal(cv.image_array(msg), rgb)
+
+
+def test_image_msg_rejects_non_rgb8_array() -> None:
+    with pytest.raises(ValueError):
+        cv.image_msg(0, "cam", np.zeros((4, 4, 3), np.float32))
+    with pytest.raises(ValueError):
+        cv.image_msg(0, "cam", np.zeros((4, 4), np.uint8))
+
+
+@pytest.mark.parametrize("encoding", ["bgr8", "mono8", "rgba8", ""])
+def test_image_array_rejects_other_encodings(encoding: str) -> None:
+    msg = cv.image_msg(0, "cam", np.zeros((2, 2, 3), np.uint8))
+    msg.encoding = encoding
+    with pytest.raises(cv.MessageError, match="encoding"):
+        cv.image_array(msg)
+
+
+@pytest.mark.parametrize("field", ["short_data", "long_data", "height", "width_step"])
+def test_image_array_rejects_inconsistent_size(field: str) -> None:
+    msg = cv.image_msg(0, "cam", np.zeros((4, 5, 3), np.uint8))
+    if field == "short_data":
+        msg.data = bytes(4 * 15 - 1)
+    elif field == "long_data":
+        msg.data = bytes(4 * 15 + 3)
+    elif field == "height":
+        msg.height = 5
+    else:
+        msg.width = 6  # step 15 < 6 * 3
+    with pytest.raises(cv.MessageError):
+        cv.image_array(msg)
+
+
+def test_camera_info_uses_ros_pixel_convention() -> None:
+    msg = cv.camera_info_msg(7, "cam", 512, 480, 214.81, 210.0, 256.0, 240.0)
+    assert (msg.width, msg.height, msg.header.frame_id, cv.to_ns(msg.header.stamp)) == (512, 480, "cam", 7)
+    np.testing.assert_allclose(np.array(msg.k).reshape(3, 3),
+                               [[214.81, 0.0, 255.5], [0.0, 210.0, 239.5], [0.0, 0.0, 1.0]], rtol=0, atol=0)
+    np.testing.assert_allclose(np.array(msg.p).reshape(3, 4),
+                               [[214.81, 0.0, 255.5, 0.0], [0.0, 210.0, 239.5, 0.0], [0.0, 0.0, 1.0, 0.0]],
+                               rtol=0, atol=0)
+    np.testing.assert_array_equal(np.array(msg.r).reshape(3, 3), np.eye(3))
+    np.testing.assert_array_equal(msg.d, np.zeros(5))
+
+
+# --- references -------------------------------------------------------------------------------------------------
+def _reference() -> cv.Reference:
+    return cv.Reference(9_876_543_210, np.array([1.25, -3.5]), np.array([0.7, 0.1]), np.array([0.95, -3.5]),
+                        np.array([1.0, 0.0]))
+
+
+def test_reference_round_trip() -> None:
+    ref = _reference()
+    msg = cv.reference_msg(ref, "usv_3")
+    assert msg.header.frame_id == "map"
+    assert list(msg.joint_names) == ["usv_3/control_point", "usv_3/slot"]
+    out = cv.reference(msg)
+    assert out.stamp_ns == ref.stamp_ns
+    for name in ("point", "velocity", "slot", "slot_velocity"):
+        np.testing.assert_array_equal(getattr(out, name), getattr(ref, name))
+
+
+def _broken(kind: str) -> MultiDOFJointTrajectory:
+    """A valid reference message with one defect."""
+    msg = cv.reference_msg(_reference(), "usv_1")
+    if kind == "no_points":
+        msg.points = []
+    elif kind == "two_points":
+        msg.points = [msg.points[0], MultiDOFJointTrajectoryPoint()]
+    elif kind == "one_transform":
+        msg.points[0].transforms = [Transform()]
+    elif kind == "three_velocities":
+        msg.points[0].velocities = [Twist(), Twist(), Twist()]
+    elif kind == "nan_point":
+        msg.points[0].transforms[0].translation.y = math.nan
+    elif kind == "inf_velocity":
+        msg.points[0].velocities[1].linear.x = math.inf
+    return msg
+
+
+@pytest.mark.parametrize("kind", ["no_points", "two_points", "one_transform", "three_velocities", "nan_point",
+                                  "inf_velocity"])
+def test_malformed_reference_raises(kind: str) -> None:
+    with pytest.raises(cv.MessageError):
+        cv.reference(_broken(kind))

@@ -1,0 +1,191 @@
+"""Colour detector on images from the hawk-eye renderer, against the true poses that drew them."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from hawkeye_common.config import ConfigError
+from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation
+from hawkeye_perception.detector import ColourDetector, Detection, DetectorConfig
+from hawkeye_sim.renderer import DEFAULT_SEA_RGB, HawkEyeRenderer, HullAppearance, default_hulls
+
+INTR = CameraIntrinsics.from_perspective_angle(512, 512, 100.0)
+CAM = np.array([3.0, -2.0, 30.0])
+HULLS = default_hulls(4)
+SEA = DEFAULT_SEA_RGB
+HALF_VIEW_M = 256 * 30.0 / INTR.fx  # 35.75 m
+
+
+def angle_error(a: float, b: float) -> float:
+    return abs((a - b + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+def random_layout(rng: np.random.Generator, half_extent_m: float = 30.0, min_gap_m: float = 4.0) -> np.ndarray:
+    """Four hull poses in view, at least min_gap_m apart (touching hulls are tested on their own)."""
+    while True:
+        states = np.column_stack(
+            (
+                CAM[0] + rng.uniform(-half_extent_m, half_extent_m, 4),
+                CAM[1] + rng.uniform(-half_extent_m, half_extent_m, 4),
+                rng.uniform(-math.pi, math.pi, 4),
+            )
+        )
+        gaps = np.linalg.norm(states[:, None, :2] - states[None, :, :2], axis=2) + 1e9 * np.eye(4)
+        if gaps.min() >= min_gap_m:
+            return states
+
+
+def detect(states: np.ndarray, R_wc: np.ndarray, detector: ColourDetector | None = None) -> list[Detection | None]:
+    detector = detector or ColourDetector(INTR, HULLS, SEA)
+    image = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, R_wc, states)
+    return detector.detect(image, CAM, R_wc)
+
+
+def test_accuracy_random_poses_at_30m() -> None:
+    rng = np.random.default_rng(42)
+    renderer = HawkEyeRenderer(INTR, HULLS, SEA)
+    detector = ColourDetector(INTR, HULLS, SEA)
+    pos_err, yaw_err = [], []
+    for _ in range(25):
+        detector.reset()
+        states = random_layout(rng)
+        found = detector.detect(renderer.render(CAM, camera_rotation(), states), CAM, camera_rotation())
+        for k, (det, state) in enumerate(zip(found, states)):
+            assert det is not None and det.index == k
+            pos_err.append(math.hypot(det.x - state[0], det.y - state[1]))
+            yaw_err.append(angle_error(det.yaw, state[2]))
+            # The image centroid is the projection of the hull centre (nadir camera: scale f / 30 about the centre).
+            assert det.u == pytest.approx(256.0 + (state[0] - CAM[0]) * INTR.fx / 30.0, abs=0.05)
+            assert det.v == pytest.approx(256.0 - (state[1] - CAM[1]) * INTR.fy / 30.0, abs=0.05)
+            assert det.area_px == pytest.approx(2.0 * (INTR.fx / 30.0) ** 2, rel=0.01)
+    assert max(pos_err) < 0.01
+    assert max(yaw_err) < 0.02
+    # Measured: position RMS about 0.9 mm (0.006 px), heading RMS about 1 mrad.
+    assert math.sqrt(np.mean(np.square(pos_err))) < 0.002
+    assert math.sqrt(np.mean(np.square(yaw_err))) < 0.003
+
+
+def test_tilted_camera_needs_and_uses_its_rotation() -> None:
+    rng = np.random.default_rng(4)
+    r_true = camera_rotation(roll=0.05, pitch=-0.02, yaw=0.4)
+    for _ in range(5):
+        states = random_layout(rng, half_extent_m=25.0)
+        image = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, r_true, states)
+        found = ColourDetector(INTR, HULLS, SEA).detect(image, CAM, r_true)
+        wrong = ColourDetector(INTR, HULLS, SEA).detect(image, CAM, camera_rotation(yaw=0.4))
+        for det, bad, state in zip(found, wrong, states):
+            assert math.hypot(det.x - state[0], det.y - state[1]) < 0.05
+            assert angle_error(det.yaw, state[2]) < 0.02
+            # Assuming a stabilised gimbal (yaw only) misplaces the hull by about 30 m * 0.05 rad.
+            assert bad is None or math.hypot(bad.x - state[0], bad.y - state[1]) > 1.0
+
+
+def test_usv_outside_image_is_none() -> None:
+    states = np.array(
+        [[CAM[0] + HALF_VIEW_M + 3.0, CAM[1], 0.0], [CAM[0], CAM[1] + 5.0, 1.0], [CAM[0] - 60.0, CAM[1], 0.0],
+         [CAM[0], CAM[1] - 5.0, -2.0]]
+    )
+    found = detect(states, camera_rotation())
+    assert found[0] is None and found[2] is None
+    assert found[1] is not None and found[3] is not None
+    assert math.hypot(found[1].x - states[1, 0], found[1].y - states[1, 1]) < 0.01
+
+
+def test_empty_sea_gives_no_detections() -> None:
+    image = np.empty((512, 512, 3), dtype=np.uint8)
+    image[:] = SEA
+    assert ColourDetector(INTR, HULLS, SEA).detect(image, CAM, camera_rotation()) == [None] * 4
+
+
+def test_hull_cut_by_the_border() -> None:
+    states = np.array(
+        [[CAM[0] + HALF_VIEW_M - 0.5, CAM[1], 0.0], [CAM[0], CAM[1] + HALF_VIEW_M - 0.2, 1.2],
+         [CAM[0] - 10.0, CAM[1], 0.0], [CAM[0], CAM[1] - 10.0, 0.0]]
+    )
+    found = detect(states, camera_rotation())
+    assert found[0] is None and found[1] is None  # a truncated centroid is biased: not reported by default
+    assert found[2] is not None and found[3] is not None
+    lenient = ColourDetector(INTR, HULLS, SEA, DetectorConfig(reject_truncated=False))
+    cut = detect(states, camera_rotation(), lenient)
+    assert cut[0] is not None
+    # Only the part inside the image (the back 1.5 m, 0.1 m of bow marker) is measured: its centre is 0.25 m west.
+    assert cut[0].x == pytest.approx(states[0, 0] - 0.25, abs=0.05)
+    assert np.isfinite([cut[0].x, cut[0].y, cut[0].yaw]).all()
+
+
+def test_touching_hulls_of_different_colours_are_both_found() -> None:
+    yaw = 0.3
+    states = np.array([[CAM[0] + 0.3, CAM[1] + 0.2, yaw], [0.0, 0.0, yaw], [CAM[0] + 15.0, CAM[1], 0.0],
+                       [CAM[0] - 15.0, CAM[1], 0.0]])
+    states[1, :2] = states[0, :2] + HULLS[0].beam_m * np.array([-math.sin(yaw), math.cos(yaw)])
+    found = detect(states, camera_rotation())
+    for det, state in zip(found[:2], states[:2]):
+        assert det is not None
+        # The shared white markers touch; the body-axis strip keeps each hull's own (about 4 cm, 0.08 rad).
+        assert math.hypot(det.x - state[0], det.y - state[1]) < 0.08
+        assert angle_error(det.yaw, state[2]) < 0.15
+
+
+def test_track_continuity_ignores_a_far_decoy() -> None:
+    # The decoy has USV 0's colour and is larger, so a first detection would take it.
+    decoy = dataclasses.replace(HULLS[0], length_m=3.0, beam_m=1.5)
+    scene = HawkEyeRenderer(INTR, [HULLS[0], decoy], SEA)
+    detector = ColourDetector(INTR, HULLS[:1], SEA)
+    r = camera_rotation()
+    usv = np.array([CAM[0] - 5.0, CAM[1] + 1.0, 0.2])
+    far = np.array([CAM[0] + 20.0, CAM[1] - 15.0, 0.0])
+    first = detector.detect(HawkEyeRenderer(INTR, HULLS[:1], SEA).render(CAM, r, usv[None]), CAM, r)[0]
+    assert first is not None
+    for step in range(1, 4):
+        usv = usv + np.array([0.4, 0.1, 0.05])
+        det = detector.detect(scene.render(CAM, r, np.array([usv, far])), CAM, r)[0]
+        assert det is not None and math.hypot(det.x - usv[0], det.y - usv[1]) < 0.01
+    detector.reset()
+    det = detector.detect(scene.render(CAM, r, np.array([usv, far])), CAM, r)[0]
+    # Without a track the largest blob wins (measured through USV 0's hull model, so only roughly).
+    assert math.hypot(det.x - far[0], det.y - far[1]) < 0.5
+
+
+def test_gate_rejects_jumps_and_track_is_reacquired() -> None:
+    cfg = DetectorConfig(max_jump_m=3.0, max_missed_frames=2)
+    detector = ColourDetector(INTR, HULLS[:1], SEA, cfg)
+    renderer = HawkEyeRenderer(INTR, HULLS[:1], SEA)
+    r = camera_rotation()
+    near = np.array([[CAM[0], CAM[1], 0.0]])
+    jumped = np.array([[CAM[0] + 10.0, CAM[1], 0.0]])
+    assert detector.detect(renderer.render(CAM, r, near), CAM, r)[0] is not None
+    image = renderer.render(CAM, r, jumped)
+    # Missed frames 1 and 2 keep the track; after the third the track is dropped and re-acquired.
+    assert [detector.detect(image, CAM, r)[0] for _ in range(3)] == [None, None, None]
+    det = detector.detect(image, CAM, r)[0]
+    assert det is not None and det.x == pytest.approx(jumped[0, 0], abs=0.01)
+
+
+def test_sensor_noise_is_tolerated() -> None:
+    rng = np.random.default_rng(1)
+    states = random_layout(rng)
+    image = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(), states).astype(float)
+    noisy = np.clip(np.rint(image + rng.normal(0.0, 2.0, image.shape)), 0, 255).astype(np.uint8)
+    found = ColourDetector(INTR, HULLS, SEA).detect(noisy, CAM, camera_rotation())
+    for det, state in zip(found, states):
+        assert math.hypot(det.x - state[0], det.y - state[1]) < 0.02
+        assert angle_error(det.yaw, state[2]) < 0.02
+
+
+def test_validation() -> None:
+    with pytest.raises(ConfigError, match="max_jump_m"):
+        DetectorConfig(max_jump_m=0.0)
+    with pytest.raises(ConfigError, match="min_body_fraction"):
+        DetectorConfig(min_body_fraction=1.5)
+    with pytest.raises(ValueError, match="would be taken for the body"):
+        ColourDetector(INTR, [HullAppearance((220, 40, 40)), HullAppearance((225, 45, 40))], SEA)
+    with pytest.raises(ValueError, match="collinear"):
+        # Marker on the sea -> body line: body and marker fractions cannot be told apart.
+        ColourDetector(INTR, [HullAppearance((128, 136, 158), marker_rgb=(228, 200, 198))], (28, 72, 118))
+    detector = ColourDetector(INTR, HULLS, SEA)
+    with pytest.raises(ValueError, match="uint8"):
+        detector.detect(np.zeros((256, 256, 3), dtype=np.uint8), CAM, camera_rotation())

@@ -1,0 +1,185 @@
+"""Unit tests for hawkeye_planner.planner.FormationPlanner (slots, look-ahead reference, feed-forward)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hawkeye_common.config import ConfigError
+from hawkeye_planner.apf import ApfConfig
+from hawkeye_planner.formation import FormationConfig
+from hawkeye_planner.planner import FormationPlanner, PlannerConfig
+
+SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])  # paper defaults, USV 1..4
+# Paper Fig. 3 among the USVs (either direction of communication): 1-2, 1-3, 2-4, 3-4.
+PAPER_NEIGHBOUR_PAIRS = {(0, 1), (0, 2), (1, 3), (2, 3)}
+
+
+def _planner(l: float = 1.0, **kwargs) -> FormationPlanner:
+    return FormationPlanner(PlannerConfig(lookahead_m=l, **kwargs), FormationConfig(), ApfConfig())
+
+
+def _far_poses(leader: np.ndarray) -> np.ndarray:
+    """USVs spread out (>> 1 m apart) near their slots, with assorted headings."""
+    hulls = leader + SLOTS + np.array([[1.0, -2.0], [-3.0, 0.5], [2.0, 2.0], [0.0, -1.5]])
+    return np.column_stack([hulls, [0.3, -1.2, 2.9, 0.0]])
+
+
+def _expected_gradient(poses: np.ndarray, points: np.ndarray, l: float, apf: ApfConfig,
+                       pairs: set[tuple[int, int]] | None = None) -> np.ndarray:
+    """a (cp_i - r_i) - sum_j b (h_i - h_j) exp(-|h_i - h_j|^2 / c), by loops; NaN rows for unseen USVs."""
+    n = len(poses)
+    grad = np.full((n, 2), np.nan)
+    seen = [bool(np.all(np.isfinite(p))) for p in poses]
+    for i in range(n):
+        if not seen[i]:
+            continue
+        cp = poses[i, :2] + l * np.array([math.cos(poses[i, 2]), math.sin(poses[i, 2])])
+        g = apf.a * (cp - points[i])
+        for j in range(n):
+            if j == i or not seen[j] or (pairs is not None and (min(i, j), max(i, j)) not in pairs):
+                continue
+            d = poses[i, :2] - poses[j, :2]
+            g = g - apf.b * d * math.exp(-(d @ d) / apf.c)
+        grad[i] = g
+    return grad
+
+
+def test_config_validation() -> None:
+    with pytest.raises(ConfigError) as info:
+        PlannerConfig(repulsion="nearest")
+    assert info.value.key == "repulsion"
+    for key in ("lookahead_m", "min_path_speed_mps"):
+        with pytest.raises(ConfigError) as info:
+            PlannerConfig(**{key: 0.0})
+        assert info.value.key == key
+
+
+def test_slots_are_leader_plus_offsets() -> None:
+    leader, vel = np.array([3.0, -2.0]), np.array([1.0, 0.5])
+    out = _planner().plan(leader, vel, np.zeros(2), _far_poses(leader))
+    np.testing.assert_allclose(out.slot, leader + SLOTS, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(out.slot_velocity, np.tile(vel, (4, 1)))
+
+
+@pytest.mark.parametrize("l", [0.3, 1.0])
+def test_point_is_slot_ahead_along_leader_direction(l: float) -> None:
+    leader, vel = np.array([3.0, -2.0]), np.array([-0.6, 0.8])
+    out = _planner(l).plan(leader, vel, np.zeros(2), _far_poses(leader))
+    np.testing.assert_allclose(out.point, leader + SLOTS + l * np.array([-0.6, 0.8]), rtol=0, atol=1e-14)
+
+
+def test_direction_is_held_while_leader_is_slow() -> None:
+    pl = _planner(1.0, min_path_speed_mps=0.05, initial_direction_rad=0.7)
+    leader = np.zeros(2)
+    poses = _far_poses(leader)
+    # Before the leader moves: the configured initial direction.
+    out = pl.plan(leader, np.zeros(2), np.zeros(2), poses)
+    np.testing.assert_allclose(out.point, SLOTS + [math.cos(0.7), math.sin(0.7)], atol=1e-14)
+    # Moving north: t_hat follows.
+    out = pl.plan(leader, np.array([0.0, 0.2]), np.zeros(2), poses)
+    np.testing.assert_allclose(out.point, SLOTS + [0.0, 1.0], atol=1e-14)
+    # Slower than min_path_speed_mps eastwards, with a large acceleration: t_hat and theta_dot are not taken from it.
+    slow, acc = np.array([0.03, -0.02]), np.array([0.0, 5.0])
+    out = pl.plan(leader, slow, acc, poses)
+    np.testing.assert_allclose(out.point, SLOTS + [0.0, 1.0], atol=1e-14)
+    grad = _expected_gradient(poses, out.point, 1.0, ApfConfig())
+    np.testing.assert_allclose(out.velocity, slow - grad, atol=1e-12)  # no l theta_dot n_hat term
+
+
+def test_feedforward_is_leader_velocity_plus_turn_term_minus_gradient() -> None:
+    l = 0.8
+    apf = ApfConfig()
+    pl = _planner(l)
+    leader, vel, acc = np.array([1.0, 2.0]), np.array([1.0, 0.6]), np.array([-0.3, 0.9])
+    poses = _far_poses(leader)
+    poses[3, :2] = poses[0, :2] + [0.4, -0.3]  # USV 4 within repulsion range of USV 1
+    out = pl.plan(leader, vel, acc, poses)
+    theta_dot = (vel[0] * acc[1] - vel[1] * acc[0]) / (vel @ vel)
+    n_hat = np.array([-vel[1], vel[0]]) / np.linalg.norm(vel)
+    grad = _expected_gradient(poses, out.point, l, apf)
+    assert np.linalg.norm(grad[0] - apf.a * (poses[0, :2] + l * np.array([math.cos(0.3), math.sin(0.3)])
+                                             - out.point[0])) > 0.1  # the repulsion matters here
+    np.testing.assert_allclose(out.velocity, vel + l * theta_dot * n_hat - grad, rtol=0, atol=1e-12)
+
+
+def _on_sine(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Leader on (t, sin t): position, velocity, acceleration."""
+    return np.array([t, math.sin(t)]), np.array([1.0, math.cos(t)]), np.array([0.0, -math.sin(t)])
+
+
+def _poses_on_points(points: np.ndarray, l: float) -> np.ndarray:
+    """Hulls placed so that each control point sits exactly on its reference (zero attraction)."""
+    yaw = np.array([0.4, -0.8, 2.0, -2.5])
+    return np.column_stack([points - l * np.column_stack([np.cos(yaw), np.sin(yaw)]), yaw])
+
+
+@pytest.mark.parametrize("t", [0.0, 0.7, 1.6, 2.9, 4.4])
+def test_turn_rate_matches_finite_difference_on_sine_path(t: float) -> None:
+    l, h = 1.0, 1e-5
+    pl = _planner(l)
+    pos, vel, acc = _on_sine(t)
+    nan_poses = np.full((4, 3), np.nan)
+    points = pl.plan(pos, vel, acc, nan_poses).point
+    out = pl.plan(pos, vel, acc, _poses_on_points(points, l))
+    np.testing.assert_allclose(out.point, points, rtol=0, atol=0)
+
+    def direction(tt: float) -> float:
+        _, v, _ = _on_sine(tt)
+        return math.atan2(v[1], v[0])
+
+    theta_dot_fd = (direction(t + h) - direction(t - h)) / (2 * h)
+    t_hat = vel / np.linalg.norm(vel)
+    n_hat = np.array([-t_hat[1], t_hat[0]])
+    turn = out.velocity - vel  # = l theta_dot n_hat with the attraction and repulsion at zero
+    np.testing.assert_allclose(turn @ t_hat, 0.0, atol=1e-9)
+    np.testing.assert_allclose(turn @ n_hat / l, theta_dot_fd, rtol=1e-6, atol=1e-9)
+
+    # The feed-forward is the time derivative of the reference point itself (flatness of the unicycle).
+    p_plus = _planner(l).plan(*_on_sine(t + h), nan_poses).point
+    p_minus = _planner(l).plan(*_on_sine(t - h), nan_poses).point
+    np.testing.assert_allclose(out.velocity, (p_plus - p_minus) / (2 * h), rtol=0, atol=1e-7)
+
+
+def test_unseen_usv_gets_nan_velocity_and_exerts_no_repulsion() -> None:
+    l, apf = 1.0, ApfConfig()
+    leader, vel = np.array([0.0, 0.0]), np.array([1.0, 0.0])
+    poses = _far_poses(leader)
+    poses[1, :2] = poses[0, :2] + [0.3, 0.2]  # would repel USV 1 if it were seen
+    poses[1, 2] = np.nan  # partly NaN row: not seen
+    poses[2] = np.nan
+    out = _planner(l).plan(leader, vel, np.zeros(2), poses)
+    assert np.all(np.isnan(out.velocity[[1, 2]]))
+    assert np.all(np.isfinite(out.velocity[[0, 3]]))
+    np.testing.assert_allclose(out.velocity[[0, 3]], (vel - _expected_gradient(poses, out.point, l, apf))[[0, 3]],
+                               atol=1e-12)
+    # The unseen USV neither moved nor blurred the seen USV 1's feed-forward: only attraction remains.
+    cp0 = poses[0, :2] + l * np.array([math.cos(poses[0, 2]), math.sin(poses[0, 2])])
+    np.testing.assert_allclose(out.velocity[0], vel - apf.a * (cp0 - out.point[0]), atol=1e-12)
+    assert np.all(np.isfinite(out.slot)) and np.all(np.isfinite(out.point))
+
+
+def test_topology_repulsion_uses_only_neighbour_pairs() -> None:
+    l, apf = 1.0, ApfConfig()
+    leader, vel = np.array([0.0, 0.0]), np.array([1.0, 0.0])
+    poses = _far_poses(leader)
+    poses[3, :2] = poses[0, :2] + [0.3, -0.2]  # USV 1 - USV 4: not neighbours in Fig. 3
+    poses[1, :2] = poses[2, :2] + [-0.25, 0.35]  # USV 2 - USV 3: not neighbours either
+    all_visible = _planner(l).plan(leader, vel, np.zeros(2), poses)
+    topology = _planner(l, repulsion="topology").plan(leader, vel, np.zeros(2), poses)
+    np.testing.assert_allclose(all_visible.velocity, vel - _expected_gradient(poses, all_visible.point, l, apf),
+                               atol=1e-12)
+    np.testing.assert_allclose(topology.velocity,
+                               vel - _expected_gradient(poses, topology.point, l, apf, PAPER_NEIGHBOUR_PAIRS),
+                               atol=1e-12)
+    assert np.all(np.linalg.norm(all_visible.velocity - topology.velocity, axis=1) > 0.1)
+
+    # A neighbour pair close together repels in both modes alike.
+    poses = _far_poses(leader)
+    poses[1, :2] = poses[0, :2] + [0.3, 0.3]  # USV 1 - USV 2: neighbours
+    a = _planner(l).plan(leader, vel, np.zeros(2), poses)
+    b = _planner(l, repulsion="topology").plan(leader, vel, np.zeros(2), poses)
+    np.testing.assert_allclose(a.velocity, b.velocity, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(a.velocity, vel - _expected_gradient(poses, a.point, l, apf), atol=1e-12)
