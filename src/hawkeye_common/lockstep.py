@@ -14,7 +14,8 @@ from typing import Any
 
 class StampJoin:
     """Collect one value per key per stamp (ns) and call `on_complete(stamp, {key: value})` once per stamp, or
-    `on_repeat(stamp)` each further time a complete set of that stamp arrives. Stamps older than the newest
+    `on_repeat(stamp)` each further time a complete set of that stamp arrives. An `on_complete` that returns False
+    leaves the stamp pending, so that the next message of that stamp calls it again. Stamps older than the newest
     completed one are dropped; at most `history` incomplete stamps are kept."""
 
     def __init__(self, keys: Iterable[Hashable], on_complete: Callable[[int, dict[Hashable, Any]], None],
@@ -45,11 +46,12 @@ class StampJoin:
         slot = self._pending.setdefault(stamp_ns, {})
         slot[key] = value
         if len(slot) == len(self.keys):
+            if self._on_complete(stamp_ns, slot) is False:
+                return  # not handled yet: keep the inputs, the next arrival of this stamp retries
             for old in [s for s in self._pending if s <= stamp_ns]:
                 del self._pending[old]
             self._done_stamp, self._done_rounds = stamp_ns, 1
             self._rounds = {k: 1 for k in self.keys}
-            self._on_complete(stamp_ns, slot)
         elif len(self._pending) > self._history:
             del self._pending[min(self._pending)]
             self.dropped += 1

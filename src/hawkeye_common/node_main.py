@@ -7,7 +7,8 @@ import sys
 from collections.abc import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
@@ -43,9 +44,12 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
     code = EXIT_OK
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        # The C++ events executor dispatches about ten times faster than SingleThreadedExecutor; blocking in its
+        # spin() ignores SIGINT, short spin_once calls do not.
+        executor = EventsExecutor()
         executor.add_node(node)
-        executor.spin_until_future_complete(node.finished)
+        while rclpy.ok() and not node.finished.done():
+            executor.spin_once(timeout_sec=0.1)
         if node.finished.done():
             code = node.finished.result()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -53,17 +53,26 @@ class DetectorNode(HawkeyeNode):
         self.pubs = [self.create_publisher(PoseStamped, topics.pose(i + 1), topics.STATE_QOS) for i in range(n)]
         self._last: list[PoseStamped] = []
         self.missing = [0] * n
-        self.join = StampJoin(["image", "info", "uav"], self._detect, self._republish)
+        # The latest CameraInfo is used rather than one joined per frame: the intrinsics do not change, and a frame
+        # must not wait for a small message that DDS may deliver late (seen here: seconds, until a heartbeat).
+        self._info: CameraInfo | None = None
+        self.join = StampJoin(["image", "uav"], self._detect, self._republish)
         self.create_subscription(Image, topics.IMAGE, lambda m: self._on("image", m), topics.IMAGE_QOS)
-        self.create_subscription(CameraInfo, topics.CAMERA_INFO, lambda m: self._on("info", m), topics.STATE_QOS)
+        self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info, topics.STATE_QOS)
         self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on("uav", m), topics.STATE_QOS)
 
     def _on(self, key: str, msg) -> None:
         self.join.add(key, cv.to_ns(msg.header.stamp), msg)
 
-    def _detect(self, stamp_ns: int, msgs: dict) -> None:
+    def _on_info(self, msg: CameraInfo) -> None:
+        self._info = msg
+
+    def _detect(self, stamp_ns: int, msgs: dict) -> bool:
+        if self._info is None:
+            self.get_logger().info("waiting for camera_info", throttle_duration_sec=2.0)
+            return False
         try:
-            intr = intrinsics_from_camera_info(msgs["info"])
+            intr = intrinsics_from_camera_info(self._info)
             rgb = cv.image_array(msgs["image"])
             if rgb.shape[:2] != (intr.height_px, intr.width_px):
                 raise cv.MessageError(f"image is {rgb.shape[1]}x{rgb.shape[0]} but camera_info says "
@@ -71,7 +80,7 @@ class DetectorNode(HawkeyeNode):
             uav = cv.uav_observation(msgs["uav"])
         except cv.MessageError as exc:
             self.get_logger().warn(f"frame at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
-            return
+            return True
         if self.detector is None or intr != self._intrinsics:
             self.detector = ColourDetector(intr, self.hulls, tuple(self.look.sea_rgb), self.det_cfg)
             self._intrinsics = intr
@@ -85,6 +94,7 @@ class DetectorNode(HawkeyeNode):
             pose = None if det is None else (det.x, det.y, det.yaw)
             self._last.append(cv.pose_stamped(stamp_ns, pose))
         self._republish(stamp_ns)
+        return True
 
     def _republish(self, _stamp_ns: int) -> None:
         for pub, msg in zip(self.pubs, self._last):

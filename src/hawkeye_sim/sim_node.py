@@ -29,6 +29,7 @@ from hawkeye_sim.uav import UavConfig, UavModel
 from hawkeye_sim.usv import UsvLimits, saturate, step_unicycle
 
 PACINGS = ("lockstep", "realtime")
+FINAL_DELIVERY_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -41,9 +42,12 @@ class SimConfig:
         [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0],
         "initial [x, y, yaw] of USV 1..N, flattened", "m, m, rad")
     progress_period_s: float = param(5.0, "simulated time between progress log lines", "s")
+    min_subscribers: int = param(0, "before the first step, wait until every ground-truth topic has this many "
+                                 "subscribers (so that the evaluator and the recorder miss no step)")
 
     def __post_init__(self) -> None:
         require_positive(self, "step_s", "duration_s", "lockstep_timeout_s", "progress_period_s")
+        require(self.min_subscribers >= 0, "min_subscribers", "must be >= 0")
         require(self.pacing in PACINGS, "pacing", f"must be one of {PACINGS}, got {self.pacing!r}")
         require(len(self.usv_initial_poses) >= 3 and len(self.usv_initial_poses) % 3 == 0, "usv_initial_poses",
                 f"needs 3 numbers [x, y, yaw] per USV, got {len(self.usv_initial_poses)}")
@@ -100,6 +104,18 @@ class SimNode(HawkeyeNode):
             self.create_timer(self.cfg.step_s, self._realtime_tick, clock=self._wall)
         self.get_logger().info(
             f"{n} USVs, step {self.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}")
+        self._started = False
+        self._start_timer = self.create_timer(0.02, self._start_when_subscribed, clock=self._wall)
+
+    def _start_when_subscribed(self) -> None:
+        counts = [p.get_subscription_count() for p in self.gt_pubs]
+        if min(counts) < self.cfg.min_subscribers:
+            self.get_logger().info(f"waiting for {self.cfg.min_subscribers} subscribers of each ground-truth topic "
+                                   f"(have {counts})", throttle_duration_sec=2.0)
+            return
+        self._start_timer.cancel()
+        self._started = True
+        self._t_start = time.monotonic()
         self._publish_step()
 
     @property
@@ -122,11 +138,11 @@ class SimNode(HawkeyeNode):
 
     # --- stepping ----------------------------------------------------------------------------------------------
     def _maybe_advance(self) -> None:
-        if self.cfg.pacing == "lockstep" and not self._done and all(self._answered(i) for i in range(self.cfg.n_usv)):
+        if self.cfg.pacing == "lockstep" and self._started and not self._done and all(self._answered(i) for i in range(self.cfg.n_usv)):
             self._advance()
 
     def _realtime_tick(self) -> None:
-        if self._done:
+        if self._done or not self._started:
             return
         for i in range(self.cfg.n_usv):
             if not self._answered(i):
@@ -174,7 +190,7 @@ class SimNode(HawkeyeNode):
             self._finish()
 
     def _check_timeout(self) -> None:
-        if not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:
+        if self._started and not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:
             missing = [i + 1 for i in range(self.cfg.n_usv) if not self._answered(i)]
             self.resends += 1
             self.get_logger().warn(f"step {self.k} (t = {self.t_ns * 1e-9:.2f} s) unanswered by USV {missing}; "
@@ -195,10 +211,16 @@ class SimNode(HawkeyeNode):
         self.diag_pub.publish(diag)
         self.get_logger().info(f"run complete: {self.k} steps, {self.t_ns * 1e-9:g} s simulated in {wall:.1f} s "
                                f"wall, stale commands {self.stale_commands}, re-sent steps {self.resends}")
-        # Let reliable readers (evaluator, recorder) take the last step before this process exits.
-        for pub in [self.odom_pub, self.diag_pub, *self.gt_pubs]:
-            pub.wait_for_all_acked(Duration(seconds=5.0))
-        self.finish(EXIT_OK)
+        # Let reliable readers (evaluator, recorder) take the last step before this process exits, without
+        # blocking in a callback.
+        self._final_pubs = [self.odom_pub, self.diag_pub, *self.gt_pubs]
+        self._exit_by = time.monotonic() + FINAL_DELIVERY_TIMEOUT_S
+        self.create_timer(0.05, self._exit_when_delivered, clock=self._wall)
+
+    def _exit_when_delivered(self) -> None:
+        zero = Duration(seconds=0)
+        if all(p.wait_for_all_acked(zero) for p in self._final_pubs) or time.monotonic() > self._exit_by:
+            self.finish(EXIT_OK)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -80,14 +80,13 @@ def _pump(child: Child, width: int) -> None:
 def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None) -> dict:
     """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
     node sections (a `-p` argument would not: it applies as `/**` and loses to them)."""
-    sim: dict = {}
+    # Ground-truth consumers: the camera or the ideal sensor, the evaluator, and the recorder.
+    sim: dict = {"min_subscribers": 2 + (bag_dir is not None)}
     if args.duration is not None:
         sim["duration_s"] = float(args.duration)
     if args.realtime:
         sim["pacing"] = "realtime"
-    out = {"/evaluator": {"output": str(metrics_path), "band_m": float(bringup.get("band_m", 0.005))}}
-    if sim:
-        out["/sim"] = sim
+    out = {"/evaluator": {"output": str(metrics_path), "band_m": float(bringup.get("band_m", 0.005))}, "/sim": sim}
     if bag_dir is not None:
         out["/recorder"] = {"output": str(bag_dir)}
     return {name: {"ros__parameters": params} for name, params in out.items()}

@@ -21,6 +21,7 @@ from types import FrameType
 from typing import Any
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
@@ -122,7 +123,9 @@ class RecorderNode(Node):
         self._subscriptions_by_topic: dict[str, Any] = {}
         self._skipped: set[str] = set()  # topics reported once as unrecordable
         try:
-            self._timer = self.create_timer(self.config.discovery_period_s, self.discover)
+            # Steady clock: with use_sim_time, sim time stands still until the sim starts, which may wait for us.
+            self._timer = self.create_timer(self.config.discovery_period_s, self.discover,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(
                 f"recording {'all topics' if self._wanted is None else sorted(self._wanted)} into "
                 f"{self._bag.directory} (compression {self.config.compression})"

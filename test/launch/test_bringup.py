@@ -24,18 +24,19 @@ def _bringup(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess:
 
 def test_short_ideal_run_records_and_summarises(tmp_path):
     summary_path, bag = tmp_path / "summary.json", tmp_path / "bag"
-    proc = _bringup("--config", str(ROOT / "config" / "paper_ideal.yaml"), "--duration", "2", "--domain-id", "150",
+    proc = _bringup("--config", str(ROOT / "config" / "paper_ideal.yaml"), "--duration", "5", "--domain-id", "150",
                     "--summary", str(summary_path), "--bag", str(bag))
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     summary = json.loads(summary_path.read_text())
     assert SUMMARY_KEYS <= summary.keys()
-    assert summary["sim_time_s"] == 2.0 and summary["stale_commands"] == 0
+    assert summary["sim_time_s"] == 5.0 and summary["stale_commands"] == 0
     assert set(summary["convergence_times_s"]) == {"0.005", "0.01", "0.02", "0.05"}
     assert summary["perception_rms_error_m"] == 0.0  # ideal sensing
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
-    # 40 steps and the initial state; the recorder may still miss the first steps while it discovers the topics.
-    assert counts["/usv_1/ground_truth/odom"] >= 20 and counts["/usv_1/cmd_vel"] > 0
+    # The sim starts once the recorder subscribes to ground truth: all 100 steps and the initial state (re-sends
+    # of a step add copies); topics of other nodes are picked up as they appear.
+    assert counts["/usv_1/ground_truth/odom"] >= 101 and counts.get("/usv_1/cmd_vel", 0) > 0
     assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
 
 
