@@ -33,12 +33,14 @@
     uav.r3: 3.0
     uav.r4: 2.0
     uav.altitude_m: 30.0
+    uav.reference: sine      # flight plan P_A = (t, sin t)
 
 /planner:
   ros__parameters:
     apf.a: 0.5
     apf.b: 5.0
     apf.c: 0.15
+    flight_plan: sine        # the UAV's flight plan, to aim the approach at the meeting point
 
 /**/controller:
   ros__parameters:

@@ -188,7 +188,7 @@ def camera_info_msg(stamp_ns: int, frame_id: str, width: int, height: int, fx: f
 
 
 # --- planner -> controller reference ----------------------------------------------------------------------------
-REFERENCE_JOINTS = ("control_point", "slot")
+REFERENCE_JOINTS = ("control_point", "slot", "intercept")
 
 
 @dataclass(frozen=True)
@@ -197,7 +197,8 @@ class Reference:
 
     `point`/`velocity`: where the controlled point (l ahead of the hull centre) must be and the feed-forward
     velocity for it (leader motion minus the APF gradient, Eq. 35); `slot`/`slot_velocity`: the formation slot
-    P_A + delta_i itself, for inspection and evaluation.
+    P_A + delta_i itself, for inspection and evaluation; `intercept`: where the control point can meet its reference
+    soonest at full speed (a third joint, absent when unknown).
     """
 
     stamp_ns: int
@@ -205,6 +206,7 @@ class Reference:
     velocity: np.ndarray
     slot: np.ndarray
     slot_velocity: np.ndarray
+    intercept: np.ndarray | None = None
 
 
 def _transform(xy: np.ndarray) -> Transform:
@@ -224,21 +226,27 @@ def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = to_stamp(ref.stamp_ns)
     msg.header.frame_id = WORLD_FRAME
-    msg.joint_names = [f"{usv_name}/{j}" for j in REFERENCE_JOINTS]
+    known = ref.intercept is not None and bool(np.all(np.isfinite(ref.intercept)))
+    msg.joint_names = [f"{usv_name}/{j}" for j in REFERENCE_JOINTS[: 3 if known else 2]]
     point = MultiDOFJointTrajectoryPoint()
     point.transforms = [_transform(ref.point), _transform(ref.slot)]
     point.velocities = [_twist(ref.velocity), _twist(ref.slot_velocity)]
+    if known:
+        point.transforms.append(_transform(ref.intercept))
+        point.velocities.append(_twist(np.zeros(2)))
     msg.points = [point]
     return msg
 
 
 def reference(msg: MultiDOFJointTrajectory) -> Reference:
-    if len(msg.points) != 1 or len(msg.points[0].transforms) != 2 or len(msg.points[0].velocities) != 2:
-        raise MessageError("reference must hold one point with 2 transforms and 2 velocities "
+    n = len(msg.points[0].transforms) if len(msg.points) == 1 else 0
+    if len(msg.points) != 1 or n not in (2, 3) or len(msg.points[0].velocities) != n:
+        raise MessageError("reference must hold one point with 2 or 3 transforms and as many velocities "
                            f"({', '.join(REFERENCE_JOINTS)})")
     pt = msg.points[0]
     arr = np.array([[pt.transforms[k].translation.x, pt.transforms[k].translation.y,
-                     pt.velocities[k].linear.x, pt.velocities[k].linear.y] for k in range(2)])
+                     pt.velocities[k].linear.x, pt.velocities[k].linear.y] for k in range(n)])
     if not np.all(np.isfinite(arr)):
         raise MessageError("reference holds non-finite values")
-    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 2:], arr[1, :2], arr[1, 2:])
+    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 2:], arr[1, :2], arr[1, 2:],
+                     arr[2, :2] if n == 3 else None)

@@ -49,7 +49,7 @@ class ControllerNode(HawkeyeNode):
         if pose is None:
             self.get_logger().warn("own USV not seen: stopping", throttle_duration_sec=2.0)
         else:
-            out = self.core.step(dt, pose, ref.point, ref.velocity)
+            out = self.core.step(dt, pose, ref.point, ref.velocity, ref.intercept)
             ack.twist.linear.x, ack.twist.angular.z = out.v, out.w
         self._last = ack
         self._republish(stamp_ns)

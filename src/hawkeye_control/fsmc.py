@@ -85,9 +85,14 @@ class FuzzySlidingModeController:
         l = self.cfg.lookahead_m
         return pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
 
-    def step(self, dt: float, pose: np.ndarray, ref_point: np.ndarray, ref_velocity: np.ndarray) -> FsmcOutput:
+    def step(self, dt: float, pose: np.ndarray, ref_point: np.ndarray, ref_velocity: np.ndarray,
+             intercept: np.ndarray | None = None) -> FsmcOutput:
         """Command for pose [x, y, yaw] against the control-point reference and its feed-forward velocity; then,
-        unless saturated, advance the integral and the gains by the step length `dt` (s)."""
+        unless saturated, advance the integral and the gains by the step length `dt` (s).
+
+        `intercept`: where the control point can meet its moving reference soonest at full speed (from the
+        planner). While Eq. 35 demands more than v_max, the USV heads there at v_max: the time-optimal approach,
+        where scaling Eq. 35's demand would chase the reference's current position."""
         c = self.cfg
         E = self.control_point(pose) - ref_point
         f_E = c.lambda1 * sgn_pow(E, 1 + 1 / c.delta) + c.lambda2 * sgn_pow(E, 1 - 1 / c.delta)
@@ -96,8 +101,12 @@ class FuzzySlidingModeController:
         u = ref_velocity - f_E - self.R * fuzzy - self.Pi * S  # Eq. 35 (ref_velocity = dP_A/dt - grad J)
         saturated = False
         if float(u @ u) > c.v_max_mps ** 2:
-            # Keep the demanded direction: clipping v and w separately would turn the hull away from it.
-            u = u * (c.v_max_mps / np.hypot(*u))
+            to_go = None if intercept is None else intercept - self.control_point(pose)
+            if to_go is not None and float(to_go @ to_go) > 1e-12:
+                u = to_go * (c.v_max_mps / np.hypot(*to_go))
+            else:
+                # Keep the demanded direction: clipping v and w separately would turn the hull away from it.
+                u = u * (c.v_max_mps / np.hypot(*u))
             saturated = True
         cos_t, sin_t = np.cos(pose[2]), np.sin(pose[2])
         v = cos_t * u[0] + sin_t * u[1]  # T^-1 (Eq. 7) for the point l ahead

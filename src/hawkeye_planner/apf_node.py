@@ -57,11 +57,12 @@ class PlannerNode(HawkeyeNode):
             self.get_logger().warn(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
             return
         out = self.core.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, poses)
+        intercepts = self.core.intercepts(stamp_ns * 1e-9, uav.position[:2], poses)
         self._last = []
         for i in range(n):
             # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
             vel = out.velocity[i] if np.all(np.isfinite(out.velocity[i])) else out.slot_velocity[i]
-            ref = cv.Reference(stamp_ns, out.point[i], vel, out.slot[i], out.slot_velocity[i])
+            ref = cv.Reference(stamp_ns, out.point[i], vel, out.slot[i], out.slot_velocity[i], intercepts[i])
             self._last.append(cv.reference_msg(ref, topics.usv_name(i + 1)))
         self._republish(stamp_ns)
 

@@ -6,6 +6,12 @@ feed-forward r_dot = s_dot + l theta_dot_ref n_hat (flatness of the unicycle: th
 path, theta_dot_ref = (s_dot x s_ddot) / |s_dot|^2). When the control point tracks r and the heading has settled on
 t_hat, the hull centre is on the slot, which is where the formation error is judged. The velocity sent is
 r_dot - grad_i J (Eq. 20, 35), the APF attraction taken about r and the repulsion between hull centres.
+
+Far from its slot a USV is speed-limited, and then the fastest way in is a straight line at v_max to the point
+where it can first meet its reference (the construction of the physical bound). `intercepts` finds that point on
+the UAV's flight plan, shifted by the UAV's present offset from the plan, so that the prediction is exact now and
+as good as the UAV's tracking later; chasing the reference's present position instead follows every wiggle of
+the UAV's path and arrives seconds later.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import numpy as np
 from hawkeye_common.config import param, require, require_positive
 from hawkeye_planner.apf import ApfConfig, apf_gradient
 from hawkeye_planner.formation import FormationConfig, slot_positions
+from hawkeye_sim.uav import REFERENCES, reference_track
 
 
 @dataclass(frozen=True)
@@ -26,9 +33,17 @@ class PlannerConfig:
     initial_direction_rad: float = param(0.0, "path direction t_hat assumed before the leader moves", "rad")
     repulsion: str = param("all_visible", "which USVs repel each other: 'all_visible' (every USV the camera "
                            "sees) or 'topology' (only communication neighbours)")
+    flight_plan: str = param("sine", "the UAV's flight plan used to predict the slots for the approach: "
+                             f"one of {REFERENCES}, or 'none' to chase the slots' present positions")
+    intercept_horizon_s: float = param(120.0, "how far ahead along the flight plan a meeting point is searched", "s")
+    intercept_step_s: float = param(0.05, "time step of that search (the point is interpolated between steps)", "s")
+    v_max_mps: float = param(1.5, "USV speed limit assumed for the approach", "m/s")
 
     def __post_init__(self) -> None:
-        require_positive(self, "lookahead_m", "min_path_speed_mps")
+        require_positive(self, "lookahead_m", "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s",
+                         "v_max_mps")
+        require(self.flight_plan in (*REFERENCES, "none"), "flight_plan",
+                f"must be one of {(*REFERENCES, 'none')}, got {self.flight_plan!r}")
         require(self.repulsion in ("all_visible", "topology"), "repulsion",
                 f"must be 'all_visible' or 'topology', got {self.repulsion!r}")
 
@@ -76,3 +91,33 @@ class FormationPlanner:
         grad = apf_gradient(control_points, point, hulls, valid, self.apf, self._mask)
         n = len(slots)
         return PlanOutput(point, point_vel[None, :] - grad, slots, np.tile(leader_vel, (n, 1)))
+
+    def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray) -> np.ndarray:
+        """(N, 2) earliest points where each USV's control point, at v_max in a straight line, meets its reference
+        predicted from the flight plan; NaN rows for unseen USVs, beyond the horizon or without a flight plan."""
+        n = len(usv_poses)
+        out = np.full((n, 2), np.nan)
+        if self.cfg.flight_plan == "none":
+            return out
+        tau = np.arange(0.0, self.cfg.intercept_horizon_s, self.cfg.intercept_step_s)
+        plan, plan_vel = reference_track(t + tau, self.cfg.flight_plan)
+        plan = plan + (leader_xy - plan[0])  # the UAV's present tracking offset, carried forward
+        heading = np.arctan2(plan_vel[:, 1], plan_vel[:, 0])
+        ahead = self.cfg.lookahead_m * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        l = self.cfg.lookahead_m
+        for i, pose in enumerate(usv_poses):
+            if not np.all(np.isfinite(pose)):
+                continue
+            cp = pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
+            target = plan + self.formation.slots[i] + ahead
+            gap = np.linalg.norm(target - cp, axis=1) - self.cfg.v_max_mps * tau  # reachable when <= 0
+            hit = np.flatnonzero(gap <= 0.0)
+            if hit.size == 0:
+                continue
+            k = int(hit[0])
+            if k == 0:
+                out[i] = target[0]
+            else:
+                f = gap[k - 1] / (gap[k - 1] - gap[k])
+                out[i] = target[k - 1] + f * (target[k] - target[k - 1])
+        return out

@@ -218,6 +218,8 @@ class SimNode(HawkeyeNode):
         self.create_timer(0.05, self._exit_when_delivered, clock=self._wall)
 
     def _exit_when_delivered(self) -> None:
+        if not self.context.ok():
+            return
         zero = Duration(seconds=0)
         if all(p.wait_for_all_acked(zero) for p in self._final_pubs) or time.monotonic() > self._exit_by:
             self.finish(EXIT_OK)

@@ -31,6 +31,14 @@ def reference(t: float, kind: str = "sine") -> np.ndarray:
     return np.array([[t, 1.0, 0.0, 0.0, 0.0], [s, c, -s, -c, s]])
 
 
+def reference_track(times: np.ndarray, kind: str = "sine") -> tuple[np.ndarray, np.ndarray]:
+    """Planned ground positions and velocities (K, 2) at `times` (K,) in s: `reference` vectorised over time."""
+    if kind != "sine":
+        raise ValueError(f"unknown UAV reference {kind!r}; known: {REFERENCES}")
+    t = np.asarray(times, dtype=float)
+    return np.stack([t, np.sin(t)], axis=1), np.stack([np.ones_like(t), np.cos(t)], axis=1)
+
+
 @dataclass(frozen=True)
 class UavConfig:
     """UAV tracking gains, altitude, start and reference."""

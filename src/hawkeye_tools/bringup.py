@@ -12,6 +12,7 @@ bad scenario file, 130 when interrupted.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import os
 import shutil
@@ -67,6 +68,15 @@ def load_scenario(path: Path) -> tuple[dict, dict]:
     if not isinstance(n, int) or n < 1:
         raise ScenarioError(f"{path}: /** n_usv must be a positive integer, got {n!r}")
     return bringup, shared
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: get SIGTERM if the launcher dies, even by SIGKILL (Linux prctl
+    PR_SET_PDEATHSIG), so that no node outlives it and keeps publishing into a later run's graph."""
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
+    except OSError:
+        pass
 
 
 def _pump(child: Child, width: int) -> None:
@@ -127,7 +137,7 @@ class Launcher:
         width = max(len(c.name) for c in self.children) + 2
         for c in self.children:
             c.proc = subprocess.Popen(c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                      bufsize=1, env=env, start_new_session=True)
+                                      bufsize=1, env=env, start_new_session=True, preexec_fn=_die_with_parent)
             c.reader = threading.Thread(target=_pump, args=(c, width), daemon=True)
             c.reader.start()
 
