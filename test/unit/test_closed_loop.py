@@ -67,9 +67,10 @@ def _simulate(duration_s: float) -> Run:
             break
         # The sim publishes the state at t_k; planner and controllers answer; then the plant advances to t_k+1.
         plan = planner.plan(uav.position[:2], uav.velocity[:2], uav.acceleration[:2], usv)
+        intercepts = planner.intercepts(k * STEP_S, uav.position[:2], usv)
         for i, ctl in enumerate(controllers):
             # The controller node passes dt = 0 at its first stamp; step 0 saturates, which freezes the state anyway.
-            out = ctl.step(STEP_S, usv[i], plan.point[i], plan.velocity[i])
+            out = ctl.step(STEP_S, usv[i], plan.point[i], plan.velocity[i], intercepts[i])
             cmd[k, i] = out.v, out.w
             sat[k, i] = out.saturated
             internals[:, k, i] = out.S, out.R, out.Pi
@@ -88,7 +89,7 @@ def test_paper_scenario_converges_within_band(paper_run: Run) -> None:
     slots = FormationConfig().slots
     errors = metrics.formation_errors(paper_run.leader_xy, paper_run.usv[..., :2], slots)
     t_c = metrics.convergence_time(paper_run.t, errors, BAND_M)
-    assert t_c is not None and t_c <= 36.0, f"convergence to +/-{BAND_M} m at {t_c} s"
+    assert t_c is not None and t_c <= 32.59, f"convergence to +/-{BAND_M} m at {t_c} s (paper: 32.59 s)"
     assert metrics.steady_state_max_error(paper_run.t, errors) <= 0.002
     bound = metrics.physical_bound(paper_run.t, paper_run.leader_xy, slots, INITIAL_POSES[:, :2], 1.5)
     assert np.all(np.isfinite(bound))

@@ -259,3 +259,15 @@ def _broken(kind: str) -> MultiDOFJointTrajectory:
 def test_malformed_reference_raises(kind: str) -> None:
     with pytest.raises(cv.MessageError):
         cv.reference(_broken(kind))
+
+
+def test_reference_with_intercept_round_trips_as_a_third_joint() -> None:
+    ref = cv.Reference(5, np.array([1.0, 2.0]), np.array([0.5, 0.0]), np.array([0.7, 2.0]), np.array([0.5, 0.0]),
+                       np.array([9.0, -1.0]))
+    msg = cv.reference_msg(ref, "usv_2")
+    assert msg.joint_names == ["usv_2/control_point", "usv_2/slot", "usv_2/intercept"]
+    back = cv.reference(msg)
+    np.testing.assert_array_equal(back.intercept, [9.0, -1.0])
+    no_intercept = cv.Reference(5, ref.point, ref.velocity, ref.slot, ref.slot_velocity, np.array([np.nan, np.nan]))
+    msg2 = cv.reference_msg(no_intercept, "usv_2")
+    assert len(msg2.joint_names) == 2 and cv.reference(msg2).intercept is None

@@ -183,3 +183,36 @@ def test_topology_repulsion_uses_only_neighbour_pairs() -> None:
     b = _planner(l, repulsion="topology").plan(leader, vel, np.zeros(2), poses)
     np.testing.assert_allclose(a.velocity, b.velocity, rtol=0, atol=1e-15)
     np.testing.assert_allclose(a.velocity, vel - _expected_gradient(poses, a.point, l, apf), atol=1e-12)
+
+
+def _brute_force_intercept(t: float, leader: np.ndarray, cp: np.ndarray, slot: np.ndarray, l: float,
+                           v_max: float = 1.5) -> np.ndarray:
+    """Earliest meeting point by a fine scan of the flight plan (t, sin t) shifted by the leader's offset."""
+    tau = np.arange(0.0, 120.0, 1e-4)
+    x, y = t + tau, np.sin(t + tau)
+    heading = np.arctan2(np.cos(t + tau), np.ones_like(tau))
+    offset = leader - np.array([t, math.sin(t)])
+    target = np.stack([x, y], 1) + offset + slot + l * np.stack([np.cos(heading), np.sin(heading)], 1)
+    k = int(np.flatnonzero(np.linalg.norm(target - cp, axis=1) <= v_max * tau)[0])
+    return target[k]
+
+
+@pytest.mark.parametrize("t", [0.0, 3.0, 17.5])
+def test_intercept_is_the_earliest_reachable_point_of_the_predicted_slot_path(t: float) -> None:
+    l = 0.3
+    leader = np.array([t - 1.2, math.sin(t) + 0.4])  # the UAV lags its plan
+    poses = np.array([[leader[0] - 20.0, -2.5, 0.0], [leader[0] - 20.0, 7.5, 0.5], [np.nan] * 3,
+                      [leader[0] - 5.0, 5.0 + leader[1], 0.0]])
+    out = _planner(l).intercepts(t, leader, poses)
+    assert np.all(np.isnan(out[2]))
+    for i in (0, 1, 3):
+        cp = poses[i, :2] + l * np.array([math.cos(poses[i, 2]), math.sin(poses[i, 2])])
+        np.testing.assert_allclose(out[i], _brute_force_intercept(t, leader, cp, SLOTS[i], l), atol=2e-3)
+
+
+def test_intercepts_off_without_a_flight_plan() -> None:
+    poses = np.array([[-20.0, -2.5, 0.0]] * 4)
+    assert np.all(np.isnan(_planner(0.3, flight_plan="none").intercepts(0.0, np.zeros(2), poses)))
+    with pytest.raises(ConfigError) as info:
+        PlannerConfig(flight_plan="circle")
+    assert info.value.key == "flight_plan"
