@@ -57,3 +57,26 @@ def test_bad_node_parameter_fails_the_run(tmp_path):
                     "--summary", str(tmp_path / "s.json"), timeout=120)
     assert proc.returncode == 1
     assert "parameter 'delta'" in proc.stdout
+
+
+def test_ctrl_c_stops_every_node(tmp_path):
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bringup", "--config",
+                             str(ROOT / "config" / "paper_ideal.yaml"), "--domain-id", "152", "--no-record",
+                             "--summary", str(tmp_path / "s.json")], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        for line in proc.stdout:  # wait until the run is going
+            if "real-time factor" in line:
+                break
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, out[-2000:]
+    assert "interrupted: all nodes stopped" in out
+    assert "still running" not in out  # every node ended on SIGINT, none needed escalation
+    # Every node's command line names this run's overrides file, which lives in tmp_path.
+    left = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True)
+    assert left.stdout == "", f"nodes still running: {left.stdout}"

@@ -1,0 +1,147 @@
+"""Node-level tests of the camera, the detector and the evaluator (private Context, messages in, messages out)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import CameraInfo, Image
+
+from conftest import spin_until
+from hawkeye_common import conversions as cv
+from hawkeye_common import topics
+from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
+from hawkeye_perception.detector_node import DetectorNode, intrinsics_from_camera_info
+from hawkeye_sim.camera_node import CameraNode
+from hawkeye_tools.evaluator_node import EvaluatorNode
+
+TRUTH = np.array([[-20.0, -2.5, 0.0], [-12.3, 7.52, 0.4], [-20.0, -7.5, -0.3], [-18.77, 2.5, 3.0]])
+
+
+def _uav(stamp_ns: int, xy=(0.0, 0.0)) -> Odometry:
+    return cv.odometry(stamp_ns, "uav/base_link", np.array([xy[0], xy[1], 30.0]), (0.0, 0.0, 0.0), np.zeros(3),
+                       np.zeros(3))
+
+
+def _gt(stamp_ns: int, i: int, pose) -> Odometry:
+    return cv.odometry(stamp_ns, f"usv_{i}/base_link", np.array([pose[0], pose[1], 0.0]), (0.0, 0.0, pose[2]),
+                       np.zeros(3), np.zeros(3))
+
+
+def test_camera_renders_the_truth_and_the_detector_finds_it(ros_context, executor):
+    camera, detector = CameraNode(context=ros_context), DetectorNode(context=ros_context)
+    driver = rclpy.create_node("driver", context=ros_context)
+    for n in (camera, detector, driver):
+        executor.add_node(n)
+    uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
+    gt_pubs = [driver.create_publisher(Odometry, topics.ground_truth(i), STATE_QOS) for i in range(1, 5)]
+    images, infos, poses = [], [], {i: [] for i in range(1, 5)}
+    driver.create_subscription(Image, topics.IMAGE, images.append, IMAGE_QOS)
+    driver.create_subscription(CameraInfo, topics.CAMERA_INFO, infos.append, STATE_QOS)
+    for i in range(1, 5):
+        driver.create_subscription(PoseStamped, topics.pose(i), poses[i].append, STATE_QOS)
+    stamp = 250_000_000
+    truth = TRUTH.copy()
+    truth[3] = [60.0, 0.0, 0.0]  # outside the 71.5 m footprint: reported "not seen"
+
+    def send() -> None:
+        uav_pub.publish(_uav(stamp))
+        for i, pub in enumerate(gt_pubs):
+            pub.publish(_gt(stamp, i + 1, truth[i]))
+
+    send()
+    spin_until(executor, lambda: all(poses[i] for i in range(1, 5)), on_idle=send)
+    assert images[0].encoding == "rgb8" and (images[0].width, images[0].height) == (512, 512)
+    assert cv.to_ns(images[0].header.stamp) == stamp
+    intr = intrinsics_from_camera_info(infos[0])
+    assert abs(intr.fx - 214.81) < 0.01 and intr.cx == 256.0
+    for i in range(3):
+        msg = poses[i + 1][0]
+        assert cv.to_ns(msg.header.stamp) == stamp
+        est = cv.pose2d(msg)
+        np.testing.assert_allclose(est[:2], truth[i, :2], atol=0.01)
+        assert abs(np.angle(np.exp(1j * (est[2] - truth[i, 2])))) < 0.02
+    assert cv.pose2d(poses[4][0]) is None
+    assert detector.missing == [0, 0, 0, 1]
+
+
+def test_detector_drops_a_malformed_image_and_keeps_going(ros_context, executor):
+    detector = DetectorNode(context=ros_context)
+    driver = rclpy.create_node("driver", context=ros_context)
+    for n in (detector, driver):
+        executor.add_node(n)
+    img_pub = driver.create_publisher(Image, topics.IMAGE, IMAGE_QOS)
+    info_pub = driver.create_publisher(CameraInfo, topics.CAMERA_INFO, STATE_QOS)
+    uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
+    got: list[PoseStamped] = []
+    driver.create_subscription(PoseStamped, topics.pose(1), got.append, STATE_QOS)
+    info = cv.camera_info_msg(0, "cam", 512, 512, 214.81, 214.81, 256.0, 256.0)
+    bad = cv.image_msg(0, "cam", np.zeros((512, 512, 3), np.uint8))
+    bad.encoding = "bgr8"
+    good = cv.image_msg(50_000_000, "cam", np.full((512, 512, 3), (28, 72, 118), np.uint8))
+
+    def send() -> None:
+        info_pub.publish(info)
+        for img in (bad, good):
+            info.header.stamp = img.header.stamp
+            uav_pub.publish(_uav(cv.to_ns(img.header.stamp)))
+            img_pub.publish(img)
+
+    send()
+    spin_until(executor, lambda: any(cv.to_ns(m.header.stamp) == 50_000_000 for m in got), on_idle=send)
+    assert all(cv.to_ns(m.header.stamp) != 0 for m in got)  # the bgr8 frame produced no report
+    assert cv.pose2d(got[-1]) is None  # an empty sea: not seen, nothing invented
+
+
+def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_path):
+    out = tmp_path / "metrics.json"
+    node = EvaluatorNode(context=ros_context, parameter_overrides=[Parameter("output", value=str(out)),
+                                                                    Parameter("band_m", value=0.01)])
+    driver = rclpy.create_node("driver", context=ros_context)
+    for n in (node, driver):
+        executor.add_node(n)
+    uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
+    gt_pubs = [driver.create_publisher(Odometry, topics.ground_truth(i), STATE_QOS) for i in range(1, 5)]
+    ack_pubs = [driver.create_publisher(TwistStamped, topics.ack(i), STATE_QOS) for i in range(1, 5)]
+    diag_pub = driver.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+    slots = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])
+    steps, dt_ns = 500, 100_000_000  # 50 s at 10 Hz; USV 2 is 0.5 m off its slot until t = 10 s
+
+    def state(k: int) -> None:
+        t = k * dt_ns
+        leader = np.array([0.1 * k, 0.0])
+        uav_pub.publish(_uav(t, leader))
+        for i, pub in enumerate(gt_pubs):
+            off = 0.5 if (i == 1 and k < 100) else 0.0
+            pub.publish(_gt(t, i + 1, (*(leader + slots[i] + [off, 0.0]), 0.0)))
+            a = TwistStamped()
+            a.header.stamp = cv.to_stamp(t)
+            a.twist.linear.x = 1.5 if k < 10 else 1.0
+            ack_pubs[i].publish(a)
+
+    spin_until(executor, lambda: gt_pubs[3].get_subscription_count() > 0 and diag_pub.get_subscription_count() > 0)
+    for k in range(steps + 1):  # paced like lockstep: the next step once this one has been taken in
+        state(k)
+        spin_until(executor, lambda: k * dt_ns in node.usv and not np.isnan(node.usv[k * dt_ns]).any()
+                   and k * dt_ns in node.leader and k * dt_ns in node.cmd, on_idle=lambda: state(k))
+    diag = DiagnosticArray()
+    diag.header.stamp = cv.to_stamp(steps * dt_ns)
+    diag.status = [DiagnosticStatus(name="sim: run complete", values=[
+        KeyValue(key="steps", value=str(steps)), KeyValue(key="sim_time_s", value="50.0"),
+        KeyValue(key="stale_commands", value="0"), KeyValue(key="resent_steps", value="0"),
+        KeyValue(key="pacing", value="lockstep")])]
+    diag_pub.publish(diag)
+    spin_until(executor, node.finished.done)
+    assert node.finished.result() == 0
+    m = json.loads(out.read_text())
+    assert m["convergence_time_s"] == 10.0 and m["band_m"] == 0.01
+    assert m["convergence_times_s"]["0.05"] == 10.0
+    assert m["steady_state_max_error_m"] < 1e-9
+    assert abs(m["saturation_fraction"] - 10 / 501) < 1e-12
+    assert m["perception_rms_error_m"] is None  # no pose reports in this run
+    assert m["steps"] == steps + 1
