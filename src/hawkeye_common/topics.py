@@ -9,6 +9,7 @@ DIAGNOSTICS = "/diagnostics"
 UAV_ODOM = "uav/odom"
 IMAGE = "uav/camera/image_raw"
 CAMERA_INFO = "uav/camera/camera_info"
+EVALUATOR_DONE = "evaluator/step_done"  # std_msgs/Header: the evaluator has every message of the stamped step
 
 # Reliable with room for a slow recorder or evaluator; lockstep itself never has more than one step in flight.
 STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200)

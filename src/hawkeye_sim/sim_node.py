@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Header
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -44,6 +46,8 @@ class SimConfig:
     progress_period_s: float = param(5.0, "simulated time between progress log lines", "s")
     min_subscribers: int = param(0, "before the first step, wait until every ground-truth topic has this many "
                                  "subscribers (so that the evaluator and the recorder miss no step)")
+    observer_topic: str = param("", "std_msgs/Header topic of an observer that must have taken in each step before "
+                                "the next one (lockstep only; empty = none), e.g. 'evaluator/step_done'")
 
     def __post_init__(self) -> None:
         require_positive(self, "step_s", "duration_s", "lockstep_timeout_s", "progress_period_s")
@@ -86,11 +90,12 @@ class SimNode(HawkeyeNode):
         self._t_start = time.monotonic()
         self._sent_at = 0.0
         self._next_progress = self.cfg.progress_period_s
+        self._started = False
         self._done = False
 
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, 10)
-        self.odom_pub = self.create_publisher(cv.Odometry, topics.UAV_ODOM, topics.STATE_QOS)
-        self.gt_pubs = [self.create_publisher(cv.Odometry, topics.ground_truth(i + 1), topics.STATE_QOS)
+        self.odom_pub = self.create_publisher(Odometry, topics.UAV_ODOM, topics.STATE_QOS)
+        self.gt_pubs = [self.create_publisher(Odometry, topics.ground_truth(i + 1), topics.STATE_QOS)
                         for i in range(n)]
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         for i in range(n):
@@ -98,13 +103,15 @@ class SimNode(HawkeyeNode):
                                      topics.STATE_QOS)
             self.create_subscription(TwistStamped, topics.ack(i + 1), lambda m, i=i: self._on_ack(i, m),
                                      topics.STATE_QOS)
+        self._observer_stamp: int | None = None
+        if self.cfg.observer_topic:
+            self.create_subscription(Header, self.cfg.observer_topic, self._on_observer, topics.STATE_QOS)
         if self.cfg.pacing == "lockstep":
             self.create_timer(self.cfg.lockstep_timeout_s / 4, self._check_timeout, clock=self._wall)
         else:
             self.create_timer(self.cfg.step_s, self._realtime_tick, clock=self._wall)
         self.get_logger().info(
             f"{n} USVs, step {self.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}")
-        self._started = False
         self._start_timer = self.create_timer(0.02, self._start_when_subscribed, clock=self._wall)
 
     def _start_when_subscribed(self) -> None:
@@ -131,6 +138,10 @@ class SimNode(HawkeyeNode):
         self._ack[i] = (cv.to_ns(msg.header.stamp), _twist_tuple(msg.twist))
         self._maybe_advance()
 
+    def _on_observer(self, msg: Header) -> None:
+        self._observer_stamp = cv.to_ns(msg.stamp)
+        self._maybe_advance()
+
     def _answered(self, i: int) -> bool:
         """USV i's controller answered the current step and its cmd_vel for that answer has arrived."""
         ack = self._ack[i]
@@ -138,7 +149,10 @@ class SimNode(HawkeyeNode):
 
     # --- stepping ----------------------------------------------------------------------------------------------
     def _maybe_advance(self) -> None:
-        if self.cfg.pacing == "lockstep" and self._started and not self._done and all(self._answered(i) for i in range(self.cfg.n_usv)):
+        if self.cfg.pacing != "lockstep" or not self._started or self._done:
+            return
+        observed = not self.cfg.observer_topic or self._observer_stamp == self.t_ns
+        if observed and all(self._answered(i) for i in range(self.cfg.n_usv)):
             self._advance()
 
     def _realtime_tick(self) -> None:
@@ -191,9 +205,11 @@ class SimNode(HawkeyeNode):
 
     def _check_timeout(self) -> None:
         if self._started and not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:
-            missing = [i + 1 for i in range(self.cfg.n_usv) if not self._answered(i)]
+            missing = [f"usv_{i + 1}" for i in range(self.cfg.n_usv) if not self._answered(i)]
+            if self.cfg.observer_topic and self._observer_stamp != self.t_ns:
+                missing.append(self.cfg.observer_topic)
             self.resends += 1
-            self.get_logger().warn(f"step {self.k} (t = {self.t_ns * 1e-9:.2f} s) unanswered by USV {missing}; "
+            self.get_logger().warn(f"step {self.k} (t = {self.t_ns * 1e-9:.2f} s) unanswered by {missing}; "
                                    "re-sending", throttle_duration_sec=5.0)
             self._publish_step()
 

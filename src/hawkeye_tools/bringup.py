@@ -91,7 +91,7 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
     """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
     node sections (a `-p` argument would not: it applies as `/**` and loses to them)."""
     # Ground-truth consumers: the camera or the ideal sensor, the evaluator, and the recorder.
-    sim: dict = {"min_subscribers": 2 + (bag_dir is not None)}
+    sim: dict = {"min_subscribers": 2 + (bag_dir is not None), "observer_topic": "evaluator/step_done"}
     if args.duration is not None:
         sim["duration_s"] = float(args.duration)
     if args.realtime:
@@ -185,8 +185,8 @@ def print_table(summary: dict) -> None:
         ("perception RMS error", summary["perception_rms_error_m"], "m"),
         ("heading RMS error", summary["heading_rms_error_rad"], "rad"),
         ("stale commands", summary["stale_commands"], ""),
-        ("sim time / wall time", f"{summary['sim_time_s']:.2f} / {summary['wall_time_s']:.2f}", "s"),
-        ("real-time factor", summary["real_time_factor"], ""),
+        ("sim time / wall time of the run", f"{summary['sim_time_s']:.2f} / {summary['wall_time_s']:.2f}", "s"),
+        ("real-time factor while stepping", summary["real_time_factor"], ""),
     ]
     print("[bringup] summary")
     for label, value, unit in rows:
@@ -286,8 +286,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[bringup] FAILED: recorder exited with code {recorder.proc.returncode}", file=sys.stderr)
         return 1
     summary = json.loads(metrics_path.read_text())
-    summary["wall_time_s"] = round(wall, 3)
-    summary["real_time_factor"] = round(summary["sim_time_s"] / wall, 3)
+    summary["wall_time_s"] = round(wall, 3)  # the whole run, start-up and shut-down included
+    # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
+    summary["real_time_factor"] = round(summary["sim_time_s"] / summary.pop("stepping_wall_time_s"), 3)
     summary["bag"] = str(bag_dir) if bag_dir is not None else None
     summary["scenario"] = str(args.config)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")

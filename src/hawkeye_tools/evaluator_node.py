@@ -1,10 +1,12 @@
-"""Evaluator node: records ground truth, perception estimates and commands per sim step and, when the sim reports
-the end of the run on /diagnostics, writes the run's metrics as JSON (`output`) and ends. It is the only consumer
+"""Evaluator node: records ground truth, perception estimates and commands per sim step (acknowledging each complete
+step on `evaluator/step_done`) and, when the sim reports the end of the run on /diagnostics, writes the run's
+metrics as JSON (`output`) and ends. It is the only consumer
 of ground truth besides the camera simulation and the recorder."""
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -14,6 +16,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
+from std_msgs.msg import Header
 from rclpy.clock import Clock, ClockType
 
 from hawkeye_common import conversions as cv
@@ -49,7 +52,8 @@ class EvaluatorNode(HawkeyeNode):
         self.est: dict[int, np.ndarray] = {}
         self.cmd: dict[int, np.ndarray] = {}
         self.sim_report: dict[str, str] | None = None
-        self._deadline = None
+        self.final_stamp: int | None = None
+        self._deadline = math.inf
         self.create_subscription(Odometry, topics.UAV_ODOM, self._on_uav, topics.STATE_QOS)
         for i in range(n):
             self.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: self._on_gt(i, m),
@@ -59,6 +63,10 @@ class EvaluatorNode(HawkeyeNode):
             self.create_subscription(TwistStamped, topics.ack(i + 1), lambda m, i=i: self._on_ack(i, m),
                                      topics.STATE_QOS)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 10)
+        self._got: dict[int, set[tuple]] = {}
+        # With the sim's `observer_topic` set to this, lockstep also waits until this node has the whole step, so
+        # the metrics never depend on how early its subscriptions were matched.
+        self.done_pub = self.create_publisher(Header, topics.EVALUATOR_DONE, topics.STATE_QOS)
         # Steady clock: sim time stops when the sim ends, and that is when this timer matters.
         self.create_timer(0.1, self._check_complete, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -67,24 +75,40 @@ class EvaluatorNode(HawkeyeNode):
             table[stamp] = np.full(width, np.nan)
         return table[stamp]
 
+    def _received(self, stamp: int, key: tuple) -> None:
+        """Note that `key` of step `stamp` arrived; once all of the step has, tell the sim (every time, so that a
+        re-sent step is acknowledged again)."""
+        got = self._got.setdefault(stamp, set())
+        got.add(key)
+        if len(got) == 1 + 3 * self.n:
+            self.done_pub.publish(Header(stamp=cv.to_stamp(stamp)))
+
     def _on_uav(self, msg: Odometry) -> None:
         p = msg.pose.pose.position
-        self.leader[cv.to_ns(msg.header.stamp)] = np.array([p.x, p.y])
+        stamp = cv.to_ns(msg.header.stamp)
+        self.leader[stamp] = np.array([p.x, p.y])
+        self._received(stamp, ("uav",))
 
     def _on_gt(self, i: int, msg: Odometry) -> None:
-        self._row(self.usv, cv.to_ns(msg.header.stamp), (self.n, 3))[i] = cv.odometry_pose2d(msg)
+        stamp = cv.to_ns(msg.header.stamp)
+        self._row(self.usv, stamp, (self.n, 3))[i] = cv.odometry_pose2d(msg)
+        self._received(stamp, ("gt", i))
 
     def _on_pose(self, i: int, msg: PoseStamped) -> None:
+        stamp = cv.to_ns(msg.header.stamp)
         try:
             pose = cv.pose2d(msg)
         except cv.MessageError as exc:
             self.get_logger().warn(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
             return
         if pose is not None:
-            self._row(self.est, cv.to_ns(msg.header.stamp), (self.n, 3))[i] = pose
+            self._row(self.est, stamp, (self.n, 3))[i] = pose
+        self._received(stamp, ("pose", i))
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
-        self._row(self.cmd, cv.to_ns(msg.header.stamp), (self.n, 2))[i] = (msg.twist.linear.x, msg.twist.angular.z)
+        stamp = cv.to_ns(msg.header.stamp)
+        self._row(self.cmd, stamp, (self.n, 2))[i] = (msg.twist.linear.x, msg.twist.angular.z)
+        self._received(stamp, ("ack", i))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -123,6 +147,7 @@ class EvaluatorNode(HawkeyeNode):
         summary["stale_commands"] = int(self.sim_report["stale_commands"])
         summary["resent_steps"] = int(self.sim_report["resent_steps"])
         summary["sim_time_s"] = float(self.sim_report["sim_time_s"])
+        summary["stepping_wall_time_s"] = float(self.sim_report["wall_time_s"])
         summary["pacing"] = self.sim_report["pacing"]
         out = Path(self.cfg.output)
         out.parent.mkdir(parents=True, exist_ok=True)

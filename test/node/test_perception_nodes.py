@@ -11,6 +11,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
 
 from conftest import spin_until
 from hawkeye_common import conversions as cv
@@ -108,7 +109,10 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
     uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
     gt_pubs = [driver.create_publisher(Odometry, topics.ground_truth(i), STATE_QOS) for i in range(1, 5)]
     ack_pubs = [driver.create_publisher(TwistStamped, topics.ack(i), STATE_QOS) for i in range(1, 5)]
+    pose_pubs = [driver.create_publisher(PoseStamped, topics.pose(i), STATE_QOS) for i in range(1, 5)]
     diag_pub = driver.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+    done: list[int] = []
+    driver.create_subscription(Header, topics.EVALUATOR_DONE, lambda m: done.append(cv.to_ns(m.stamp)), STATE_QOS)
     slots = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])
     steps, dt_ns = 500, 100_000_000  # 50 s at 10 Hz; USV 2 is 0.5 m off its slot until t = 10 s
 
@@ -127,14 +131,17 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
     spin_until(executor, lambda: gt_pubs[3].get_subscription_count() > 0 and diag_pub.get_subscription_count() > 0)
     for k in range(steps + 1):  # paced like lockstep: the next step once this one has been taken in
         state(k)
-        spin_until(executor, lambda: k * dt_ns in node.usv and not np.isnan(node.usv[k * dt_ns]).any()
-                   and k * dt_ns in node.leader and k * dt_ns in node.cmd, on_idle=lambda: state(k))
+        # The evaluator has the whole step (no pose reports in this run, so "whole" = odometry, truth, acks) only
+        # once it says so; pose reports are sent as "not seen".
+        for i in range(1, 5):
+            pose_pubs[i - 1].publish(cv.pose_stamped(k * dt_ns, None))
+        spin_until(executor, lambda: k * dt_ns in done, on_idle=lambda: state(k))
     diag = DiagnosticArray()
     diag.header.stamp = cv.to_stamp(steps * dt_ns)
     diag.status = [DiagnosticStatus(name="sim: run complete", values=[
         KeyValue(key="steps", value=str(steps)), KeyValue(key="sim_time_s", value="50.0"),
         KeyValue(key="stale_commands", value="0"), KeyValue(key="resent_steps", value="0"),
-        KeyValue(key="pacing", value="lockstep")])]
+        KeyValue(key="pacing", value="lockstep"), KeyValue(key="wall_time_s", value="12.5")])]
     diag_pub.publish(diag)
     spin_until(executor, node.finished.done)
     assert node.finished.result() == 0
@@ -143,5 +150,7 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
     assert m["convergence_times_s"]["0.05"] == 10.0
     assert m["steady_state_max_error_m"] < 1e-9
     assert abs(m["saturation_fraction"] - 10 / 501) < 1e-12
-    assert m["perception_rms_error_m"] is None  # no pose reports in this run
+    assert m["perception_rms_error_m"] is None  # every pose report said "not seen"
+    assert m["missed_detections"] == 4 * (steps + 1)
+    assert sorted(set(done)) == [k * dt_ns for k in range(steps + 1)]
     assert m["steps"] == steps + 1

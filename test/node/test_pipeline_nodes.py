@@ -185,3 +185,33 @@ def test_control_path_subscribes_to_no_ground_truth(ros_context, factory, ns):
         assert not [n for n in names if "ground_truth" in n], names
     finally:
         node.destroy_node()
+
+
+def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
+    from std_msgs.msg import Header
+
+    sim = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("duration_s", value=1.0), Parameter("lockstep_timeout_s", value=0.3),
+        Parameter("observer_topic", value="evaluator/step_done"),
+        Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0])])
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(driver)
+    cmd = driver.create_publisher(Twist, topics.cmd_vel(1), STATE_QOS)
+    ack = driver.create_publisher(TwistStamped, topics.ack(1), STATE_QOS)
+    observer = driver.create_publisher(Header, "evaluator/step_done", STATE_QOS)
+    observed: list[int] = []
+
+    def answer(m: Odometry) -> None:
+        cmd.publish(Twist())
+        a = TwistStamped()
+        a.header.stamp = m.header.stamp
+        ack.publish(a)
+        if cv.to_ns(m.header.stamp) < 100_000_000:  # the observer takes in steps 0 and 1 only
+            observed.append(cv.to_ns(m.header.stamp))
+            observer.publish(Header(stamp=m.header.stamp))
+
+    driver.create_subscription(Odometry, topics.ground_truth(1), answer, STATE_QOS)
+    spin_until(executor, lambda: sim.resends >= 3 and sim.k == 2)
+    assert sim.k == 2 and not sim.finished.done()  # controllers answered step 2, the observer did not
+    assert set(observed) == {0, 50_000_000}
