@@ -34,7 +34,7 @@ import numpy as np
 
 from hawkeye_common.config import param, require, require_positive
 from hawkeye_perception.camera_model import CameraIntrinsics, ray_plane_intersection
-from hawkeye_sim.renderer import HullAppearance
+from hawkeye_perception.appearance import HullAppearance
 
 _KERNEL_3X3 = np.ones((3, 3), dtype=np.uint8)
 # Smallest ratio of the body's principal second moments for its long axis to be trusted; a 0.7 L x B body

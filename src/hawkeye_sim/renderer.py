@@ -18,14 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hawkeye_perception.appearance import DEFAULT_SEA_RGB, HullAppearance, check_rgb
 from hawkeye_perception.camera_model import CameraIntrinsics, ray_plane_intersection, pixel_to_ground, project
-
-RGB = tuple[int, int, int]
-
-# Four well separated hull colours (red, green, yellow, magenta) against the default sea, white bow markers.
-DEFAULT_HULL_COLOURS: tuple[RGB, ...] = ((220, 40, 40), (40, 200, 60), (235, 205, 30), (210, 60, 210))
-DEFAULT_SEA_RGB: RGB = (28, 72, 118)
-
 
 _SHIFT_SEED = 20240611
 
@@ -50,44 +44,6 @@ def _sample_lattice(supersample: int) -> np.ndarray:
     return np.column_stack(((k + 0.5) / n, ((k * best_g) % n + 0.5) / n))
 
 
-def _check_rgb(name: str, rgb: Sequence[int]) -> RGB:
-    values = tuple(rgb)
-    if len(values) != 3 or not all(isinstance(c, (int, np.integer)) and 0 <= c <= 255 for c in values):
-        raise ValueError(f"{name} must be 3 integers in [0, 255], got {rgb!r}")
-    return (int(values[0]), int(values[1]), int(values[2]))
-
-
-@dataclass(frozen=True)
-class HullAppearance:
-    """Look of one USV from above: body and bow-marker colours (rgb8), hull length and beam in m."""
-
-    body_rgb: RGB
-    marker_rgb: RGB = (255, 255, 255)
-    length_m: float = 2.0
-    beam_m: float = 1.0
-    marker_fraction: float = 0.3
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "body_rgb", _check_rgb("body_rgb", self.body_rgb))
-        object.__setattr__(self, "marker_rgb", _check_rgb("marker_rgb", self.marker_rgb))
-        if self.body_rgb == self.marker_rgb:
-            raise ValueError(f"body_rgb and marker_rgb must differ, both are {self.body_rgb}")
-        if not (self.length_m > 0.0 and self.beam_m > 0.0):
-            raise ValueError(f"hull length_m and beam_m must be > 0, got {self.length_m!r}, {self.beam_m!r}")
-        if not 0.0 < self.marker_fraction < 1.0:
-            raise ValueError(f"marker_fraction must be in (0, 1), got {self.marker_fraction!r}")
-
-    def corners(self, x: float, y: float, yaw: float) -> np.ndarray:
-        """World corners (4, 3) in m of the hull centred at (x, y) with heading `yaw` in rad, on z = 0."""
-        c, s = math.cos(yaw), math.sin(yaw)
-        half_l, half_b = 0.5 * self.length_m, 0.5 * self.beam_m
-        local = np.array([[half_l, half_b], [-half_l, half_b], [-half_l, -half_b], [half_l, -half_b]])
-        out = np.zeros((4, 3))
-        out[:, 0] = x + c * local[:, 0] - s * local[:, 1]
-        out[:, 1] = y + s * local[:, 0] + c * local[:, 1]
-        return out
-
-
 @dataclass(frozen=True)
 class HullCoverage:
     """Area fractions in [0, 1] of the pixels [row0, row0 + h) x [col0, col0 + w) covered by one hull."""
@@ -96,13 +52,6 @@ class HullCoverage:
     col0: int
     body: np.ndarray  # (h, w)
     marker: np.ndarray  # (h, w)
-
-
-def default_hulls(count: int = 4) -> tuple[HullAppearance, ...]:
-    """`count` hulls (at most 4) in DEFAULT_HULL_COLOURS with white bow markers."""
-    if not 0 < count <= len(DEFAULT_HULL_COLOURS):
-        raise ValueError(f"default_hulls supports 1..{len(DEFAULT_HULL_COLOURS)} hulls, got {count}")
-    return tuple(HullAppearance(body_rgb=c) for c in DEFAULT_HULL_COLOURS[:count])
 
 
 class HawkEyeRenderer:
@@ -124,7 +73,7 @@ class HawkEyeRenderer:
             raise ValueError(f"supersample must be an integer >= 1, got {supersample!r}")
         self.intrinsics = intrinsics
         self.hulls = tuple(hulls)
-        self.sea_rgb = _check_rgb("sea_rgb", sea_rgb)
+        self.sea_rgb = check_rgb("sea_rgb", sea_rgb)
         self.supersample = int(supersample)
         h, w = intrinsics.height_px, intrinsics.width_px
         sea = np.asarray(self.sea_rgb, dtype=np.float64)

@@ -11,7 +11,8 @@ import pytest
 from hawkeye_common.config import ConfigError
 from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation
 from hawkeye_perception.detector import ColourDetector, Detection, DetectorConfig
-from hawkeye_sim.renderer import DEFAULT_SEA_RGB, HawkEyeRenderer, HullAppearance, default_hulls
+from hawkeye_perception.appearance import DEFAULT_SEA_RGB, HullAppearance, default_hulls
+from hawkeye_sim.renderer import HawkEyeRenderer
 
 INTR = CameraIntrinsics.from_perspective_angle(512, 512, 100.0)
 CAM = np.array([3.0, -2.0, 30.0])

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation, project
-from hawkeye_sim.renderer import HawkEyeRenderer, HullAppearance, HullCoverage, default_hulls
+from hawkeye_perception.appearance import HullAppearance, default_hulls
+from hawkeye_sim.renderer import HawkEyeRenderer, HullCoverage
 
 INTR = CameraIntrinsics.from_perspective_angle(512, 512, 100.0)
 CAM = np.array([3.0, -2.0, 30.0])
