@@ -26,7 +26,7 @@
     step_s: 0.05
     duration_s: 60.0
     pacing: lockstep
-    lockstep_timeout_s: 0.25  # wall time before an unanswered step is re-sent
+    lockstep_timeout_s: 1.0   # wall time before an unanswered step is re-sent
     usv_initial_poses: [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0]
     uav.r1: 0.1
     uav.r2: 0.6

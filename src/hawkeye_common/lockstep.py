@@ -63,3 +63,23 @@ class StampJoin:
             self._done_rounds = rounds
             if self._on_repeat is not None:
                 self._on_repeat(self._done_stamp)  # type: ignore[arg-type]
+
+
+class OutputCache:
+    """The messages a node published for its latest completed stamp, in order, so that a re-sent step is answered
+    by publishing them again (`publish` fits StampJoin's `on_repeat`)."""
+
+    def __init__(self, publishers: list) -> None:
+        self.publishers = publishers
+        self._msgs: list = []
+
+    def set(self, msgs: list) -> None:
+        """Cache one message per publisher (same order) and publish them."""
+        if len(msgs) != len(self.publishers):
+            raise ValueError(f"{len(msgs)} messages for {len(self.publishers)} publishers")
+        self._msgs = list(msgs)
+        self.publish()
+
+    def publish(self, _stamp_ns: int | None = None) -> None:
+        for pub, msg in zip(self.publishers, self._msgs):
+            pub.publish(msg)

@@ -11,7 +11,7 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hawkeye_common import conversions as cv
-from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_common.topics import STATE_QOS
@@ -23,11 +23,11 @@ class ControllerNode(HawkeyeNode):
         super().__init__("controller", **kwargs)
         self.cfg = declare_config(self, FsmcConfig)
         self.core = FuzzySlidingModeController(self.cfg)
-        self.cmd_pub = self.create_publisher(Twist, "cmd_vel", STATE_QOS)
-        self.ack_pub = self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)
-        self._last: TwistStamped | None = None
+        # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
+        self.out = OutputCache([self.create_publisher(Twist, "cmd_vel", STATE_QOS),
+                                self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)])
         self._prev_stamp: int | None = None
-        self.join = StampJoin(["pose", "reference"], self._control, self._republish)
+        self.join = StampJoin(["pose", "reference"], self._control, self.out.publish)
         self.create_subscription(PoseStamped, "pose", lambda m: self._on("pose", m), STATE_QOS)
         self.create_subscription(MultiDOFJointTrajectory, "reference", lambda m: self._on("reference", m), STATE_QOS)
 
@@ -51,13 +51,7 @@ class ControllerNode(HawkeyeNode):
         else:
             out = self.core.step(dt, pose, ref.point, ref.velocity, ref.intercept)
             ack.twist.linear.x, ack.twist.angular.z = out.v, out.w
-        self._last = ack
-        self._republish(stamp_ns)
-
-    def _republish(self, _stamp_ns: int) -> None:
-        if self._last is not None:
-            self.cmd_pub.publish(self._last.twist)
-            self.ack_pub.publish(self._last)
+        self.out.set([ack.twist, ack])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,7 +14,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import param, require
-from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_perception.camera_model import CameraIntrinsics
@@ -50,13 +50,13 @@ class DetectorNode(HawkeyeNode):
         self.hulls = self.look.hulls(n)
         self.detector: ColourDetector | None = None
         self._intrinsics: CameraIntrinsics | None = None
-        self.pubs = [self.create_publisher(PoseStamped, topics.pose(i + 1), topics.STATE_QOS) for i in range(n)]
-        self._last: list[PoseStamped] = []
+        self.out = OutputCache([self.create_publisher(PoseStamped, topics.pose(i + 1), topics.STATE_QOS)
+                                for i in range(n)])
         self.missing = [0] * n
         # The latest CameraInfo is used rather than one joined per frame: the intrinsics do not change, and a frame
         # must not wait for a small message that DDS may deliver late (seen here: seconds, until a heartbeat).
         self._info: CameraInfo | None = None
-        self.join = StampJoin(["image", "uav"], self._detect, self._republish)
+        self.join = StampJoin(["image", "uav"], self._detect, self.out.publish)
         self.create_subscription(Image, topics.IMAGE, lambda m: self._on("image", m), topics.IMAGE_QOS)
         self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info, topics.STATE_QOS)
         self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on("uav", m), topics.STATE_QOS)
@@ -85,20 +85,16 @@ class DetectorNode(HawkeyeNode):
             self.detector = ColourDetector(intr, self.hulls, tuple(self.look.sea_rgb), self.det_cfg)
             self._intrinsics = intr
         detections = self.detector.detect(rgb, uav.position, self.camera.rotation(uav.attitude))
-        self._last = []
+        reports = []
         for i, det in enumerate(detections):
             if det is None:
                 self.missing[i] += 1
                 self.get_logger().warn(f"usv_{i + 1} not seen at t = {stamp_ns * 1e-9:.2f} s",
                                        throttle_duration_sec=2.0)
             pose = None if det is None else (det.x, det.y, det.yaw)
-            self._last.append(cv.pose_stamped(stamp_ns, pose))
-        self._republish(stamp_ns)
+            reports.append(cv.pose_stamped(stamp_ns, pose))
+        self.out.set(reports)
         return True
-
-    def _republish(self, _stamp_ns: int) -> None:
-        for pub, msg in zip(self.pubs, self._last):
-            pub.publish(msg)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,7 +14,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
-from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_planner.apf import ApfConfig
@@ -30,10 +30,9 @@ class PlannerNode(HawkeyeNode):
         self.cfg = declare_config(self, PlannerConfig)
         self.core = FormationPlanner(self.cfg, self.formation, self.apf)
         n = self.formation.n_usv
-        self.pubs = [self.create_publisher(MultiDOFJointTrajectory, topics.reference(i + 1), topics.STATE_QOS)
-                     for i in range(n)]
-        self._last: list[MultiDOFJointTrajectory] = []
-        self.join = StampJoin(["uav", *range(n)], self._plan, self._republish)
+        self.out = OutputCache([self.create_publisher(MultiDOFJointTrajectory, topics.reference(i + 1),
+                                                      topics.STATE_QOS) for i in range(n)])
+        self.join = StampJoin(["uav", *range(n)], self._plan, self.out.publish)
         self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on("uav", m), topics.STATE_QOS)
         for i in range(n):
             self.create_subscription(PoseStamped, topics.pose(i + 1), lambda m, i=i: self._on(i, m),
@@ -58,17 +57,13 @@ class PlannerNode(HawkeyeNode):
             return
         out = self.core.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, poses)
         intercepts = self.core.intercepts(stamp_ns * 1e-9, uav.position[:2], poses)
-        self._last = []
+        refs = []
         for i in range(n):
             # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
             vel = out.velocity[i] if np.all(np.isfinite(out.velocity[i])) else out.slot_velocity[i]
             ref = cv.Reference(stamp_ns, out.point[i], vel, out.slot[i], out.slot_velocity[i], intercepts[i])
-            self._last.append(cv.reference_msg(ref, topics.usv_name(i + 1)))
-        self._republish(stamp_ns)
-
-    def _republish(self, _stamp_ns: int) -> None:
-        for pub, msg in zip(self.pubs, self._last):
-            pub.publish(msg)
+            refs.append(cv.reference_msg(ref, topics.usv_name(i + 1)))
+        self.out.set(refs)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,7 +13,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import param, require
-from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_perception.scene import AppearanceConfig, CameraConfig
@@ -41,10 +41,9 @@ class CameraNode(HawkeyeNode):
         n = self.cfg.n_usv
         intr = self.camera.intrinsics
         self.renderer = HawkEyeRenderer(intr, self.look.hulls(n), tuple(self.look.sea_rgb), self.cfg.supersample)
-        self.image_pub = self.create_publisher(Image, topics.IMAGE, topics.IMAGE_QOS)
-        self.info_pub = self.create_publisher(CameraInfo, topics.CAMERA_INFO, topics.STATE_QOS)
-        self._last: tuple[Image, CameraInfo] | None = None
-        self.join = StampJoin(["uav", *range(n)], self._render, self._republish)
+        self.out = OutputCache([self.create_publisher(CameraInfo, topics.CAMERA_INFO, topics.STATE_QOS),
+                                self.create_publisher(Image, topics.IMAGE, topics.IMAGE_QOS)])
+        self.join = StampJoin(["uav", *range(n)], self._render, self.out.publish)
         self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on_odom("uav", m), topics.STATE_QOS)
         for i in range(n):
             self.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: self._on_odom(i, m),
@@ -62,13 +61,7 @@ class CameraNode(HawkeyeNode):
         image = cv.image_msg(stamp_ns, OPTICAL_FRAME, rgb)
         info = cv.camera_info_msg(stamp_ns, OPTICAL_FRAME, intr.width_px, intr.height_px, intr.fx, intr.fy,
                                   intr.cx, intr.cy)
-        self._last = (image, info)
-        self._republish(stamp_ns)
-
-    def _republish(self, _stamp_ns: int) -> None:
-        if self._last is not None:
-            self.info_pub.publish(self._last[1])
-            self.image_pub.publish(self._last[0])
+        self.out.set([info, image])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,7 +13,7 @@ from nav_msgs.msg import Odometry
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import param, require
-from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 
@@ -31,20 +31,15 @@ class IdealSensorNode(HawkeyeNode):
         super().__init__("ideal_sensor", **kwargs)
         self.cfg = declare_config(self, IdealSensorConfig)
         n = self.cfg.n_usv
-        self.pubs = [self.create_publisher(PoseStamped, topics.pose(i + 1), topics.STATE_QOS) for i in range(n)]
-        self._last: list[PoseStamped] = []
-        self.join = StampJoin(range(n), self._publish, self._republish)
+        self.out = OutputCache([self.create_publisher(PoseStamped, topics.pose(i + 1), topics.STATE_QOS)
+                                for i in range(n)])
+        self.join = StampJoin(range(n), self._publish, self.out.publish)
         for i in range(n):
             self.create_subscription(Odometry, topics.ground_truth(i + 1),
                                      lambda m, i=i: self.join.add(i, cv.to_ns(m.header.stamp), m), topics.STATE_QOS)
 
     def _publish(self, stamp_ns: int, msgs: dict) -> None:
-        self._last = [cv.pose_stamped(stamp_ns, cv.odometry_pose2d(msgs[i])) for i in range(self.cfg.n_usv)]
-        self._republish(stamp_ns)
-
-    def _republish(self, _stamp_ns: int) -> None:
-        for pub, msg in zip(self.pubs, self._last):
-            pub.publish(msg)
+        self.out.set([cv.pose_stamped(stamp_ns, cv.odometry_pose2d(msgs[i])) for i in range(self.cfg.n_usv)])
 
 
 def main(argv: list[str] | None = None) -> int:
