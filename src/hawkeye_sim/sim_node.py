@@ -153,7 +153,7 @@ class SimNode(HawkeyeNode):
             return
         observed = not self.cfg.observer_topic or self._observer_stamp == self.t_ns
         if observed and all(self._answered(i) for i in range(self.cfg.n_usv)):
-            self._advance()
+            self._advance_or_finish()
 
     def _realtime_tick(self) -> None:
         if self._done or not self._started:
@@ -161,7 +161,14 @@ class SimNode(HawkeyeNode):
         for i in range(self.cfg.n_usv):
             if not self._answered(i):
                 self.stale_commands += 1
-        self._advance()
+        self._advance_or_finish()
+
+    def _advance_or_finish(self) -> None:
+        """The last step ends the run once it has been answered, so every node has processed it."""
+        if self.t_ns * 1e-9 + 1e-9 >= self.cfg.duration_s:
+            self._finish()
+        else:
+            self._advance()
 
     def _advance(self) -> None:
         for i, tw in enumerate(self._last_twist):
@@ -200,8 +207,6 @@ class SimNode(HawkeyeNode):
             self.get_logger().info(f"t = {t:6.2f} s of {self.cfg.duration_s:g} s, real-time factor "
                                    f"{t / max(wall, 1e-9):.2f}, re-sent steps {self.resends}, "
                                    f"stale commands {self.stale_commands}")
-        if t + 1e-9 >= self.cfg.duration_s:
-            self._finish()
 
     def _check_timeout(self) -> None:
         if self._started and not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:

@@ -118,8 +118,7 @@ class EvaluatorNode(HawkeyeNode):
                 self._deadline = time.monotonic() + self.cfg.completion_timeout_s
 
     def _complete(self) -> bool:
-        f = self.final_stamp
-        return f in self.leader and f in self.usv and not np.isnan(self.usv[f]).any()
+        return len(self._got.get(self.final_stamp, ())) == 1 + 3 * self.n
 
     def _check_complete(self) -> None:
         if self.sim_report is None:
