@@ -27,20 +27,21 @@ def sgn_pow(x: np.ndarray, sigma: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class FsmcConfig:
-    lambda1: float = param(0.4, "gain of the sgn^(1+1/delta)(E) term of the sliding surface (Eq. 26)", "1/s")
-    lambda2: float = param(1.2, "gain of the sgn^(1-1/delta)(E) term (Eq. 26), gives finite-time convergence",
+    lambda1: float = param(1.0, "gain of the sgn^(1+1/delta)(E) term of the sliding surface (Eq. 26)", "1/s")
+    lambda2: float = param(3.0, "gain of the sgn^(1-1/delta)(E) term (Eq. 26), gives finite-time convergence",
                            "m^(1/delta)/s")
     delta: float = param(3.0, "terminal exponent parameter delta > 1 (Eq. 26)")
     alpha: float = param(10.0, "adaptation constant of R: R_dot = (w1 - w3) S / alpha")
     omega: float = param(50000.0, "adaptation constant of Pi: Pi_dot = S^2 / Omega")
-    r0: float = param(1.0, "initial fuzzy output width R (Eq. 31)", "m/s")
-    pi0: float = param(0.5, "initial linear reaching gain Pi (Eq. 34)", "1/s")
+    r0: float = param(2.0, "initial fuzzy output width R (Eq. 31)", "m/s")
+    pi0: float = param(1.0, "initial linear reaching gain Pi (Eq. 34)", "1/s")
     r_min: float = param(0.1, "lower bound of the adapted R", "m/s")
     r_max: float = param(5.0, "upper bound of the adapted R", "m/s")
     pi_min: float = param(0.05, "lower bound of the adapted Pi", "1/s")
     pi_max: float = param(5.0, "upper bound of the adapted Pi", "1/s")
     s_deadzone_m: float = param(0.0, "no adaptation while |S| is below this (noise dead zone)", "m")
-    lookahead_m: float = param(1.0, "distance l of the controlled point ahead of the hull centre (T of Eq. 7)", "m")
+    lookahead_m: float = param(0.3, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
+                               "has l = 1 m; smaller settles the heading faster)", "m")
     v_min_mps: float = param(0.0, "lower limit of the linear velocity command", "m/s")
     v_max_mps: float = param(1.5, "upper limit of the linear velocity command", "m/s")
     w_max_radps: float = param(10.0, "limit of |angular velocity command|", "rad/s")

@@ -28,7 +28,8 @@ from hawkeye_sim.uav import REFERENCES, reference_track
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    lookahead_m: float = param(1.0, "distance l of the controlled point ahead of the hull centre (T of Eq. 7)", "m")
+    lookahead_m: float = param(0.3, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
+                               "has l = 1 m; smaller settles the heading faster)", "m")
     min_path_speed_mps: float = param(0.05, "below this slot speed the path direction t_hat is held", "m/s")
     initial_direction_rad: float = param(0.0, "path direction t_hat assumed before the leader moves", "rad")
     repulsion: str = param("all_visible", "which USVs repel each other: 'all_visible' (every USV the camera "
@@ -50,8 +51,8 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class PlanOutput:
-    """(N, 2) arrays in the world frame: control-point reference and its feed-forward velocity (NaN rows for
-    USVs not seen), slots and slot velocity."""
+    """(N, 2) arrays in the world frame: control-point reference, its feed-forward velocity (NaN rows for USVs not
+    seen: their APF terms are unknown), slots and slot velocity."""
 
     point: np.ndarray
     velocity: np.ndarray

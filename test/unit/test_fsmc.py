@@ -222,7 +222,7 @@ def test_zero_dt_does_not_advance_state() -> None:
 
 
 def test_deadzone_blocks_adaptation_not_integral() -> None:
-    cfg = FsmcConfig(s_deadzone_m=0.1)
+    cfg = FsmcConfig(s_deadzone_m=0.1, v_max_mps=10.0, w_max_radps=100.0)  # limits far: no saturation
     ctl = FuzzySlidingModeController(cfg)
     pose = np.array([0.0, 0.0, 0.0])
     e = np.array([0.05, 0.2])  # x inside the dead zone, y outside
