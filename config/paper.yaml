@@ -3,7 +3,7 @@
 /bringup:
   ros__parameters:
     perception: camera       # camera | ideal
-    band_m: 0.02             # headline band with the camera in the loop (issue 2)
+    band_m: 0.005            # headline convergence band (paper: +/-0.005 m); the camera reaches it too
 
 /**:
   ros__parameters:
