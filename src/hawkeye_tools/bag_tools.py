@@ -1,0 +1,195 @@
+"""`hawkeye bag info` and `hawkeye bag play` for rosbag2 bags with MCAP storage (no rosbag2 needed).
+
+    python -m hawkeye_tools.bag_tools info DIR
+    python -m hawkeye_tools.bag_tools play DIR [--rate R] [--clock] [--topics T ...]
+
+`play` republishes the serialized CDR messages as they were recorded (no decode/encode), keeping their original
+spacing in log time divided by --rate; --clock also publishes /clock with each message's log time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import yaml
+from mcap.reader import make_reader
+
+
+class BagError(Exception):
+    """A bag that cannot be read: printed as one line, exit 1."""
+
+
+def _mcap_file(bag_dir: Path) -> Path:
+    if bag_dir.is_file() and bag_dir.suffix == ".mcap":
+        return bag_dir
+    files = sorted(bag_dir.glob("*.mcap")) if bag_dir.is_dir() else []
+    if not files:
+        raise BagError(f"no .mcap file in '{bag_dir}'")
+    return files[0]
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    name: str
+    type: str
+    count: int
+    serialization_format: str = "cdr"
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    files: list[str]
+    size_bytes: int
+    storage: str
+    ros_distro: str
+    start_ns: int
+    end_ns: int
+    topics: list[TopicInfo]
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics)
+
+
+def read_info(bag_dir: Path) -> BagInfo:
+    """Summary of a bag from its MCAP summary section (channels, schemas, statistics)."""
+    path = _mcap_file(bag_dir)
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception as exc:  # the mcap reader raises several types for a damaged file
+            raise BagError(f"cannot read '{path}': {exc}") from None
+    if summary is None or summary.statistics is None:
+        raise BagError(f"'{path}' has no summary section (not finalised?)")
+    stats = summary.statistics
+    topics = [TopicInfo(ch.topic, summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "?",
+                        stats.channel_message_counts.get(ch_id, 0), ch.message_encoding)
+              for ch_id, ch in summary.channels.items()]
+    distro = "jazzy"
+    meta = path.parent / "metadata.yaml"
+    if meta.exists():
+        distro = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}).get(
+            "ros_distro", distro)
+    return BagInfo([path.name], path.stat().st_size, "mcap", distro, stats.message_start_time,
+                   stats.message_end_time, sorted(topics, key=lambda t: t.name))
+
+
+def _human_size(n: int) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.1f} {unit}" if unit != "B" else f"{n} B"
+        n /= 1024
+    return f"{n} B"
+
+
+def _when(ns: int) -> str:
+    dt = datetime.fromtimestamp(ns / 1e9, tz=timezone.utc)
+    return f"{dt:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} ({ns // 1_000_000_000}.{ns % 1_000_000_000:09d})"
+
+
+def format_info(info: BagInfo) -> str:
+    """The layout of `ros2 bag info`."""
+    lines = [
+        f"Files:             {', '.join(info.files)}",
+        f"Bag size:          {_human_size(info.size_bytes)}",
+        f"Storage id:        {info.storage}",
+        f"ROS Distro:        {info.ros_distro}",
+        f"Duration:          {(info.end_ns - info.start_ns) / 1e9:.9f}s",
+        f"Start:             {_when(info.start_ns)}",
+        f"End:               {_when(info.end_ns)}",
+        f"Messages:          {info.message_count}",
+    ]
+    for k, t in enumerate(info.topics):
+        head = "Topic information: " if k == 0 else " " * 19
+        lines.append(f"{head}Topic: {t.name} | Type: {t.type} | Count: {t.count} | "
+                     f"Serialization Format: {t.serialization_format}")
+    return "\n".join(lines) + "\n"
+
+
+def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str] | None = None) -> int:
+    """Republish the bag's messages with their recorded spacing; returns the number published."""
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from hawkeye_tools.cli import import_message  # the message class is needed to create the publisher
+
+    if rate <= 0:
+        raise BagError(f"--rate must be > 0, got {rate}")
+    info = read_info(bag_dir)
+    known = {t.name for t in info.topics}
+    wanted = set(topics) if topics else known
+    unknown = wanted - known
+    if unknown:
+        raise BagError(f"topics not in the bag: {', '.join(sorted(unknown))}")
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rclpy.init()
+    node = rclpy.create_node("hawkeye_bag_player")
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+    pubs = {t.name: node.create_publisher(import_message(t.type), t.name, qos)
+            for t in info.topics if t.name in wanted and t.type.count("/") == 2}
+    clock_pub = node.create_publisher(Clock, "/clock", 10) if clock else None
+    sent = 0
+    try:
+        deadline = time.monotonic() + 2.0  # give every topic a moment to find its subscribers
+        while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        t0_wall, t0_bag = time.monotonic(), None
+        with open(_mcap_file(bag_dir), "rb") as f:
+            for _schema, channel, message in make_reader(f).iter_messages(topics=sorted(pubs)):
+                if t0_bag is None:
+                    t0_bag = message.log_time
+                due = t0_wall + (message.log_time - t0_bag) / 1e9 / rate
+                while (wait := due - time.monotonic()) > 0:
+                    rclpy.spin_once(node, timeout_sec=min(wait, 0.05))
+                if clock_pub is not None:
+                    clock_pub.publish(Clock(clock=_stamp(message.log_time)))
+                pubs[channel.topic].publish(message.data)
+                sent += 1
+        for pub in pubs.values():
+            pub.wait_for_all_acked()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return sent
+
+
+def _stamp(ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="hawkeye bag", description="Inspect and replay rosbag2 (MCAP) bags.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    i = sub.add_parser("info", help="print a bag's summary like ros2 bag info")
+    i.add_argument("bag", type=Path)
+    pl = sub.add_parser("play", help="republish a bag's messages with their original timing")
+    pl.add_argument("bag", type=Path)
+    pl.add_argument("--rate", "-r", type=float, default=1.0, help="playback speed factor")
+    pl.add_argument("--clock", action="store_true", help="also publish /clock from the messages' log times")
+    pl.add_argument("--topics", nargs="+", help="only these topics")
+    args = p.parse_args(argv)
+    try:
+        if args.cmd == "info":
+            sys.stdout.write(format_info(read_info(args.bag)))
+        else:
+            n = play(args.bag, args.rate, args.clock, args.topics)
+            print(f"played {n} messages", file=sys.stderr)
+    except BagError as exc:
+        print(f"hawkeye bag: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,97 @@
+"""bag info on a written bag, and the round trip record -> play -> re-record with identical contents."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from geometry_msgs.msg import Twist
+from mcap.reader import make_reader
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import Image
+
+from hawkeye_tools.bag import BagWriter
+from hawkeye_tools.bag_tools import format_info, read_info
+from hawkeye_tools.recorder_node import RecorderNode
+
+DOMAIN = 154
+
+
+def _twist(i: int) -> Twist:
+    t = Twist()
+    t.linear.x, t.angular.z = 0.01 * i, -0.5 + 0.001 * i
+    return t
+
+
+def _write_bag(path: Path, n: int = 40) -> dict[str, list[bytes]]:
+    sent: dict[str, list[bytes]] = {"/cmd": [], "/img": []}
+    with BagWriter(path) as bag:
+        bag.add_topic("/cmd", "geometry_msgs/msg/Twist")
+        bag.add_topic("/img", "sensor_msgs/msg/Image")
+        t0 = 1_700_000_000_000_000_000
+        for i in range(n):
+            cmd = serialize_message(_twist(i))
+            bag.write("/cmd", cmd, t0 + i * 20_000_000, t0 + i * 20_000_000)
+            sent["/cmd"].append(cmd)
+            if i % 4 == 0:
+                img = serialize_message(Image(height=4, width=4, encoding="rgb8", step=12, data=bytes([i]) * 48))
+                bag.write("/img", img, t0 + i * 20_000_000 + 1, t0 + i * 20_000_000 + 1)
+                sent["/img"].append(img)
+    return sent
+
+
+def _contents(bag_dir: Path) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = {}
+    with open(next(bag_dir.glob("*.mcap")), "rb") as f:
+        for _s, channel, message in make_reader(f, validate_crcs=True).iter_messages():
+            out.setdefault(channel.topic, []).append(message.data)
+    return out
+
+
+def test_bag_info_summarises_topics(tmp_path):
+    _write_bag(tmp_path / "a")
+    info = read_info(tmp_path / "a")
+    assert {(t.name, t.type, t.count) for t in info.topics} == {
+        ("/cmd", "geometry_msgs/msg/Twist", 40), ("/img", "sensor_msgs/msg/Image", 10)}
+    assert info.message_count == 50 and (info.end_ns - info.start_ns) == 39 * 20_000_000
+    text = format_info(info)
+    assert "Messages:          50" in text and "Duration:          0.780000000s" in text
+    assert "Topic: /img | Type: sensor_msgs/msg/Image | Count: 10 | Serialization Format: cdr" in text
+    missing = subprocess.run([sys.executable, "-m", "hawkeye_tools.bag_tools", "info", str(tmp_path / "none")],
+                             capture_output=True, text=True)
+    assert missing.returncode == 1 and missing.stderr.startswith("hawkeye bag: no .mcap file")
+
+
+def test_play_then_record_gives_identical_messages(tmp_path):
+    sent = _write_bag(tmp_path / "a")
+    ctx = rclpy.Context()
+    ctx.init(domain_id=DOMAIN)
+    executor = SingleThreadedExecutor(context=ctx)
+    recorder = RecorderNode(context=ctx, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "b")), Parameter("topics", value=["/cmd", "/img"]),
+        Parameter("discovery_period_s", value=0.05)])
+    executor.add_node(recorder)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    player = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bag_tools", "play", str(tmp_path / "a"),
+                               "--rate", "2"], env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while sum(recorder.counts.get(t, 0) for t in ("/cmd", "/img")) < 50:
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                pytest.fail(f"recorded {recorder.counts} of 50 (player: {player.poll()})")
+        recorder.close()
+        assert player.wait(timeout=30) == 0
+    finally:
+        player.kill()
+        executor.shutdown()
+        recorder.destroy_node()
+        ctx.try_shutdown()
+    assert _contents(tmp_path / "b") == sent
