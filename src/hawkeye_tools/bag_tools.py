@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import struct
 import sys
 import time
 from dataclasses import dataclass
@@ -18,7 +19,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import yaml
+from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
 
 
 class BagError(Exception):
@@ -57,16 +61,45 @@ class BagInfo:
         return sum(t.count for t in self.topics)
 
 
+def salvage(path: Path) -> tuple[list[TopicInfo], int, int, bool]:
+    """Read an MCAP file record by record up to where it stops making sense (a recorder killed with SIGKILL
+    leaves no summary and a torn last chunk): (topics with message counts, first and last log time, whether the
+    file ended cleanly). Every completed chunk is read, with its CRC checked."""
+    channels: dict[int, tuple[str, str, str]] = {}
+    schemas: dict[int, str] = {}
+    counts: dict[int, int] = {}
+    t_min, t_max, clean = None, None, False
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = (record.topic, schemas.get(record.schema_id, "?"), record.message_encoding)
+                elif isinstance(record, Message):
+                    counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
+                    t_min = record.log_time if t_min is None else min(t_min, record.log_time)
+                    t_max = record.log_time if t_max is None else max(t_max, record.log_time)
+            clean = True
+        except (McapError, EndOfFile, ValueError, OSError, struct.error):
+            pass  # the torn tail
+    topics = [TopicInfo(name, type_, counts.get(cid, 0), enc) for cid, (name, type_, enc) in channels.items()]
+    return sorted(topics, key=lambda t: t.name), t_min or 0, t_max or 0, clean
+
+
 def read_info(bag_dir: Path) -> BagInfo:
-    """Summary of a bag from its MCAP summary section (channels, schemas, statistics)."""
+    """Summary of a bag from its MCAP summary section (channels, schemas, statistics); for a file without one
+    (the recorder was killed) from the records that can still be read."""
     path = _mcap_file(bag_dir)
     with open(path, "rb") as f:
         try:
             summary = make_reader(f).get_summary()
-        except Exception as exc:  # the mcap reader raises several types for a damaged file
-            raise BagError(f"cannot read '{path}': {exc}") from None
+        except Exception:  # the mcap reader raises several types for a damaged or unfinished file
+            summary = None
     if summary is None or summary.statistics is None:
-        raise BagError(f"'{path}' has no summary section (not finalised?)")
+        topics, start, end, _clean = salvage(path)
+        return BagInfo([path.name + " (not finalised: completed chunks only)"], path.stat().st_size, "mcap",
+                       "jazzy", start, end, topics)
     stats = summary.statistics
     topics = [TopicInfo(ch.topic, summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "?",
                         stats.channel_message_counts.get(ch_id, 0), ch.message_encoding)

@@ -95,3 +95,44 @@ def test_play_then_record_gives_identical_messages(tmp_path):
         recorder.destroy_node()
         ctx.try_shutdown()
     assert _contents(tmp_path / "b") == sent
+
+
+def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp_path):
+    import signal
+
+    bag = tmp_path / "killed"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    rec = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args", "-p",
+                            f"output:={bag}", "-p", "topics:=['/img']"], env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    ctx = rclpy.Context()
+    ctx.init(domain_id=DOMAIN + 1)
+    node = rclpy.create_node("camera", context=ctx)
+    pub = node.create_publisher(Image, "/img", 50)
+    img = Image(height=256, width=256, encoding="rgb8", step=768, data=bytes(256 * 768))  # 196 KiB
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 60
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "the recorder never subscribed"
+            executor.spin_once(timeout_sec=0.05)
+        mcap = bag / "killed_0.mcap"
+        sent = 0
+        while not (mcap.exists() and mcap.stat().st_size > 3 * 4 * 1024 * 1024):  # three 4 MiB chunks on disk
+            pub.publish(img)
+            sent += 1
+            pub.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))
+            assert time.monotonic() < deadline, "the recorder wrote no chunks"
+        rec.send_signal(signal.SIGKILL)
+        rec.wait(timeout=10)
+    finally:
+        rec.kill()
+        executor.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+    info = read_info(bag)
+    assert "not finalised" in info.files[0]
+    got = {t.name: t.count for t in info.topics}["/img"]
+    # Every message of the three completed 4 MiB chunks (about 20 images each) can be read back.
+    assert got >= 3 * (4 * 1024 * 1024 // len(img.data)) - 3 and got <= sent
