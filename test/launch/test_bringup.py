@@ -38,6 +38,13 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     # of a step add copies); topics of other nodes are picked up as they appear.
     assert counts["/usv_1/ground_truth/odom"] >= 101 and counts.get("/usv_1/cmd_vel", 0) > 0
     assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
+    # The bag alone gives the same metrics as the live evaluator (issue 3: hawkeye analyze).
+    from hawkeye_tools.analyze import analyze
+
+    offline = analyze(bag, tmp_path / "analysis")
+    for key in SUMMARY_KEYS - {"wall_time_s", "real_time_factor", "bag"}:
+        assert offline[key] == summary[key], key
+    assert (tmp_path / "analysis" / "report.md").exists()
 
 
 def test_bad_scenario_is_refused_with_exit_2(tmp_path):

@@ -1,0 +1,184 @@
+"""Offline analysis: a synthetic bag with known trajectories, and agreement with the launcher's live metrics on the
+recorded paper run."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from rclpy.serialization import serialize_message
+
+from hawkeye_common import conversions as cv
+from hawkeye_perception.scene import CameraConfig
+from hawkeye_tools.analyze import PLOTS, analyze, main, read_run
+from hawkeye_tools.bag import BagWriter
+from hawkeye_tools.evaluate import RunRecord, summarize
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+DT_NS = 1_000_000_000  # 1 s steps: a 30 s run leaves the 20 s tail convergence needs
+K = 31  # steps 0..30
+SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0]])
+UAV_Z_M, UAV_YAW = 20.0, 0.3
+V_LIMITS, W_LIMITS = (0.0, 1.5), (-10.0, 10.0)
+REPORT = {"steps": str(K - 1), "sim_time_s": str((K - 1) * DT_NS * 1e-9), "stale_commands": "2",
+          "resent_steps": "1", "rejected_commands": "0", "pacing": "lockstep", "wall_time_s": "3.25"}
+
+
+def _truth() -> dict[str, np.ndarray]:
+    """Known run: the leader moves straight, each USV converges exponentially onto its slot."""
+    t = np.arange(K) * DT_NS * 1e-9
+    leader = np.column_stack([1.0 + 0.8 * t, -2.0 + 0.3 * t])
+    e0 = np.array([[0.4, -0.3], [-0.2, 0.5]])
+    xy = leader[:, None, :] + SLOTS + e0 * np.exp(-t / 1.5)[:, None, None]
+    yaw = np.column_stack([0.1 + 0.05 * t, -0.04 * t])
+    usv = np.concatenate([xy, yaw[:, :, None]], axis=2)
+    est = usv + np.array([0.01, -0.02, 0.003])
+    est[7, 1] = np.nan  # USV 2 not seen at step 7
+    v = np.column_stack([np.linspace(0.2, 1.5, K), np.full(K, 0.7)])  # USV 1 ends at the speed limit
+    w = np.column_stack([np.sin(0.3 * t), np.full(K, -10.0)])  # USV 2 always at the yaw-rate limit
+    v[3, 0] = w[3, 0] = np.nan  # USV 1 did not answer step 3
+    return {"t": t, "leader": leader, "usv": usv, "est": est, "v": v, "w": w}
+
+
+def _odom(stamp: int, child: str, x: float, y: float, z: float, yaw: float) -> bytes:
+    return serialize_message(cv.odometry(stamp, child, np.array([x, y, z]), (0.0, 0.0, yaw), np.zeros(3),
+                                         np.zeros(3)))
+
+
+def _write_bag(path: Path, d: dict[str, np.ndarray]) -> None:
+    with BagWriter(path) as bag:
+        bag.add_topic("/uav/odom", "nav_msgs/msg/Odometry")
+        bag.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
+        for i in (1, 2):
+            bag.add_topic(f"/usv_{i}/ground_truth/odom", "nav_msgs/msg/Odometry")
+            bag.add_topic(f"/usv_{i}/pose", "geometry_msgs/msg/PoseStamped")
+            bag.add_topic(f"/usv_{i}/lockstep/ack", "geometry_msgs/msg/TwistStamped")
+            bag.add_topic(f"/usv_{i}/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory")
+
+        def step(k: int, stamp: int) -> None:
+            lx, ly = d["leader"][k]
+            bag.write("/uav/odom", _odom(stamp, "uav", lx, ly, UAV_Z_M, UAV_YAW), stamp, stamp)
+            for i in range(2):
+                name = f"/usv_{i + 1}"
+                bag.write(name + "/ground_truth/odom", _odom(stamp, name, *d["usv"][k, i, :2], 0.0,
+                                                             d["usv"][k, i, 2]), stamp, stamp)
+                pose = None if np.isnan(d["est"][k, i, 0]) else d["est"][k, i]
+                bag.write(name + "/pose", serialize_message(cv.pose_stamped(stamp, pose)), stamp, stamp)
+                slot = d["leader"][k] + SLOTS[i]
+                ref = cv.Reference(stamp, slot + 0.1, np.zeros(2), slot, np.array([0.8, 0.3]))
+                bag.write(name + "/reference", serialize_message(cv.reference_msg(ref, name[1:])), stamp, stamp)
+                if not np.isnan(d["v"][k, i]):
+                    ack = TwistStamped()
+                    ack.header.stamp = cv.to_stamp(stamp)
+                    ack.twist.linear.x, ack.twist.angular.z = float(d["v"][k, i]), float(d["w"][k, i])
+                    bag.write(name + "/lockstep/ack", serialize_message(ack), stamp, stamp)
+
+        for k in range(K):
+            step(k, k * DT_NS)
+            if k == 12:
+                step(k, k * DT_NS)  # a re-sent step repeats identical data
+        final = (K - 1) * DT_NS
+        status = DiagnosticStatus(name="sim: run complete",
+                                  values=[KeyValue(key=key, value=val) for key, val in REPORT.items()])
+        diag = DiagnosticArray(status=[status])
+        diag.header.stamp = cv.to_stamp(final)
+        bag.write("/diagnostics", serialize_message(diag), final, final)
+        # Published after the end of the run: must not become a row.
+        late = final + DT_NS
+        bag.write("/uav/odom", _odom(late, "uav", 0.0, 0.0, UAV_Z_M, 0.0), late, late)
+        for i in (1, 2):
+            bag.write(f"/usv_{i}/ground_truth/odom", _odom(late, "x", 99.0, 99.0, 0.0, 0.0), late, late)
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, np.ndarray]]:
+    d = _truth()
+    path = tmp_path_factory.mktemp("synthetic") / "bag"
+    _write_bag(path, d)
+    return path, d
+
+
+def _reference_record(d: dict[str, np.ndarray]) -> RunRecord:
+    return RunRecord(t=d["t"], leader_xy=d["leader"], usv=d["usv"], est=d["est"], v=d["v"], w=d["w"])
+
+
+def test_read_run_rebuilds_the_known_arrays(synthetic: tuple[Path, dict[str, np.ndarray]]) -> None:
+    path, d = synthetic
+    rec, extras = read_run(path)
+    np.testing.assert_allclose(rec.t, d["t"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rec.leader_xy, d["leader"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rec.usv, d["usv"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rec.est, d["est"], rtol=0, atol=1e-12)  # NaN in the same places
+    np.testing.assert_array_equal(rec.v, d["v"])
+    np.testing.assert_array_equal(rec.w, d["w"])
+    np.testing.assert_array_equal(extras["slots"], SLOTS)
+    np.testing.assert_allclose(extras["ref_slot_xy"], d["leader"][:, None, :] + SLOTS, rtol=0, atol=1e-12)
+    assert extras["sim_report"] == REPORT and extras["final_stamp_ns"] == (K - 1) * DT_NS
+
+
+def test_pixel_tracks_follow_the_nadir_pinhole(synthetic: tuple[Path, dict[str, np.ndarray]]) -> None:
+    path, d = synthetic
+    _, extras = read_run(path)
+    intr = CameraConfig().intrinsics  # the synthetic bag has no camera_info
+    # Nadir camera rotated by the UAV yaw: x_c along (cos, sin), y_c along -(-sin, cos), depth = altitude.
+    dx = d["usv"][:, :, 0] - d["leader"][:, None, 0]
+    dy = d["usv"][:, :, 1] - d["leader"][:, None, 1]
+    c, s = math.cos(UAV_YAW), math.sin(UAV_YAW)
+    u = intr.fx * (c * dx + s * dy) / UAV_Z_M + intr.cx
+    v = intr.fy * -(-s * dx + c * dy) / UAV_Z_M + intr.cy
+    np.testing.assert_allclose(extras["pixels_true"], np.stack([u, v], axis=2), rtol=0, atol=1e-9)
+    assert np.all(np.isnan(extras["pixels_est"][7, 1]))
+
+
+def _assert_same(got: object, want: object, key: str) -> None:
+    """Equal up to float rounding, recursing into lists and dicts; None only matches None."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and got.keys() == want.keys(), key
+        for k in want:
+            _assert_same(got[k], want[k], f"{key}[{k}]")
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), key
+        for j, (g, w) in enumerate(zip(got, want)):
+            _assert_same(g, w, f"{key}[{j}]")
+    elif isinstance(want, float):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15, err_msg=key)
+    else:
+        assert got == want, key
+
+
+def test_analyze_matches_summarize_and_writes_outputs(synthetic: tuple[Path, dict[str, np.ndarray]],
+                                                      tmp_path: Path) -> None:
+    path, d = synthetic
+    metrics = analyze(path, tmp_path, band_m=0.01)
+    expected = summarize(_reference_record(d), SLOTS, 0.01, V_LIMITS, W_LIMITS)
+    for key, value in expected.items():
+        _assert_same(metrics[key], value, key)
+    assert metrics["missed_detections"] == 1 and metrics["steps"] == K
+    assert metrics["saturation_fraction"] > 0.5  # all of USV 2's answers sit at the yaw-rate limit
+    assert (metrics["stale_commands"], metrics["resent_steps"], metrics["pacing"]) == (2, 1, "lockstep")
+    assert metrics["sim_time_s"] == pytest.approx((K - 1) * DT_NS * 1e-9, abs=1e-12)
+    assert metrics["convergence_time_s"] is not None and metrics["max_abs_error_after_convergence_m"] is not None
+    assert json.loads((tmp_path / "metrics.json").read_text()) == metrics
+    for png in PLOTS.values():
+        assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
+        assert (tmp_path / png).stat().st_size > 1000, png
+    report = (tmp_path / "report.md").read_text()
+    assert all(f"]({png})" in report for png in PLOTS.values())
+    assert "| convergence_time_s |" in report
+
+
+def test_main_writes_analysis_next_to_bag(synthetic: tuple[Path, dict[str, np.ndarray]], tmp_path: Path) -> None:
+    path, _ = synthetic
+    assert main([str(path), "--out", str(tmp_path / "out"), "--band", "0.02"]) == 0
+    assert json.loads((tmp_path / "out" / "metrics.json").read_text())["band_m"] == 0.02
+    assert main([str(tmp_path / "missing")]) == 1
+
+
+# --- the recorded paper run ------------------------------------------------------------------------------------
