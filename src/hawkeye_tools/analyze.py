@@ -427,7 +427,7 @@ def analyze(bag_dir: Path, out_dir: Path, band_m: float | None = None, slots: np
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hawkeye_tools.analyze",
+    parser = argparse.ArgumentParser(prog="hawkeye analyze",
                                      description="Metrics, plots and a report from a recorded Hawk-eye bag.")
     parser.add_argument("dir", metavar="DIR", type=Path, help="bag directory (metadata.yaml + .mcap)")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default: DIR/../analysis)")

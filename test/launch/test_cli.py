@@ -6,19 +6,30 @@ import os
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 import rclpy
 import yaml
 from geometry_msgs.msg import Twist
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 
 DOMAIN = 153
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def _reject_negative_gain(params: list) -> SetParametersResult:
+    for p in params:
+        if p.name == "gain" and p.value < 0.0:
+            return SetParametersResult(successful=False, reason="gain must be non-negative")
+    return SetParametersResult(successful=True)
 
 
 @pytest.fixture(scope="module")
 def chatter():
-    """A node publishing geometry_msgs/Twist on /chatter at 50 Hz, spun in a background thread."""
+    """A node publishing geometry_msgs/Twist on /chatter at 50 Hz and a node with parameters
+    (/usv_1/controller), spun in a background thread; yields their context."""
     ctx = rclpy.Context()
     ctx.init(domain_id=DOMAIN)
     node = rclpy.create_node("talker", context=ctx)
@@ -26,21 +37,47 @@ def chatter():
     msg = Twist()
     msg.linear.x, msg.angular.z = 0.75, -0.25
     node.create_timer(0.02, lambda: pub.publish(msg))
+    controller = rclpy.create_node("controller", namespace="/usv_1", context=ctx)
+    controller.declare_parameter("gain", 1.5)
+    controller.declare_parameter("mode", "auto")
+    controller.declare_parameter("limits.max_speed_mps", 2.0)
+    controller.add_on_set_parameters_callback(_reject_negative_gain)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
+    executor.add_node(controller)
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()
-    yield
+    yield ctx
     executor.shutdown()
+    controller.destroy_node()
     node.destroy_node()
     ctx.try_shutdown()
     thread.join(timeout=5)
 
 
+ENV = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
 def hawkeye(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.run([sys.executable, "-m", "hawkeye_tools.cli", *args], capture_output=True, text=True,
-                          env=env, timeout=timeout)
+                          env=ENV, timeout=timeout)
+
+
+def hawkeye_all(*commands: tuple[str, ...], timeout: float = 60) -> list[subprocess.CompletedProcess]:
+    """Several commands at once: the unknown-name ones mostly wait out the discovery timeout."""
+    procs = [subprocess.Popen([sys.executable, "-m", "hawkeye_tools.cli", *c], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env=ENV) for c in commands]
+    outputs = [p.communicate(timeout=timeout) for p in procs]
+    return [subprocess.CompletedProcess(p.args, p.returncode, *out) for p, out in zip(procs, outputs)]
+
+
+def assert_one_line_error(out: subprocess.CompletedProcess, *words: str) -> None:
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "Traceback" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hawkeye: "), out.stderr
+    for word in words:
+        assert word in lines[0]
 
 
 def test_topic_list_shows_types(chatter):
@@ -82,3 +119,115 @@ def test_message_yaml_summarises_long_arrays():
     img.data = bytes(300)
     assert yaml.safe_load(message_yaml(img))["data"] == "<sequence of 300 values>"
     assert yaml.safe_load(message_yaml(Image(data=bytes(3)), no_arr=True))["data"] == "<sequence of 3 values>"
+
+
+def test_topic_info_counts_and_verbose_qos(chatter):
+    out = hawkeye("topic", "info", "/chatter")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == ["Type: geometry_msgs/msg/Twist", "Publisher count: 1", "Subscription count: 0"]
+    verbose = hawkeye("topic", "info", "/chatter", "-v").stdout
+    assert "Node name: talker" in verbose and "Endpoint type: PUBLISHER" in verbose
+    # DDS discovery does not carry a remote endpoint's history, so only reliability is checked
+    assert "  Reliability: RELIABLE" in verbose and "  History (Depth): " in verbose
+
+
+def test_topic_bw_prints_rate_line(chatter):
+    out = hawkeye("topic", "bw", "/chatter", "--duration", "2.5", "--window", "20")
+    assert out.returncode == 0, out.stderr
+    rate_lines = [line for line in out.stdout.splitlines() if "/s from " in line]
+    assert rate_lines and rate_lines[-1].endswith(" messages")
+    # a serialized Twist is 4 bytes of CDR header + 6 float64
+    assert "Message size mean: 52.00 B min: 52.00 B max: 52.00 B" in out.stdout
+
+
+def test_topic_pub_once_is_received(chatter):
+    node = rclpy.create_node("listener", context=chatter)
+    received: list[Twist] = []
+    node.create_subscription(Twist, "/hawkeye_pub_test", received.append, 10)
+    executor = SingleThreadedExecutor(context=chatter)
+    executor.add_node(node)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.cli", "topic", "pub", "/hawkeye_pub_test",
+                                 "geometry_msgs/msg/Twist", "{linear: {x: 2, y: -0.5}, angular: {z: 1.25}}", "--once"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+        deadline = time.monotonic() + 30.0
+        while not received and time.monotonic() < deadline and proc.poll() is None:
+            executor.spin_once(timeout_sec=0.1)
+        executor.spin_once(timeout_sec=0.0)  # a message that arrived as the publisher exited
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err
+        assert len(received) == 1
+        msg = received[0]
+        assert (msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.z) == (2.0, -0.5, 0.0, 1.25)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_set_message_fields_nested_and_errors():
+    from geometry_msgs.msg import PoseArray
+
+    from hawkeye_tools.cli import CliError, set_message_fields
+
+    msg = set_message_fields(PoseArray(), {"header": {"frame_id": "map", "stamp": {"sec": 3}},
+                                           "poses": [{"position": {"x": 1}}, {"orientation": {"w": 0.5}}]})
+    assert msg.header.frame_id == "map" and msg.header.stamp.sec == 3
+    assert [p.position.x for p in msg.poses] == [1.0, 0.0] and msg.poses[1].orientation.w == 0.5
+    with pytest.raises(CliError, match="'poses\\[0\\].position.q'"):
+        set_message_fields(PoseArray(), {"poses": [{"position": {"q": 1}}]})
+    with pytest.raises(CliError, match="'header.frame_id' needs a string"):
+        set_message_fields(PoseArray(), {"header": {"frame_id": 7}})
+    with pytest.raises(CliError, match="'header.stamp.sec' needs an integer"):
+        set_message_fields(PoseArray(), {"header": {"stamp": {"sec": 1.5}}})
+
+
+def test_node_info_lists_endpoints(chatter):
+    out = hawkeye("node", "info", "/talker")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "/talker"
+    publishers = lines[lines.index("  Publishers:") + 1:lines.index("  Service Servers:")]
+    assert "    /chatter: geometry_msgs/msg/Twist" in publishers
+    servers = lines[lines.index("  Service Servers:") + 1:lines.index("  Service Clients:")]
+    assert "    /talker/get_parameters: rcl_interfaces/srv/GetParameters" in servers
+
+
+def test_param_list_get_set_dump(chatter):
+    node = "/usv_1/controller"
+    names = hawkeye("param", "list", node).stdout.split()
+    assert {"gain", "mode", "limits.max_speed_mps", "use_sim_time"} <= set(names)
+    assert hawkeye("param", "get", node, "gain").stdout.strip() == "Double value is: 1.5"
+    out = hawkeye("param", "set", node, "gain", "2.25")
+    assert out.returncode == 0, out.stderr
+    assert hawkeye("param", "get", node, "gain", "--hide-type").stdout.strip() == "2.25"
+    rejected, undeclared, unset = hawkeye_all(("param", "set", node, "gain", "-1.0"),
+                                              ("param", "set", node, "no_such_param", "1"),
+                                              ("param", "get", node, "no_such_param"))
+    assert_one_line_error(rejected, "gain must be non-negative")
+    assert_one_line_error(undeclared, "no_such_param")
+    assert_one_line_error(unset, "no_such_param")
+    dump = hawkeye("param", "dump", node)
+    assert dump.returncode == 0, dump.stderr
+    params = yaml.safe_load(dump.stdout)[node]["ros__parameters"]
+    assert params["gain"] == 2.25 and params["mode"] == "auto"
+    assert params["limits"] == {"max_speed_mps": 2.0}
+
+
+def test_unknown_node_topic_type_and_field_errors(chatter):
+    cases = {("node", "info", "/usv_9/nobody"): "/usv_9/nobody",
+             ("param", "list", "/usv_9/nobody"): "/usv_9/nobody",
+             ("topic", "info", "/no_such_topic"): "/no_such_topic",
+             ("topic", "pub", "/x", "no_pkg/msg/Nope", "{}", "--once"): "no_pkg/msg/Nope",
+             ("topic", "pub", "/x", "geometry_msgs/msg/Twist", "{linear: {q: 1}}", "--once"): "linear.q"}
+    for out, word in zip(hawkeye_all(*cases), cases.values()):
+        assert_one_line_error(out, word)
+
+
+def test_offline_verbs_need_no_graph(tmp_path):
+    from hawkeye_tools.bag import BagWriter
+
+    with BagWriter(tmp_path / "b") as bag:
+        bag.add_topic("/x", "geometry_msgs/msg/Twist")
+    out = hawkeye("bag", "info", str(tmp_path / "b"))
+    assert out.returncode == 0 and "Storage id:        mcap" in out.stdout
+    assert hawkeye("analyze", str(tmp_path / "nothing")).returncode == 1
