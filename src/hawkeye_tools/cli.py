@@ -290,20 +290,27 @@ def cmd_topic_hz(graph: Graph, args: argparse.Namespace) -> int:
     stamps: deque[float] = deque(maxlen=args.window + 1)
     graph.node.create_subscription(msg_type, args.topic, lambda _m: stamps.append(time.monotonic()),
                                    _qos_for(graph, args.topic), raw=True)
-    end = math.inf if args.duration is None else time.monotonic() + args.duration
+
+    def report() -> str:
+        stats = rate_stats(list(stamps))
+        if stats is None:
+            return "no new messages"
+        rate, lo, hi, std = stats
+        return f"average rate: {rate:.3f}\n\tmin: {lo:.3f}s max: {hi:.3f}s std dev: {std:.5f}s window: {len(stamps)}"
+
+    _print_every_second(graph, args.duration, report)
+    return 0
+
+
+def _print_every_second(graph: Graph, duration_s: float | None, report) -> None:
+    """Spin and print `report()` once a second, until Ctrl-C or `duration_s`."""
+    end = math.inf if duration_s is None else time.monotonic() + duration_s
     next_print = time.monotonic() + 1.0
     while graph.rclpy.ok() and time.monotonic() < end:
         graph.executor.spin_once(timeout_sec=0.05)
         if time.monotonic() >= next_print:
             next_print += 1.0
-            stats = rate_stats(list(stamps))
-            if stats is None:
-                print("no new messages")
-            else:
-                rate, lo, hi, std = stats
-                print(f"average rate: {rate:.3f}\n\tmin: {lo:.3f}s max: {hi:.3f}s std dev: {std:.5f}s "
-                      f"window: {len(stamps)}", flush=True)
-    return 0
+            print(report(), flush=True)
 
 
 def cmd_topic_info(graph: Graph, args: argparse.Namespace) -> int:
@@ -356,19 +363,16 @@ def cmd_topic_bw(graph: Graph, args: argparse.Namespace) -> int:
 
     graph.node.create_subscription(msg_type, args.topic, on_raw, _qos_for(graph, args.topic), raw=True)
     print(f"Subscribed to [{args.topic}]", flush=True)
-    end = math.inf if args.duration is None else time.monotonic() + args.duration
-    next_print = time.monotonic() + 1.0
-    while graph.rclpy.ok() and time.monotonic() < end:
-        graph.executor.spin_once(timeout_sec=0.05)
-        if time.monotonic() >= next_print:
-            next_print += 1.0
-            stats = bandwidth_stats(list(stamps), list(sizes), time.monotonic())
-            if stats is None:
-                print("no new messages", flush=True)
-            else:
-                rate, mean, lo, hi = stats
-                print(f"{ascii_bytes(rate)}/s from {len(sizes)} messages\n\tMessage size mean: {ascii_bytes(mean)} "
-                      f"min: {ascii_bytes(lo)} max: {ascii_bytes(hi)}", flush=True)
+
+    def report() -> str:
+        stats = bandwidth_stats(list(stamps), list(sizes), time.monotonic())
+        if stats is None:
+            return "no new messages"
+        rate, mean, lo, hi = stats
+        return (f"{ascii_bytes(rate)}/s from {len(sizes)} messages\n\tMessage size mean: {ascii_bytes(mean)} "
+                f"min: {ascii_bytes(lo)} max: {ascii_bytes(hi)}")
+
+    _print_every_second(graph, args.duration, report)
     return 0
 
 
