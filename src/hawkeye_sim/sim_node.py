@@ -156,12 +156,16 @@ class SimNode(HawkeyeNode):
             self._advance_or_finish()
 
     def _realtime_tick(self) -> None:
+        """Advance to where the wall clock says the sim should be: a late tick catches up instead of letting the
+        simulation fall behind real time."""
         if self._done or not self._started:
             return
-        for i in range(self.cfg.n_usv):
-            if not self._answered(i):
-                self.stale_commands += 1
-        self._advance_or_finish()
+        due = int((time.monotonic() - self._t_start) / self.cfg.step_s)
+        while self.k < max(due, 1) and not self._done:
+            for i in range(self.cfg.n_usv):
+                if not self._answered(i):
+                    self.stale_commands += 1
+            self._advance_or_finish()
 
     def _advance_or_finish(self) -> None:
         """The last step ends the run once it has been answered, so every node has processed it."""

@@ -215,3 +215,14 @@ def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
     spin_until(executor, lambda: sim.resends >= 3 and sim.k == 2)
     assert sim.k == 2 and not sim.finished.done()  # controllers answered step 2, the observer did not
     assert set(observed) == {0, 50_000_000}
+
+
+def test_realtime_sim_counts_every_unanswered_step_as_stale(ros_context, executor):
+    sim = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("pacing", value="realtime"), Parameter("duration_s", value=0.3),
+        Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0, 0.0, 5.0, 0.0])])
+    executor.add_node(sim)
+    spin_until(executor, sim.finished.done)
+    # Nobody answers: each of the 7 states (t = 0 .. 0.3 s) was followed by a step on the last (zero) commands.
+    assert sim.k == 6 and sim.stale_commands == 2 * 7
+    np.testing.assert_array_equal(sim.usv[:, :2], [[0.0, 0.0], [0.0, 5.0]])
