@@ -3,8 +3,10 @@ and the USVs' ground truth, and applies /usv_<i>/cmd_vel.
 
 Pacing. `lockstep`: step k+1 is integrated only once every controller has answered step k (its ack on
 `usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
-arrive within `lockstep_timeout_s` of wall time is re-sent. `realtime`: steps run on a wall timer and a USV whose
-answer to the previous step has not arrived keeps its last command, which is counted as a stale command.
+arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic` set, an observer (the evaluator)
+must also have taken in the step. `realtime`: steps follow the wall clock, and a USV whose answer to the previous
+step has not arrived keeps its last command, which is counted as a stale command. Either way stepping starts once
+every ground-truth topic has `min_subscribers` subscribers, and the run ends after its last step is answered.
 """
 
 from __future__ import annotations
@@ -17,10 +19,10 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Header
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
