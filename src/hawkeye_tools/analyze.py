@@ -8,7 +8,6 @@ Usage: ``python -m hawkeye_tools.analyze BAG_DIR [--out OUT] [--band BAND_M]``.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import re
 import sys
@@ -17,7 +16,6 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
-import yaml
 from mcap.reader import make_reader
 from matplotlib.figure import Figure
 from rclpy.serialization import deserialize_message
@@ -27,6 +25,7 @@ from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation, p
 from hawkeye_perception.scene import CameraConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_tools import metrics as m
+from hawkeye_tools.bag import MessageDefinitionError, mcap_file, message_class
 from hawkeye_tools.evaluate import RunRecord, summarize
 
 RUN_COMPLETE = "sim: run complete"
@@ -76,35 +75,6 @@ class _Progress:
             self.stream.flush()
 
 
-def _mcap_path(bag_dir: Path) -> Path:
-    """The bag's MCAP file: the one metadata.yaml names, else the only *.mcap in the directory."""
-    bag_dir = Path(bag_dir)
-    if not bag_dir.is_dir():
-        raise FileNotFoundError(f"bag directory '{bag_dir}' does not exist")
-    meta = bag_dir / "metadata.yaml"
-    if meta.is_file():
-        info = (yaml.safe_load(meta.read_text(encoding="utf-8")) or {}).get("rosbag2_bagfile_information", {})
-        files = info.get("relative_file_paths") or []
-        if len(files) > 1:
-            raise BagContentError(f"bag '{bag_dir}' is split into {len(files)} files; only one is supported")
-        if files and (bag_dir / files[0]).is_file():
-            return bag_dir / files[0]
-    found = sorted(bag_dir.glob("*.mcap"))
-    if len(found) != 1:
-        raise FileNotFoundError(f"bag directory '{bag_dir}' holds {len(found)} .mcap files, expected one")
-    return found[0]
-
-
-def _message_class(schema_name: str, cache: dict[str, type]) -> type:
-    """The Python message class of "pkg/msg/Type"."""
-    if schema_name not in cache:
-        parts = schema_name.split("/")
-        if len(parts) != 3 or parts[1] != "msg":
-            raise BagContentError(f"channel schema '{schema_name}' is not of the form pkg/msg/Type")
-        cache[schema_name] = getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
-    return cache[schema_name]
-
-
 def _row(table: dict[int, np.ndarray], stamp: int, width: tuple[int, ...]) -> np.ndarray:
     if stamp not in table:
         table[stamp] = np.full(width, np.nan)
@@ -140,8 +110,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
     "dropped_poses" (malformed pose reports skipped) and "topic_prefix". Raises BagContentError if the run-complete
     report is missing or ground truth of some step is.
     """
-    path = _mcap_path(bag_dir)
-    classes: dict[str, type] = {}
+    path = mcap_file(bag_dir)
     leader: dict[int, np.ndarray] = {}
     uav: dict[int, np.ndarray] = {}
     usv: dict[int, np.ndarray] = {}
@@ -189,7 +158,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
             for schema, channel, message in reader.iter_messages(topics=wanted):
                 bar.step()
                 kind, i = handlers[channel.topic]
-                msg = deserialize_message(message.data, _message_class(schema.name, classes))
+                msg = deserialize_message(message.data, message_class(schema.name))
                 if kind == "diag":
                     for status in msg.status:
                         if status.name == RUN_COMPLETE and sim_report is None:
@@ -437,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out if args.out is not None else args.dir.resolve().parent / "analysis"
     try:
         metrics = analyze(args.dir, out, band_m=args.band, progress=sys.stderr.isatty())
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, MessageDefinitionError) as exc:
         print(f"analyze: {exc}", file=sys.stderr)
         return 1
     print(f"analysis of {metrics['steps']} steps written to {out} (convergence time "

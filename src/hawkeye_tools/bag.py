@@ -6,6 +6,7 @@ one ``cdr`` channel per topic) and ``metadata.yaml`` in rosbag2's version-9 form
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import sys
@@ -49,6 +50,38 @@ def split_type_name(type_name: str) -> tuple[str, str]:
     if m is None:
         raise MessageDefinitionError(f"message type '{type_name}' is not of the form pkg/msg/Type or pkg/Type")
     return m.group(1), m.group(2)
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of message type "pkg/msg/Type" (or "pkg/Type"); MessageDefinitionError if not installed."""
+    pkg, name = split_type_name(type_name)
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise MessageDefinitionError(f"message type '{type_name}' is not installed") from None
+
+
+def mcap_file(bag: Path | str) -> Path:
+    """The MCAP file of a bag: `bag` itself if it is a .mcap file, else the one its metadata.yaml names, else the
+    only *.mcap in the directory. FileNotFoundError otherwise (a split bag is not supported)."""
+    bag = Path(bag)
+    if bag.is_file() and bag.suffix == ".mcap":
+        return bag
+    if not bag.is_dir():
+        raise FileNotFoundError(f"no .mcap file in '{bag}': no such bag directory")
+    meta = bag / "metadata.yaml"
+    if meta.is_file():
+        info = (yaml.safe_load(meta.read_text(encoding="utf-8")) or {}).get("rosbag2_bagfile_information", {})
+        files = info.get("relative_file_paths") or []
+        if len(files) > 1:
+            raise FileNotFoundError(f"bag '{bag}' is split into {len(files)} files; only one is supported")
+        if files and (bag / files[0]).is_file():
+            return bag / files[0]
+    found = sorted(bag.glob("*.mcap"))
+    if len(found) != 1:
+        raise FileNotFoundError(f"no .mcap file in '{bag}'" if not found else
+                                f"bag directory '{bag}' holds {len(found)} .mcap files, expected one")
+    return found[0]
 
 
 def _default_share_dirs() -> list[Path]:

@@ -24,18 +24,18 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
+from hawkeye_tools.bag import MessageDefinitionError, mcap_file, message_class
+
 
 class BagError(Exception):
     """A bag that cannot be read: printed as one line, exit 1."""
 
 
 def _mcap_file(bag_dir: Path) -> Path:
-    if bag_dir.is_file() and bag_dir.suffix == ".mcap":
-        return bag_dir
-    files = sorted(bag_dir.glob("*.mcap")) if bag_dir.is_dir() else []
-    if not files:
-        raise BagError(f"no .mcap file in '{bag_dir}'")
-    return files[0]
+    try:
+        return mcap_file(bag_dir)
+    except FileNotFoundError as exc:
+        raise BagError(str(exc)) from None
 
 
 @dataclass(frozen=True)
@@ -151,7 +151,6 @@ def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    from hawkeye_tools.cli import import_message  # the message class is needed to create the publisher
 
     if rate <= 0:
         raise BagError(f"--rate must be > 0, got {rate}")
@@ -165,7 +164,7 @@ def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str
     rclpy.init()
     node = rclpy.create_node("hawkeye_bag_player")
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
-    pubs = {t.name: node.create_publisher(import_message(t.type), t.name, qos)
+    pubs = {t.name: node.create_publisher(message_class(t.type), t.name, qos)
             for t in info.topics if t.name in wanted and t.type.count("/") == 2}
     clock_pub = node.create_publisher(Clock, "/clock", 10) if clock else None
     sent = 0
@@ -216,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             n = play(args.bag, args.rate, args.clock, args.topics)
             print(f"played {n} messages", file=sys.stderr)
-    except BagError as exc:
+    except (BagError, MessageDefinitionError) as exc:
         print(f"hawkeye bag: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -31,6 +31,8 @@ from typing import Any
 
 import yaml
 
+from hawkeye_tools.bag import MessageDefinitionError, message_class
+
 ARRAY_SUMMARY_LEN = 16  # longer arrays are printed as a one-line summary, like ros2 topic echo
 DISCOVERY_TIMEOUT_S = 3.0  # how long a named topic or node may take to show up in the graph
 
@@ -41,13 +43,9 @@ class CliError(Exception):
 
 def import_message(type_name: str) -> type:
     """`pkg/msg/Type` (or `pkg/Type`) -> the message class."""
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        parts.insert(1, "msg")
     try:
-        pkg, kind, name = parts
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-    except (ValueError, ImportError, AttributeError):
+        return message_class(type_name)
+    except MessageDefinitionError:
         raise CliError(f"message type '{type_name}' is not installed") from None
 
 
@@ -552,6 +550,15 @@ def cmd_param_dump(graph: Graph, args: argparse.Namespace) -> int:
     return 0
 
 
+def _periodic(topic: Any, name: str, help: str, func: Any, window: int, window_help: str) -> None:
+    """A `topic` verb that reports once a second over a window of recent messages (hz, bw)."""
+    sub = topic.add_parser(name, help=help)
+    sub.add_argument("topic")
+    sub.add_argument("--window", "-w", type=int, default=window, help=window_help)
+    sub.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    sub.set_defaults(func=func)
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hawkeye", description="Inspect a running Hawk-eye (or any ROS 2) graph. "
                                 "Also: 'hawkeye bag info|play ...' and 'hawkeye analyze DIR' for recorded bags.")
@@ -567,20 +574,13 @@ def parser() -> argparse.ArgumentParser:
     echo.add_argument("--field", help="print only this field (a.b.c)")
     echo.add_argument("--no-arr", action="store_true", help="summarise every array")
     echo.set_defaults(func=cmd_topic_echo)
-    hz = topic.add_parser("hz", help="message rate")
-    hz.add_argument("topic")
-    hz.add_argument("--window", "-w", type=int, default=10000, help="number of periods in the statistics")
-    hz.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
-    hz.set_defaults(func=cmd_topic_hz)
+    _periodic(topic, "hz", "message rate", cmd_topic_hz, 10000, "number of periods in the statistics")
     info = topic.add_parser("info", help="type and endpoints of a topic")
     info.add_argument("topic")
     info.add_argument("-v", "--verbose", action="store_true", help="each endpoint's node, GID and QoS")
     info.set_defaults(func=cmd_topic_info)
-    bw = topic.add_parser("bw", help="bandwidth of the serialized messages")
-    bw.add_argument("topic")
-    bw.add_argument("--window", "-w", type=int, default=100, help="number of messages in the statistics")
-    bw.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
-    bw.set_defaults(func=cmd_topic_bw)
+    _periodic(topic, "bw", "bandwidth of the serialized messages", cmd_topic_bw, 100,
+              "number of messages in the statistics")
     pub = topic.add_parser("pub", help="publish a message given as YAML")
     pub.add_argument("topic")
     pub.add_argument("message_type", help="e.g. geometry_msgs/msg/Twist")

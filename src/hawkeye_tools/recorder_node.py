@@ -9,7 +9,6 @@ SIGTERM or context shutdown.
 
 from __future__ import annotations
 
-import importlib
 import os
 import signal
 import sys
@@ -39,7 +38,7 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from hawkeye_common.config import ConfigError, param, require, require_positive
 from hawkeye_common.ros_params import declare_config
-from hawkeye_tools.bag import BagWriter, MessageDefinitionError, offered_qos_yaml, split_type_name
+from hawkeye_tools.bag import BagWriter, MessageDefinitionError, message_class, offered_qos_yaml
 
 NODE_NAME = "recorder"
 COMPRESSIONS = ("none", "lz4", "zstd")
@@ -166,9 +165,8 @@ class RecorderNode(Node):
 
     def _import_type(self, type_name: str) -> type | None:
         try:
-            pkg, name = split_type_name(type_name)
-            return getattr(importlib.import_module(f"{pkg}.msg"), name)
-        except (ImportError, AttributeError, MessageDefinitionError):
+            return message_class(type_name)
+        except MessageDefinitionError:
             return None
 
     def discover(self) -> None:
