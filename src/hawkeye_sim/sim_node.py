@@ -6,7 +6,8 @@ Pacing. `lockstep`: step k+1 is integrated only once every controller has answer
 arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic` set, an observer (the evaluator)
 must also have taken in the step. `realtime`: steps follow the wall clock, and a USV whose answer to the previous
 step has not arrived keeps its last command, which is counted as a stale command. Either way stepping starts once
-every ground-truth topic has `min_subscribers` subscribers, and the run ends after its last step is answered.
+each node named in `wait_for_nodes` subscribes to the UAV odometry and every ground-truth topic, and the run
+ends after its last step is answered.
 """
 
 from __future__ import annotations
@@ -46,14 +47,14 @@ class SimConfig:
         [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0],
         "initial [x, y, yaw] of USV 1..N, flattened", "m, m, rad")
     progress_period_s: float = param(5.0, "simulated time between progress log lines", "s")
-    min_subscribers: int = param(0, "before the first step, wait until every ground-truth topic has this many "
-                                 "subscribers (so that the evaluator and the recorder miss no step)")
+    wait_for_nodes: str = param("", "comma-separated node names that must subscribe to the UAV odometry and every "
+                                "ground-truth topic before the first step (so that the evaluator and the recorder "
+                                "miss no step), e.g. 'evaluator,recorder'")
     observer_topic: str = param("", "std_msgs/Header topic of an observer that must have taken in each step before "
                                 "the next one (lockstep only; empty = none), e.g. 'evaluator/step_done'")
 
     def __post_init__(self) -> None:
         require_positive(self, "step_s", "duration_s", "lockstep_timeout_s", "progress_period_s")
-        require(self.min_subscribers >= 0, "min_subscribers", "must be >= 0")
         require(self.pacing in PACINGS, "pacing", f"must be one of {PACINGS}, got {self.pacing!r}")
         require(len(self.usv_initial_poses) >= 3 and len(self.usv_initial_poses) % 3 == 0, "usv_initial_poses",
                 f"needs 3 numbers [x, y, yaw] per USV, got {len(self.usv_initial_poses)}")
@@ -117,11 +118,13 @@ class SimNode(HawkeyeNode):
         self._start_timer = self.create_timer(0.02, self._start_when_subscribed, clock=self._wall)
 
     def _start_when_subscribed(self) -> None:
-        counts = [p.get_subscription_count() for p in self.gt_pubs]
-        if min(counts) < self.cfg.min_subscribers:
-            self.get_logger().info(f"waiting for {self.cfg.min_subscribers} subscribers of each ground-truth topic "
-                                   f"(have {counts})", throttle_duration_sec=2.0)
-            return
+        wanted = {name.strip() for name in self.cfg.wait_for_nodes.split(",") if name.strip()}
+        for pub in [self.odom_pub, *self.gt_pubs]:
+            have = {info.node_name for info in self.get_subscriptions_info_by_topic(pub.topic_name)}
+            if not wanted <= have:
+                self.get_logger().info(f"waiting for {sorted(wanted - have)} to subscribe to {pub.topic_name}",
+                                       throttle_duration_sec=2.0)
+                return
         self._start_timer.cancel()
         self._started = True
         self._t_start = time.monotonic()

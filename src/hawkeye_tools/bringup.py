@@ -90,8 +90,9 @@ def _pump(child: Child, width: int) -> None:
 def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None) -> dict:
     """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
     node sections (a `-p` argument would not: it applies as `/**` and loses to them)."""
-    # Ground-truth consumers: the camera or the ideal sensor, the evaluator, and the recorder.
-    sim: dict = {"min_subscribers": 2 + (bag_dir is not None), "observer_topic": "evaluator/step_done"}
+    # The observers must see the first step; the pipeline nodes are covered by lockstep's re-sends.
+    sim: dict = {"wait_for_nodes": "evaluator" + (",recorder" if bag_dir is not None else ""),
+                 "observer_topic": "evaluator/step_done"}
     if args.duration is not None:
         sim["duration_s"] = float(args.duration)
     if args.realtime:
