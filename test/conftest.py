@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import itertools
-import os
 import time
 from collections.abc import Callable
 
 import pytest
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+from hawkeye_common.dds import default_environment
+
+default_environment()
 
 # Domains 73/74 are used by the recorder tests; node tests draw from 110 upwards, launcher tests from 150.
 _domains = itertools.count(110)

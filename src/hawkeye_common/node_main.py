@@ -1,67 +1,212 @@
-"""The one `main()` every Hawk-eye node uses: init, spin, clean exit on Ctrl-C/SIGTERM, exit codes."""
+"""The one `main()` every Hawk-eye node uses: init, announce, spin, report, clean exit on Ctrl-C/SIGTERM.
+
+A `HawkeyeNode` counts the messages it publishes per topic. `run()` announces the node once it is built (on
+`hawkeye/node_ready`, latched: its publications with how many subscriptions each has matched, and its
+subscriptions; re-announced when a match count changes) and, when it stops, publishes the final counts on
+/diagnostics and waits until reliable readers have acknowledged everything. The sim can so hold its first step
+until every message will reach every subscriber (the recorder included), and a bag can be checked against what
+was really published (`published_counts`).
+"""
 
 from __future__ import annotations
 
-import os
+import signal
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterable
+from types import FrameType
+from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.subscription import Subscription
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from hawkeye_common import topics
 from hawkeye_common.config import ConfigError
-from hawkeye_common.conversions import MessageError
+from hawkeye_common.dds import default_environment
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_CONFIG = 2
+# Wall time a stopping node gives reliable readers (the recorder) to acknowledge its last messages.
+FINAL_DELIVERY_TIMEOUT_S = 5.0
+PUBLISHED_SUFFIX = ": published messages"  # DiagnosticStatus.name = "<node fqn>: published messages"
+# KeyValue keys of a ready announcement, each followed by a topic name: "pub:" and "sub:" with the message type as
+# value; "pub_matched:" and "sub_matched:" with the number of subscriptions (publishers) the node's publishers
+# (subscriptions) on that topic have matched, the least if it has several.
+PUB, SUB, PUB_MATCHED, SUB_MATCHED = "pub:", "sub:", "pub_matched:", "sub_matched:"
+ANNOUNCE_PERIOD_S = 0.1  # how often match counts are checked for a change
+
+
+def fully_qualified_name(name: str, namespace: str) -> str:
+    return f"{namespace.rstrip('/')}/{name}"
 
 
 class HawkeyeNode(Node):
-    """A node that may end its own process: complete `finished` with an exit code."""
+    """A node that counts what it publishes and may end its own process: complete `finished` with an exit code."""
 
-    def __init__(self, name: str, **kwargs) -> None:
+    # The C++ events executor dispatches about ten times faster than SingleThreadedExecutor.
+    executor_type: type[Executor] = EventsExecutor
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.finished: Future = Future()
+        # Created after Node.__init__, so its /parameter_events publisher is not counted: it fires while the
+        # node is being built, before anybody can have subscribed.
+        self.published: dict[str, int] = {}
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._ready_pub = self.create_publisher(DiagnosticStatus, topics.NODE_READY, topics.NODE_READY_QOS)
+        self._announced: list[tuple[str, str]] | None = None
+
+    def create_publisher(self, msg_type: Any, topic: str, *args: Any, **kwargs: Any) -> Publisher:
+        pub = super().create_publisher(msg_type, topic, *args, **kwargs)
+        counts = self.__dict__.get("published")
+        if counts is not None:
+            name = pub.topic_name
+            counts.setdefault(name, 0)
+            publish = pub.publish
+
+            def counted_publish(msg: Any) -> None:
+                publish(msg)
+                counts[name] += 1
+
+            pub.publish = counted_publish  # type: ignore[method-assign]
+        return pub
+
+    @property
+    def fully_qualified_name(self) -> str:
+        return fully_qualified_name(self.get_name(), self.get_namespace())
 
     def finish(self, code: int = EXIT_OK) -> None:
         if not self.finished.done():
             self.finished.set_result(code)
 
+    def announce_ready(self) -> None:
+        """Say, latched, that this node is built: its publications (counted ones only: rcl's /rosout and rclpy's
+        /parameter_events are left out) with their match counts, and its subscriptions. Then say it again
+        whenever a match count changes."""
+        if self._announced is None:
+            self.create_timer(ANNOUNCE_PERIOD_S, self.announce_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        pubs = [p for p in self.publishers if p.topic_name in self.published]
+        subs = list(self.subscriptions)
+        values = sorted({(PUB + p.topic_name, _type_name(p.msg_type)) for p in pubs}
+                        | {(SUB + s.topic_name, _type_name(s.msg_type)) for s in subs}
+                        | {(PUB_MATCHED + t, str(n)) for t, n in _least(pubs, Publisher.get_subscription_count).items()}
+                        | {(SUB_MATCHED + t, str(n)) for t, n in _least(subs, Subscription.get_publisher_count).items()})
+        if values == self._announced:
+            return
+        self._announced = values
+        self._ready_pub.publish(DiagnosticStatus(level=DiagnosticStatus.OK, name=self.fully_qualified_name,
+                                                 message="ready", hardware_id="hawkeye",
+                                                 values=[KeyValue(key=k, value=v) for k, v in values]))
+
+    def on_exit(self, executor: Executor) -> None:
+        """Called after the final report, with the context still up; the recorder drains its queues here."""
+
+    def report_published(self, timeout_s: float = FINAL_DELIVERY_TIMEOUT_S) -> bool:
+        """Publish the final per-topic counts on /diagnostics (this report included), then wait until reliable
+        readers acknowledged every message; False if some did not within `timeout_s`."""
+        counts = dict(self.published)
+        counts[topics.DIAGNOSTICS] = counts.get(topics.DIAGNOSTICS, 0) + 1
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.fully_qualified_name + PUBLISHED_SUFFIX,
+                                  message=f"{sum(counts.values())} messages", hardware_id="hawkeye",
+                                  values=[KeyValue(key=t, value=str(n)) for t, n in sorted(counts.items())])
+        report = DiagnosticArray(status=[status])
+        report.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(report)
+        deadline = time.monotonic() + timeout_s
+        acked = True
+        for pub in self.publishers:
+            if pub.topic_name in self.published:
+                left = max(deadline - time.monotonic(), 0.0)
+                acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+        return acked
+
+
+def _least(endpoints: Iterable[Any], count: Callable[[Any], int]) -> dict[str, int]:
+    """topic -> the smallest match count among `endpoints` on it."""
+    least: dict[str, int] = {}
+    for e in endpoints:
+        n = count(e)
+        least[e.topic_name] = min(least.get(e.topic_name, n), n)
+    return least
+
+
+def _type_name(msg_type: Any) -> str:
+    """ "pkg/msg/Type" of a message class."""
+    module = msg_type.__module__.split(".")
+    return f"{module[0]}/{module[1]}/{msg_type.__name__}"
+
+
+def published_counts(reports: Iterable[DiagnosticStatus]) -> dict[str, int]:
+    """Messages published per topic, summed over the nodes' final reports (the last report of each node wins)."""
+    per_node = {status.name: {kv.key: int(kv.value) for kv in status.values}
+                for status in reports if status.name.endswith(PUBLISHED_SUFFIX)}
+    total: dict[str, int] = {}
+    for counts in per_node.values():
+        for topic, n in counts.items():
+            total[topic] = total.get(topic, 0) + n
+    return total
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM handler: the first signal asks the spin loop to stop (so the node can still report and let
+    its last messages be delivered); a second one stops at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
 
 def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = None) -> int:
-    """Build the node with `factory` and spin it until it finishes or the process is asked to stop.
+    """Build the node with `factory`, announce it, and spin it until it finishes or the process is asked to stop.
 
-    Returns 0 on a normal end or Ctrl-C/SIGTERM (rclpy turns both into a context shutdown), 2 on a configuration
-    error (the message names the key), 1 on any other failure.
+    Returns 0 on a normal end or Ctrl-C/SIGTERM, 2 on a configuration error (the message names the key), 1 on
+    any other failure.
     """
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(args=sys.argv if argv is None else argv)
+    default_environment()
+    stop = _StopRequest()
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    # rclpy's own handlers would shut the context down at the first signal, before the final report.
+    rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
     node: HawkeyeNode | None = None
     code = EXIT_OK
     try:
         node = factory()
-        # The C++ events executor dispatches about ten times faster than SingleThreadedExecutor; blocking in its
-        # spin() ignores SIGINT, short spin_once calls do not.
-        executor = EventsExecutor()
+        executor = type(node).executor_type()
         executor.add_node(node)
-        while rclpy.ok() and not node.finished.done():
+        node.announce_ready()
+        while not stop.requested and rclpy.ok() and not node.finished.done():
+            # Short spins let the signal handler run between them.
             executor.spin_once(timeout_sec=0.1)
         if node.finished.done():
             code = node.finished.result()
+        if rclpy.ok():
+            if not node.report_published():
+                node.get_logger().warning("some reliable readers did not acknowledge the last messages in "
+                                          f"{FINAL_DELIVERY_TIMEOUT_S:g} s")
+            node.on_exit(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
         print(f"[{name}] configuration error: {exc}", file=sys.stderr, flush=True)
         code = EXIT_CONFIG
-    except MessageError as exc:  # only reached if a node lets one escape; handlers should log and drop instead
-        print(f"[{name}] bad message: {exc}", file=sys.stderr, flush=True)
-        code = EXIT_FAILURE
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code

@@ -2,18 +2,24 @@
 
 from __future__ import annotations
 
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 UAV_ODOM = "uav/odom"
 IMAGE = "uav/camera/image_raw"
 CAMERA_INFO = "uav/camera/camera_info"
+# diagnostic_msgs/DiagnosticStatus, transient local: a node is built (its publications, their match counts, its
+# subscriptions; see hawkeye_common.node_main); absolute, one topic for the whole graph, like /diagnostics.
+NODE_READY = "/hawkeye/node_ready"
 EVALUATOR_DONE = "evaluator/step_done"  # std_msgs/Header: the evaluator has every message of the stamped step
 
 # Reliable with room for a slow recorder or evaluator; lockstep itself never has more than one step in flight.
 STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200)
 IMAGE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=20)
+# Like /rosout: a subscriber that joins later (the sim, the recorder) still gets every announcement, in order.
+NODE_READY_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def usv_name(i: int) -> str:

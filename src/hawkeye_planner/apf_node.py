@@ -5,7 +5,6 @@ estimates of one frame, publishes every USV's reference on `usv_<i>/reference`
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped

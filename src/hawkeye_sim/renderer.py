@@ -156,7 +156,6 @@ class HawkEyeRenderer:
         cam_pos = np.asarray(cam_pos, dtype=float)
         R_wc = np.asarray(R_wc, dtype=float)
         states = self._check_states(usv_states)
-        n = self.supersample
         boxes: list[tuple[int, int, int, int] | None] = []
         masks: list[tuple[np.ndarray, np.ndarray] | None] = []
         for hull, state in zip(self.hulls, states):

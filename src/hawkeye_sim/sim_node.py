@@ -5,9 +5,13 @@ Pacing. `lockstep`: step k+1 is integrated only once every controller has answer
 `usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
 arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic` set, an observer (the evaluator)
 must also have taken in the step. `realtime`: steps follow the wall clock, and a USV whose answer to the previous
-step has not arrived keeps its last command, which is counted as a stale command. Either way stepping starts once
-each node named in `wait_for_nodes` subscribes to the UAV odometry and every ground-truth topic, and the run
-ends after its last step is answered.
+step has not arrived keeps its last command, which is counted as a stale command.
+
+Start and end. Stepping starts once every node named in `wait_for_nodes` has announced itself on
+`hawkeye/node_ready`, each of its subscriptions shows in the graph, the `recorder` subscribes to every topic those
+nodes and the sim publish, and every publisher and subscription among them has matched every endpoint at the other
+end of its topic (DDS drops a sample whose reader has not matched the writer yet, and repairs it only seconds
+later): so no node and no bag misses the first step. The run ends after its last step is answered.
 """
 
 from __future__ import annotations
@@ -21,20 +25,27 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import param, require, require_positive
-from hawkeye_common.node_main import EXIT_OK, HawkeyeNode, run
+from hawkeye_common.node_main import (
+    EXIT_OK,
+    PUB,
+    PUB_MATCHED,
+    SUB,
+    SUB_MATCHED,
+    HawkeyeNode,
+    fully_qualified_name,
+    run,
+)
 from hawkeye_common.ros_params import declare_config
 from hawkeye_sim.uav import UavConfig, UavModel
 from hawkeye_sim.usv import UsvLimits, saturate, step_unicycle
 
 PACINGS = ("lockstep", "realtime")
-FINAL_DELIVERY_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -47,9 +58,11 @@ class SimConfig:
         [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0],
         "initial [x, y, yaw] of USV 1..N, flattened", "m, m, rad")
     progress_period_s: float = param(5.0, "simulated time between progress log lines", "s")
-    wait_for_nodes: str = param("", "comma-separated node names that must subscribe to the UAV odometry and every "
-                                "ground-truth topic before the first step (so that the evaluator and the recorder "
-                                "miss no step), e.g. 'evaluator,recorder'")
+    wait_for_nodes: str = param("", "comma-separated fully qualified names of nodes that must have announced "
+                                "themselves on hawkeye/node_ready, with their subscriptions in the graph, before "
+                                "the first step (empty = start at once), e.g. '/evaluator,/usv_1/controller'")
+    recorder: str = param("", "fully qualified name of a recorder that must subscribe to every topic the "
+                          "nodes of wait_for_nodes and the sim publish before the first step (empty = none)")
     observer_topic: str = param("", "std_msgs/Header topic of an observer that must have taken in each step before "
                                 "the next one (lockstep only; empty = none), e.g. 'evaluator/step_done'")
 
@@ -100,7 +113,6 @@ class SimNode(HawkeyeNode):
         self.odom_pub = self.create_publisher(Odometry, topics.UAV_ODOM, topics.STATE_QOS)
         self.gt_pubs = [self.create_publisher(Odometry, topics.ground_truth(i + 1), topics.STATE_QOS)
                         for i in range(n)]
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         for i in range(n):
             self.create_subscription(Twist, topics.cmd_vel(i + 1), lambda m, i=i: self._on_cmd(i, m),
                                      topics.STATE_QOS)
@@ -115,16 +127,59 @@ class SimNode(HawkeyeNode):
             self.create_timer(self.cfg.step_s, self._realtime_tick, clock=self._wall)
         self.get_logger().info(
             f"{n} USVs, step {self.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}")
-        self._start_timer = self.create_timer(0.02, self._start_when_subscribed, clock=self._wall)
+        self._wanted = {"/" + name.strip().lstrip("/") for name in self.cfg.wait_for_nodes.split(",")
+                        if name.strip()}
+        # node -> ({published topic: subscriptions matched}, {subscribed topic: publishers matched})
+        self._ready: dict[str, tuple[dict[str, int], dict[str, int]]] = {}
+        self.create_subscription(DiagnosticStatus, topics.NODE_READY, self._on_ready, topics.NODE_READY_QOS)
+        self._start_timer = self.create_timer(0.02, self._start_when_ready, clock=self._wall)
 
-    def _start_when_subscribed(self) -> None:
-        wanted = {name.strip() for name in self.cfg.wait_for_nodes.split(",") if name.strip()}
-        for pub in [self.odom_pub, *self.gt_pubs]:
-            have = {info.node_name for info in self.get_subscriptions_info_by_topic(pub.topic_name)}
-            if not wanted <= have:
-                self.get_logger().info(f"waiting for {sorted(wanted - have)} to subscribe to {pub.topic_name}",
-                                       throttle_duration_sec=2.0)
-                return
+    def _on_ready(self, msg: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in msg.values}
+
+        def matched(kind: str, count: str) -> dict[str, int]:
+            return {k[len(kind):]: int(values.get(count + k[len(kind):], "0")) for k in values if k.startswith(kind)}
+
+        try:
+            self._ready[msg.name] = (matched(PUB, PUB_MATCHED), matched(SUB, SUB_MATCHED))
+        except ValueError:
+            self.get_logger().warn(f"malformed announcement of {msg.name!r} dropped", throttle_duration_sec=5.0)
+
+    def _subscribers(self, topic: str) -> set[str]:
+        return {fully_qualified_name(i.node_name, i.node_namespace)
+                for i in self.get_subscriptions_info_by_topic(topic)}
+
+    def _not_ready(self) -> list[str]:
+        """What still holds back the first step, as readable items (empty when stepping may start)."""
+        missing = sorted(self._wanted - self._ready.keys())
+        if missing:
+            return [f"announcement of {name}" for name in missing]
+        pending = []
+        for node in sorted(self._wanted):
+            for topic, n in sorted(self._ready[node][1].items()):
+                if node not in self._subscribers(topic):
+                    pending.append(f"{node} on {topic}")
+                elif n < self.count_publishers(topic):
+                    pending.append(f"{node} to match {self.count_publishers(topic)} publishers on {topic}")
+        # Publishers and the subscriptions each has matched; the sim's own counts are live.
+        own = [p for p in self.publishers if p.topic_name in self.published]
+        matched = {self.fully_qualified_name: {p.topic_name: p.get_subscription_count() for p in own}}
+        matched.update({node: self._ready[node][0] for node in self._wanted})
+        recorder = "/" + self.cfg.recorder.lstrip("/") if self.cfg.recorder else None
+        for topic in sorted(set().union(*matched.values())):
+            subscribers = self._subscribers(topic)
+            if recorder is not None and recorder not in subscribers:
+                pending.append(f"{recorder} on {topic}")
+            pending += [f"{node} to match {len(subscribers)} subscriptions on {topic}"
+                        for node, counts in matched.items() if counts.get(topic, len(subscribers)) < len(subscribers)]
+        return pending
+
+    def _start_when_ready(self) -> None:
+        pending = self._not_ready()
+        if pending:
+            self.get_logger().info(f"waiting for {', '.join(pending[:4])}{' ...' if len(pending) > 4 else ''}",
+                                   throttle_duration_sec=2.0)
+            return
         self._start_timer.cancel()
         self._started = True
         self._t_start = time.monotonic()
@@ -238,21 +293,10 @@ class SimNode(HawkeyeNode):
             ("pacing", self.cfg.pacing), ("wall_time_s", round(wall, 3)))]
         diag = DiagnosticArray(status=[status])
         diag.header.stamp = cv.to_stamp(self.t_ns)
-        self.diag_pub.publish(diag)
+        self.diagnostics_pub.publish(diag)
         self.get_logger().info(f"run complete: {self.k} steps, {self.t_ns * 1e-9:g} s simulated in {wall:.1f} s "
                                f"wall, stale commands {self.stale_commands}, re-sent steps {self.resends}")
-        # Let reliable readers (evaluator, recorder) take the last step before this process exits, without
-        # blocking in a callback.
-        self._final_pubs = [self.odom_pub, self.diag_pub, *self.gt_pubs]
-        self._exit_by = time.monotonic() + FINAL_DELIVERY_TIMEOUT_S
-        self.create_timer(0.05, self._exit_when_delivered, clock=self._wall)
-
-    def _exit_when_delivered(self) -> None:
-        if not self.context.ok():
-            return
-        zero = Duration(seconds=0)
-        if all(p.wait_for_all_acked(zero) for p in self._final_pubs) or time.monotonic() > self._exit_by:
-            self.finish(EXIT_OK)
+        self.finish(EXIT_OK)  # run() then waits until reliable readers have the last step
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -286,6 +286,12 @@ class BagWriter:
             return dict(self._counts)
 
     @property
+    def message_count(self) -> int:
+        """Messages written so far, all topics."""
+        with self._lock:
+            return sum(self._counts.values())
+
+    @property
     def closed(self) -> bool:
         """True once close() has run."""
         return self._closed

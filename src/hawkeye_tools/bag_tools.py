@@ -10,11 +10,10 @@ spacing in log time divided by --rate; --clock also publishes /clock with each m
 from __future__ import annotations
 
 import argparse
-import os
 import struct
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -24,6 +23,9 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
+from hawkeye_common.dds import default_environment
+from hawkeye_common.node_main import published_counts
+from hawkeye_common.topics import DIAGNOSTICS
 from hawkeye_tools.bag import MessageDefinitionError, mcap_file, message_class
 
 
@@ -55,10 +57,19 @@ class BagInfo:
     start_ns: int
     end_ns: int
     topics: list[TopicInfo]
+    # Messages published per topic, from the nodes' final reports in the bag (topics without a report are absent).
+    published: dict[str, int] = field(default_factory=dict)
 
     @property
     def message_count(self) -> int:
         return sum(t.count for t in self.topics)
+
+    def incomplete(self) -> dict[str, tuple[int, int]]:
+        """Topics whose recorded count differs from the published one: topic -> (recorded, published); a reported
+        topic missing from the bag counts as recorded 0."""
+        recorded = {t.name: t.count for t in self.topics}
+        return {topic: (recorded.get(topic, 0), n) for topic, n in sorted(self.published.items())
+                if recorded.get(topic, 0) != n}
 
 
 def salvage(path: Path) -> tuple[list[TopicInfo], int, int, bool]:
@@ -101,6 +112,8 @@ def read_info(bag_dir: Path) -> BagInfo:
         return BagInfo([path.name + " (not finalised: completed chunks only)"], path.stat().st_size, "mcap",
                        "jazzy", start, end, topics)
     stats = summary.statistics
+    with open(path, "rb") as f:
+        published = _published_in(make_reader(f))
     topics = [TopicInfo(ch.topic, summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "?",
                         stats.channel_message_counts.get(ch_id, 0), ch.message_encoding)
               for ch_id, ch in summary.channels.items()]
@@ -110,7 +123,18 @@ def read_info(bag_dir: Path) -> BagInfo:
         distro = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}).get(
             "ros_distro", distro)
     return BagInfo([path.name], path.stat().st_size, "mcap", distro, stats.message_start_time,
-                   stats.message_end_time, sorted(topics, key=lambda t: t.name))
+                   stats.message_end_time, sorted(topics, key=lambda t: t.name), published)
+
+
+def _published_in(reader) -> dict[str, int]:
+    """Per-topic publish counts from the nodes' final reports on /diagnostics (hawkeye_common.node_main)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    reports = []
+    for _schema, _channel, message in reader.iter_messages(topics=[DIAGNOSTICS]):
+        reports.extend(deserialize_message(message.data, DiagnosticArray).status)
+    return published_counts(reports)
 
 
 def _human_size(n: int) -> str:
@@ -140,8 +164,14 @@ def format_info(info: BagInfo) -> str:
     ]
     for k, t in enumerate(info.topics):
         head = "Topic information: " if k == 0 else " " * 19
-        lines.append(f"{head}Topic: {t.name} | Type: {t.type} | Count: {t.count} | "
+        published = f" | Published: {info.published[t.name]}" if t.name in info.published else ""
+        lines.append(f"{head}Topic: {t.name} | Type: {t.type} | Count: {t.count}{published} | "
                      f"Serialization Format: {t.serialization_format}")
+    if info.published:
+        lost = info.incomplete()
+        lines.append("Completeness:      " + (
+            f"every message of the {len(info.published)} topics with publisher reports" if not lost else
+            "LOST " + ", ".join(f"{topic} {rec}/{pub}" for topic, (rec, pub) in lost.items())))
     return "\n".join(lines) + "\n"
 
 
@@ -160,7 +190,7 @@ def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str
     unknown = wanted - known
     if unknown:
         raise BagError(f"topics not in the bag: {', '.join(sorted(unknown))}")
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    default_environment()
     rclpy.init()
     node = rclpy.create_node("hawkeye_bag_player")
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)

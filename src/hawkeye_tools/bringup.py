@@ -26,6 +26,9 @@ from pathlib import Path
 
 import yaml
 
+from hawkeye_common.dds import default_environment
+from hawkeye_tools.bag_tools import BagInfo, read_info
+
 ROOT = Path(__file__).resolve().parents[2]
 PERCEPTIONS = ("camera", "ideal")
 EVALUATOR_TIMEOUT_S = 30.0
@@ -87,11 +90,17 @@ def _pump(child: Child, width: int) -> None:
         sys.stdout.flush()
 
 
-def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None) -> dict:
+def fully_qualified(child_name: str) -> str:
+    return "/" + child_name
+
+
+def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None,
+              nodes: list[str]) -> dict:
     """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
-    node sections (a `-p` argument would not: it applies as `/**` and loses to them)."""
-    # The observers must see the first step; the pipeline nodes are covered by lockstep's re-sends.
-    sim: dict = {"wait_for_nodes": "evaluator" + (",recorder" if bag_dir is not None else ""),
+    node sections (a `-p` argument would not: it applies as `/**` and loses to them). `nodes` are the run's
+    nodes other than the sim, which waits for all of them (and for the recorder's subscriptions)."""
+    sim: dict = {"wait_for_nodes": ",".join(fully_qualified(n) for n in nodes),
+                 "recorder": fully_qualified("recorder") if bag_dir is not None else "",
                  "observer_topic": "evaluator/step_done"}
     if args.duration is not None:
         sim["duration_s"] = float(args.duration)
@@ -151,10 +160,20 @@ class Launcher:
                 return c
         return None
 
-    def stop(self, grace_s: float = 5.0) -> None:
-        """SIGINT every running child, then SIGTERM, then SIGKILL, each after a grace period."""
+    def stop(self, grace_s: float = 10.0) -> None:
+        """Stop every child; the recorder last, so that it takes in the others' final messages and reports."""
+        last = [c for c in self.children if c.name == "recorder"]
+        self._stop([c for c in self.children if c not in last], grace_s)
+        self._stop(last, grace_s)
+        for c in self.children:
+            if c.reader is not None:
+                c.reader.join(timeout=1.0)
+
+    @staticmethod
+    def _stop(children: list[Child], grace_s: float) -> None:
+        """SIGINT the running ones, then SIGTERM, then SIGKILL, each after a grace period."""
         for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
-            running = [c for c in self.children if c.proc is not None and c.proc.poll() is None]
+            running = [c for c in children if c.proc is not None and c.proc.poll() is None]
             if not running:
                 break
             if sig != signal.SIGINT:
@@ -169,9 +188,30 @@ class Launcher:
             deadline = time.monotonic() + wait
             while time.monotonic() < deadline and any(c.proc.poll() is None for c in running):
                 time.sleep(0.05)
-        for c in self.children:
-            if c.reader is not None:
-                c.reader.join(timeout=1.0)
+
+
+def recording_summary(info: BagInfo) -> dict:
+    """Recorded against published messages per topic; `complete` when equal on every topic a node reported."""
+    recorded = {t.name: t.count for t in info.topics}
+    return {
+        "messages": info.message_count,
+        "complete": bool(info.published) and not info.incomplete(),
+        "topics": {topic: {"recorded": recorded.get(topic, 0), "published": info.published.get(topic)}
+                   for topic in sorted(recorded.keys() | info.published.keys())},
+    }
+
+
+def print_recording(rec: dict) -> None:
+    counted = {t: c for t, c in rec["topics"].items() if c["published"] is not None}
+    uncounted = sorted(set(rec["topics"]) - set(counted))
+    if rec["complete"]:
+        print(f"[bringup] bag: {rec['messages']} messages; recorded = published on all {len(counted)} topics the "
+              f"nodes report" + (f" (not counted: {', '.join(uncounted)})" if uncounted else ""), flush=True)
+        return
+    lost = ", ".join(f"{t} {c['recorded']}/{c['published']}" for t, c in counted.items()
+                     if c["recorded"] != c["published"])
+    print(f"[bringup] WARNING: the bag lacks messages (recorded/published): {lost or 'no publisher reports'}",
+          flush=True)
 
 
 def print_table(summary: dict) -> None:
@@ -234,14 +274,14 @@ def main(argv: list[str] | None = None) -> int:
     metrics_path.parent.mkdir(parents=True, exist_ok=True)
     metrics_path.unlink(missing_ok=True)
 
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = dict(default_environment(dict(os.environ)))
     env["PYTHONUNBUFFERED"] = "1"
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     overrides_file = summary_path.with_name(summary_path.stem + ".overrides.yaml")
-    overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir)))
     children = build_children(args, bringup, int(shared["n_usv"]), overrides_file, bag_dir is not None)
+    overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir,
+                                                       [c.name for c in children if c.name != "sim"])))
     launcher = Launcher(children)
 
     def on_signal(signum, _frame) -> None:
@@ -291,11 +331,15 @@ def main(argv: list[str] | None = None) -> int:
     # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
     summary["real_time_factor"] = round(summary["sim_time_s"] / summary.pop("stepping_wall_time_s"), 3)
     summary["bag"] = str(bag_dir) if bag_dir is not None else None
+    if bag_dir is not None:
+        summary["recording"] = recording_summary(read_info(bag_dir))
     summary["scenario"] = str(args.config)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     metrics_path.unlink()
     overrides_file.unlink()
     print_table(summary)
+    if bag_dir is not None:
+        print_recording(summary["recording"])
     print(f"[bringup] summary written to {summary_path}", flush=True)
     return 0
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
-import os
 import sys
 import time
 from collections import deque
@@ -31,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from hawkeye_common.dds import default_environment
 from hawkeye_tools.bag import MessageDefinitionError, message_class
 
 ARRAY_SUMMARY_LEN = 16  # longer arrays are printed as a one-line summary, like ros2 topic echo
@@ -161,7 +161,7 @@ class Graph:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        default_environment()
         rclpy.init()
         self.rclpy = rclpy
         self.node = rclpy.create_node("hawkeye_cli", start_parameter_services=False)

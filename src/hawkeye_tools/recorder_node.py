@@ -3,27 +3,22 @@
 Run as ``python -m hawkeye_tools.recorder_node --ros-args -p output:=DIR [-p topics:="['/a','/b']"]
 [-p compression:=zstd] [-p discovery_period_s:=0.2]``. Messages are taken raw (serialized CDR, never
 deserialized) and written with log time = wall-clock receive time and publish time = the sender's source
-timestamp. Topics appearing later are picked up by a discovery poll. The bag is closed cleanly on Ctrl-C,
-SIGTERM or context shutdown.
+timestamp. Topics appearing later are picked up by a discovery poll. On Ctrl-C or SIGTERM the recorder first takes
+in every message already delivered to it, then finishes the bag; a context shutdown finishes it too.
 """
 
 from __future__ import annotations
 
-import os
-import signal
 import sys
 import time
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.expand_topic_name import expand_topic_name
-from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -31,19 +26,21 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
-from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options
 from rclpy.timer import Timer
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from hawkeye_common.config import ConfigError, param, require, require_positive
+from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_tools.bag import BagWriter, MessageDefinitionError, message_class, offered_qos_yaml
 
 NODE_NAME = "recorder"
 COMPRESSIONS = ("none", "lz4", "zstd")
-# Every node publishes these two; recording them is wanted even though this node publishes them too.
-_SHARED_TOPICS = frozenset({"/rosout", "/parameter_events"})
+# Every node publishes these; recording them is wanted even though this node publishes them too.
+_SHARED_TOPICS = frozenset({"/rosout", "/parameter_events", "/diagnostics", "/hawkeye/node_ready"})
+# Stopping: the queues count as drained after this many spins in a row that bring no message.
+_IDLE_SPINS = 3
 
 
 @dataclass(frozen=True)
@@ -101,8 +98,11 @@ def subscription_qos(publishers: list[TopicEndpointInfo]) -> QoSProfile:
     )
 
 
-class RecorderNode(Node):
-    """Subscribes raw to the graph's topics and writes them into a BagWriter; call close() before destroying."""
+class RecorderNode(HawkeyeNode):
+    """Subscribes raw to the graph's topics and writes them into a BagWriter; close() (or destroy_node) finishes it."""
+
+    # rclpy 7.1.6's EventsExecutor raises SystemError on callbacks that take the MessageInfo (the publish time).
+    executor_type = SingleThreadedExecutor
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -144,6 +144,22 @@ class RecorderNode(Node):
             return frozenset(expand_topic_name(t, self.get_name(), self.get_namespace()) for t in topics)
         except (ValueError, RuntimeError) as exc:
             raise ConfigError("topics", f"invalid topic name: {exc}") from None
+
+    def on_exit(self, executor: Executor) -> None:
+        """Take in what is already queued (the other nodes have stopped and their readers acknowledged), then
+        finish the bag."""
+        if self._timer is not None:
+            self._timer.cancel()
+        idle = 0
+        while idle < _IDLE_SPINS and self.context.ok():
+            before = self._bag.message_count
+            executor.spin_once(timeout_sec=0.05)
+            idle = idle + 1 if self._bag.message_count == before else 0
+        self.close()
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
 
     @property
     def counts(self) -> dict[str, int]:
@@ -239,37 +255,9 @@ class RecorderNode(Node):
             print(f"[INFO] [{self.get_name()}]: {text}", file=sys.stderr, flush=True)
 
 
-def _shutdown_on_sigterm(signum: int, frame: FrameType | None) -> None:
-    rclpy.try_shutdown()
-
-
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: spin the recorder until Ctrl-C, SIGTERM or shutdown; 2 on a bad parameter, else 0."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init(args=argv)
-    # Jazzy's rclpy already turns SIGTERM into a context shutdown (spin then raises ExternalShutdownException);
-    # only if its handlers were narrowed to SIGINT do we add the same behaviour ourselves.
-    if get_current_signal_handlers_options() not in (SignalHandlerOptions.ALL, SignalHandlerOptions.SIGTERM):
-        signal.signal(signal.SIGTERM, _shutdown_on_sigterm)
-    node = None
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
-        return 2
-    except Exception:
-        if rclpy.ok():
-            raise
-        # Shut down while starting (e.g. SIGTERM during discovery): the node already finished its bag.
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Entry point: record until Ctrl-C, SIGTERM or shutdown; 2 on a bad parameter, else 0."""
+    return run(RecorderNode, NODE_NAME, argv)
 
 
 if __name__ == "__main__":

@@ -34,9 +34,17 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert summary["perception_rms_error_m"] == 0.0  # ideal sensing
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
-    # The sim starts once the recorder subscribes to ground truth: all 100 steps and the initial state (re-sends
-    # of a step add copies); topics of other nodes are picked up as they appear.
-    assert counts["/usv_1/ground_truth/odom"] >= 101 and counts.get("/usv_1/cmd_vel", 0) > 0
+    # Issue 3: every message every node published is in the bag. The sim starts once the recorder subscribes to
+    # every topic and all endpoints have matched, so no step is lost; re-sends of a step would add copies.
+    assert counts["/usv_1/ground_truth/odom"] >= 101 and counts["/usv_1/cmd_vel"] >= 101
+    recording = summary["recording"]
+    assert recording["complete"], recording
+    reported = {t: c for t, c in recording["topics"].items() if c["published"] is not None}
+    assert {t: c["recorded"] for t, c in reported.items()} == {t: c["published"] for t, c in reported.items()}
+    assert {t: counts.get(t, 0) for t in reported} == {t: c["published"] for t, c in reported.items()}
+    assert set(recording["topics"]) - set(reported) <= {"/rosout", "/parameter_events"}
+    assert "/usv_4/reference" in reported and "/evaluator/step_done" in reported and "/diagnostics" in reported
+    assert "recorded = published on all" in proc.stdout
     assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
     # The bag alone gives the same metrics as the live evaluator (issue 3: hawkeye analyze).
     from hawkeye_tools.analyze import analyze

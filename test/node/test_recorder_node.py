@@ -207,7 +207,7 @@ def test_process_bad_parameter_exits_2() -> None:
     proc = _recorder_process("output:=/nonexistent/never", "compression:=gzip")
     _, err = proc.communicate(timeout=DEADLINE_S)
     assert proc.returncode == 2
-    assert "recorder: parameter 'compression'" in err
+    assert "[recorder] configuration error: parameter 'compression'" in err
 
 
 def test_process_sigterm_closes_bag(tmp_path: Path) -> None:
@@ -235,3 +235,40 @@ def test_process_sigterm_closes_bag(tmp_path: Path) -> None:
     _read_bag(bag_dir)  # CRC-validated read of a properly finished file
     info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["storage_identifier"] == "mcap"
+
+
+def test_process_sigint_takes_in_everything_delivered_before_it_finishes(tmp_path: Path) -> None:
+    """A burst acknowledged by the recorder's reader just before SIGINT is all in the bag, and so is the
+    publisher's final report: `bag info` finds published = recorded."""
+    from hawkeye_common.node_main import HawkeyeNode
+    from hawkeye_tools.bag_tools import read_info
+
+    bag_dir = tmp_path / "burst"
+    proc = _recorder_process(f"output:={bag_dir}")
+    context = rclpy.Context()
+    context.init(domain_id=DOMAIN_SUBPROCESS)
+    node = HawkeyeNode("burst", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    n = 300
+    try:
+        pub = node.create_publisher(Twist, "/burst", QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
+        _spin_until(executor, lambda: pub.get_subscription_count() >= 1, "the recorder to subscribe")
+        for i in range(n):
+            pub.publish(_twist(i))
+        assert node.report_published(timeout_s=DEADLINE_S)  # every sample is in the recorder's reader
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=DEADLINE_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+    assert proc.returncode == 0, err
+    info = read_info(bag_dir)
+    assert {t.name: t.count for t in info.topics}["/burst"] == n
+    # Two reports on /diagnostics: the burst node's and the recorder's own, made before it drained its queues.
+    assert info.published["/burst"] == n and info.published["/diagnostics"] == 2
+    assert info.incomplete() == {}

@@ -1,0 +1,19 @@
+"""DDS settings every Hawk-eye process starts with, unless the user has set their own (no rclpy import here, so
+that launchers can use it before any node exists)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import MutableMapping
+from pathlib import Path
+
+PROFILES_FILE = Path(__file__).with_name("fastdds_profiles.xml")
+
+
+def default_environment(env: MutableMapping[str, str] | None = None) -> MutableMapping[str, str]:
+    """Fill in (never overwrite) discovery on loopback only and the project's Fast DDS profile; `env` defaults to
+    this process's environment, which must happen before rclpy.init."""
+    env = os.environ if env is None else env
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(PROFILES_FILE))
+    return env

@@ -1,0 +1,100 @@
+"""Node-level tests of what every Hawk-eye node does: count what it publishes, announce itself with its match
+counts, report the counts at the end; and of the sim's start barrier built on the announcements."""
+
+from __future__ import annotations
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+from conftest import spin_until
+from hawkeye_common import topics
+from hawkeye_common.node_main import PUBLISHED_SUFFIX, HawkeyeNode, published_counts
+from hawkeye_common.topics import STATE_QOS
+from hawkeye_sim.sim_node import SimNode
+
+
+def _status(name: str, counts: dict[str, int]) -> DiagnosticStatus:
+    return DiagnosticStatus(name=name, values=[KeyValue(key=t, value=str(n)) for t, n in counts.items()])
+
+
+def test_published_counts_sums_the_last_report_of_each_node() -> None:
+    reports = [
+        _status("/a" + PUBLISHED_SUFFIX, {"/x": 1}),
+        _status("sim: run complete", {"steps": 99}),  # not a publish report
+        _status("/b" + PUBLISHED_SUFFIX, {"/x": 5, "/y": 2}),
+        _status("/a" + PUBLISHED_SUFFIX, {"/x": 3, "/z": 1}),  # a's later report replaces its first
+    ]
+    assert published_counts(reports) == {"/x": 8, "/y": 2, "/z": 1}
+
+
+def _listen(node, msg_type, topic: str, qos) -> list:
+    got: list = []
+    node.create_subscription(msg_type, topic, got.append, qos)
+    return got
+
+
+def test_a_node_counts_announces_and_reports_what_it_publishes(ros_context, executor) -> None:
+    talker = HawkeyeNode("talker", context=ros_context, namespace="/ns")
+    pub = talker.create_publisher(String, "chatter", 10)
+    talker.create_subscription(String, "/input", lambda _m: None, 10)
+    listener = rclpy.create_node("listener", context=ros_context)
+    announcements = _listen(listener, DiagnosticStatus, topics.NODE_READY, topics.NODE_READY_QOS)
+    reports = _listen(listener, DiagnosticArray, topics.DIAGNOSTICS, 10)
+    executor.add_node(talker)
+    executor.add_node(listener)
+
+    talker.announce_ready()
+    spin_until(executor, lambda: len(announcements) >= 1)
+    first = {kv.key: kv.value for kv in announcements[0].values}
+    assert announcements[0].name == "/ns/talker"
+    assert first["pub:/ns/chatter"] == "std_msgs/msg/String" and first["sub:/input"] == "std_msgs/msg/String"
+    assert first["pub:/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert not any("/parameter_events" in key for key in first)  # rclpy's own publisher is not counted
+
+    # A subscription that appears later is announced again as a higher match count.
+    heard = _listen(listener, String, "/ns/chatter", 10)
+    spin_until(executor, lambda: {kv.key: kv.value for kv in announcements[-1].values}.get(
+        "pub_matched:/ns/chatter") == "1")
+
+    for k in range(3):
+        pub.publish(String(data=str(k)))
+    spin_until(executor, lambda: len(heard) == 3)
+    assert talker.published["/ns/chatter"] == 3
+    assert talker.report_published(timeout_s=10.0)
+    spin_until(executor, lambda: len(reports) >= 1)
+    (status,) = reports[-1].status
+    assert status.name == "/ns/talker" + PUBLISHED_SUFFIX
+    counts = {kv.key: int(kv.value) for kv in status.values}
+    # The report counts itself on /diagnostics, and every announcement made so far.
+    assert counts == {"/ns/chatter": 3, "/diagnostics": 1, topics.NODE_READY: len(announcements)}
+
+
+def test_sim_holds_the_first_step_until_waited_nodes_announce_and_the_recorder_subscribes(ros_context,
+                                                                                           executor) -> None:
+    sim = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("wait_for_nodes", value="/watcher"), Parameter("recorder", value="/watcher"),
+        Parameter("duration_s", value=1.0)])
+    watcher = HawkeyeNode("watcher", context=ros_context)
+    odom = _listen(watcher, Odometry, topics.UAV_ODOM, STATE_QOS)
+    executor.add_node(sim)
+    executor.add_node(watcher)
+    checks: list[list[str]] = []
+    not_ready = sim._not_ready
+    sim._not_ready = lambda: checks.append(not_ready()) or checks[-1]  # type: ignore[method-assign]
+
+    spin_until(executor, lambda: len(checks) >= 5)
+    assert checks[-1] == ["announcement of /watcher"] and not odom
+
+    # Announced, but as "recorder" it must also subscribe to every topic the sim and it publish.
+    watcher.announce_ready()
+    spin_until(executor, lambda: any(c and c[0].startswith("/watcher on ") for c in checks))
+    assert not odom
+    for pub in sim.publishers:
+        if pub.topic_name in sim.published and pub.topic_name != "/" + topics.UAV_ODOM:
+            watcher.create_subscription(pub.msg_type, pub.topic_name, lambda _m: None, STATE_QOS)
+    spin_until(executor, lambda: len(odom) >= 1)
+    assert checks[-1] == []
+    assert sim._started
