@@ -85,6 +85,29 @@ class HawkeyeNode(Node):
     def fully_qualified_name(self) -> str:
         return fully_qualified_name(self.get_name(), self.get_namespace())
 
+    def latest_only(self, fn: Callable[..., None]) -> Callable[..., None]:
+        """A stand-in for `fn` that keeps only the arguments of its latest call and runs `fn` with them once the
+        executor has taken in what is already queued. A node that falls behind (real-time pacing on a loaded
+        machine) so skips to its newest input instead of working through a backlog; in lockstep, with one step in
+        flight, every call runs."""
+        latest: list[tuple[Any, ...]] = []
+
+        def run_latest() -> None:
+            timer.cancel()
+            if latest:
+                fn(*latest.pop())
+
+        # A timer, not a guard condition: the events executor does not support the latter. Steady clock: sim time
+        # may stand still.
+        timer = self.create_timer(1e-6, run_latest, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        timer.cancel()
+
+        def call(*args: Any) -> None:
+            latest[:] = [args]
+            timer.reset()
+
+        return call
+
     def finish(self, code: int = EXIT_OK) -> None:
         if not self.finished.done():
             self.finished.set_result(code)

@@ -56,7 +56,8 @@ class DetectorNode(HawkeyeNode):
         # The latest CameraInfo is used rather than one joined per frame: the intrinsics do not change, and a frame
         # must not wait for a small message that DDS may deliver late (seen here: seconds, until a heartbeat).
         self._info: CameraInfo | None = None
-        self.join = StampJoin(["image", "uav"], self._detect, self.out.publish)
+        self._detect_latest = self.latest_only(self._detect)
+        self.join = StampJoin(["image", "uav"], self._on_frame, self.out.publish)
         self.create_subscription(Image, topics.IMAGE, lambda m: self._on("image", m), topics.IMAGE_QOS)
         self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info, topics.STATE_QOS)
         self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on("uav", m), topics.STATE_QOS)
@@ -67,10 +68,14 @@ class DetectorNode(HawkeyeNode):
     def _on_info(self, msg: CameraInfo) -> None:
         self._info = msg
 
-    def _detect(self, stamp_ns: int, msgs: dict) -> bool:
+    def _on_frame(self, stamp_ns: int, msgs: dict) -> bool:
         if self._info is None:
             self.get_logger().info("waiting for camera_info", throttle_duration_sec=2.0)
-            return False
+            return False  # keep the frame: the next arrival of its stamp retries
+        self._detect_latest(stamp_ns, msgs)
+        return True
+
+    def _detect(self, stamp_ns: int, msgs: dict) -> None:
         try:
             intr = intrinsics_from_camera_info(self._info)
             rgb = cv.image_array(msgs["image"])
@@ -80,7 +85,7 @@ class DetectorNode(HawkeyeNode):
             uav = cv.uav_observation(msgs["uav"])
         except cv.MessageError as exc:
             self.get_logger().warn(f"frame at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
-            return True
+            return
         if self.detector is None or intr != self._intrinsics:
             self.detector = ColourDetector(intr, self.hulls, tuple(self.look.sea_rgb), self.det_cfg)
             self._intrinsics = intr
@@ -94,7 +99,6 @@ class DetectorNode(HawkeyeNode):
             pose = None if det is None else (det.x, det.y, det.yaw)
             reports.append(cv.pose_stamped(stamp_ns, pose))
         self.out.set(reports)
-        return True
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -43,7 +43,7 @@ class CameraNode(HawkeyeNode):
         self.renderer = HawkEyeRenderer(intr, self.look.hulls(n), tuple(self.look.sea_rgb), self.cfg.supersample)
         self.out = OutputCache([self.create_publisher(CameraInfo, topics.CAMERA_INFO, topics.STATE_QOS),
                                 self.create_publisher(Image, topics.IMAGE, topics.IMAGE_QOS)])
-        self.join = StampJoin(["uav", *range(n)], self._render, self.out.publish)
+        self.join = StampJoin(["uav", *range(n)], self.latest_only(self._render), self.out.publish)
         self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on_odom("uav", m), topics.STATE_QOS)
         for i in range(n):
             self.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: self._on_odom(i, m),
