@@ -272,3 +272,54 @@ def test_process_sigint_takes_in_everything_delivered_before_it_finishes(tmp_pat
     # Two reports on /diagnostics: the burst node's and the recorder's own, made before it drained its queues.
     assert info.published["/burst"] == n and info.published["/diagnostics"] == 2
     assert info.incomplete() == {}
+
+
+def test_an_independent_reader_decodes_every_message_from_the_bag_alone(ctx: rclpy.Context, tmp_path: Path) -> None:
+    """rosbags (not rclpy, not the mcap library) reads the recorder's lz4 bag and decodes every message with types
+    built only from the schemas in the bag: the ros2msg definitions carry all their dependencies."""
+    from nav_msgs.msg import Odometry
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    bag_dir = tmp_path / "indep"
+    executor = SingleThreadedExecutor(context=ctx)
+    recorder = RecorderNode(context=ctx, parameter_overrides=[
+        Parameter("output", value=str(bag_dir)), Parameter("topics", value=["/odom", "/cmd"])])
+    talker = Node("talker", context=ctx)
+    try:
+        executor.add_node(recorder)
+        executor.add_node(talker)
+        odom_pub = talker.create_publisher(Odometry, "/odom", N)
+        cmd_pub = talker.create_publisher(Twist, "/cmd", N)
+        _spin_until(executor, lambda: odom_pub.get_subscription_count() and cmd_pub.get_subscription_count(),
+                    "the recorder to subscribe")
+        odoms = []
+        for i in range(N):
+            odom = Odometry()
+            odom.header.frame_id, odom.child_frame_id = "map", f"usv_{i}/base_link"
+            odom.header.stamp.sec, odom.header.stamp.nanosec = i, 500
+            odom.pose.pose.position.x, odom.pose.covariance[35] = 0.5 * i, 1.0 + i
+            odoms.append(odom)
+            odom_pub.publish(odom)
+            cmd_pub.publish(_twist(i))
+        _spin_until(executor, lambda: recorder.counts.get("/odom", 0) == N and recorder.counts.get("/cmd", 0) == N,
+                    f"{N} messages on each topic")
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        talker.destroy_node()
+
+    typestore = get_typestore(Stores.EMPTY)
+    with Reader(bag_dir) as reader:
+        assert reader.message_count == 2 * N
+        for connection in reader.connections:
+            typestore.register(get_types_from_msg(connection.msgdef.data, connection.msgtype))
+        decoded: dict[str, list] = {}
+        for connection, _t, raw in reader.messages():
+            decoded.setdefault(connection.topic, []).append(typestore.deserialize_cdr(raw, connection.msgtype))
+    assert [(m.child_frame_id, m.header.stamp.sec, m.pose.pose.position.x, m.pose.covariance[35])
+            for m in decoded["/odom"]] == [(o.child_frame_id, o.header.stamp.sec, o.pose.pose.position.x,
+                                            o.pose.covariance[35]) for o in odoms]
+    assert [(m.linear.x, m.angular.z) for m in decoded["/cmd"]] == [(t.linear.x, t.angular.z)
+                                                                   for t in map(_twist, range(N))]
