@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist
+from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -88,6 +88,15 @@ def pose2d(msg: PoseStamped) -> np.ndarray | None:
 
 
 # --- odometry -------------------------------------------------------------------------------------------------
+def vector_stamped(stamp_ns: int, xy: np.ndarray, frame_id: str = WORLD_FRAME) -> Vector3Stamped:
+    """A per-world-axis pair (x, y) as Vector3Stamped with z = 0."""
+    msg = Vector3Stamped()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.vector.x, msg.vector.y = float(xy[0]), float(xy[1])
+    return msg
+
+
 def rotation_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R (3x3) mapping body-frame vectors to the world frame, ZYX convention."""
     cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),

@@ -1,20 +1,22 @@
 """Per-USV controller node (run in namespace /usv_<i>): from the USV's own pose estimate (`pose`) and its
 reference (`reference`), publishes `cmd_vel` (geometry_msgs/Twist) and then `lockstep/ack` (the same Twist,
-stamped with the frame it answers). A USV reported "not seen" is commanded to stop and its controller state is
-held until it is seen again. Sees no ground truth."""
+stamped with the frame it answers), then the sliding surface and the adapted gains R and Pi on
+`controller/{sliding_surface,gain_r,gain_pi}` (Vector3Stamped, per world axis). A USV reported "not seen" is
+commanded to stop and its controller state is held (and not published) until it is seen again. Sees no ground
+truth."""
 
 from __future__ import annotations
 
 import sys
 
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hawkeye_common import conversions as cv
 from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
-from hawkeye_common.topics import STATE_QOS
+from hawkeye_common.topics import CONTROLLER_STATE, STATE_QOS
 from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
 
 
@@ -26,6 +28,9 @@ class ControllerNode(HawkeyeNode):
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.out = OutputCache([self.create_publisher(Twist, "cmd_vel", STATE_QOS),
                                 self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)])
+        # After the ack, off the lockstep's critical path.
+        self.state_pubs = {key: self.create_publisher(Vector3Stamped, name, STATE_QOS)
+                           for key, name in CONTROLLER_STATE.items()}
         self._prev_stamp: int | None = None
         self.join = StampJoin(["pose", "reference"], self._control, self.out.publish)
         self.create_subscription(PoseStamped, "pose", lambda m: self._on("pose", m), STATE_QOS)
@@ -46,12 +51,16 @@ class ControllerNode(HawkeyeNode):
         ack = TwistStamped()
         ack.header.stamp = cv.to_stamp(stamp_ns)
         ack.header.frame_id = "base_link"
+        out = None
         if pose is None:
             self.get_logger().warn("own USV not seen: stopping", throttle_duration_sec=2.0)
         else:
             out = self.core.step(dt, pose, ref.point, ref.velocity, ref.intercept)
             ack.twist.linear.x, ack.twist.angular.z = out.v, out.w
         self.out.set([ack.twist, ack])
+        if out is not None:
+            for key, value in (("S", out.S), ("R", out.R), ("Pi", out.Pi)):
+                self.state_pubs[key].publish(cv.vector_stamped(stamp_ns, value))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from rclpy.serialization import deserialize_message
 
 from hawkeye_common import conversions as cv
+from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation, project
 from hawkeye_perception.scene import CameraConfig
 from hawkeye_planner.formation import FormationConfig
@@ -40,7 +41,9 @@ PLOTS = {
     "formation_error": "formation_error.png",
     "pixel_tracks": "pixel_tracks.png",
     "commands": "commands.png",
+    "controller_state": "controller_state.png",
 }
+_STATE_LABELS = {"S": "sliding surface S [m]", "R": "adapted gain R [m/s]", "Pi": "adapted gain Π [1/s]"}
 
 _GT_TOPIC = re.compile(r"^(?P<prefix>.*/)?usv_(?P<i>\d+)/ground_truth/odom$")
 
@@ -107,6 +110,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
     "uav_xyz" (K, 3) m, "uav_yaw" (K,) rad, "ref_slot_xy" and "ref_point_xy" (K, N, 2) m, "pixels_true" and
     "pixels_est" (K, N, 2) px (hull centres projected through the nadir gimbal camera at the UAV), "intrinsics",
     "sim_report" (dict of str), "final_stamp_ns", "slots" (N, 2) m inferred from the references or None,
+    "controller_state" ({"S", "R", "Pi"} -> (K, N, 2) per world axis, NaN where a controller published none),
     "dropped_poses" (malformed pose reports skipped) and "topic_prefix". Raises BagContentError if the run-complete
     report is missing or ground truth of some step is.
     """
@@ -118,6 +122,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
     cmd: dict[int, np.ndarray] = {}
     ref_slot: dict[int, np.ndarray] = {}
     ref_point: dict[int, np.ndarray] = {}
+    state: dict[str, dict[int, np.ndarray]] = {key: {} for key in _STATE_LABELS}
     sim_report: dict[str, str] | None = None
     final_stamp: int | None = None
     intrinsics: CameraIntrinsics | None = None
@@ -150,6 +155,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
             name = f"{base}usv_{i + 1}/"
             handlers |= {name + "ground_truth/odom": ("gt", i), name + "pose": ("pose", i),
                          name + "lockstep/ack": ("ack", i), name + "reference": ("ref", i)}
+            handlers |= {f"{name}controller/{suffix[2:]}": (key, i) for key, suffix in CONTROLLER_STATE.items()}
         wanted = [t for t in handlers if t in topics]
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         total = sum(counts.get(cid, 0) for cid, ch in summary.channels.items() if ch.topic in handlers)
@@ -188,6 +194,8 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
                         _row(est, stamp, (n, 3))[i] = pose
                 elif kind == "ack":
                     _row(cmd, stamp, (n, 2))[i] = (msg.twist.linear.x, msg.twist.angular.z)
+                elif kind in state:
+                    _row(state[kind], stamp, (n, 2))[i] = (msg.vector.x, msg.vector.y)
                 else:
                     try:
                         ref = cv.reference(msg)
@@ -232,6 +240,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
         "sim_report": sim_report,
         "final_stamp_ns": final_stamp,
         "slots": _infer_slots(ref_slot_rows, rec.leader_xy),
+        "controller_state": {key: _table(rows, stamps, (n, 2)) for key, rows in state.items()},
         "dropped_poses": dropped,
         "topic_prefix": base,
     }
@@ -326,6 +335,22 @@ def _plot_commands(rec: RunRecord, v_limits: tuple[float, float], w_limits: tupl
     fig.savefig(path, dpi=110, bbox_inches="tight")
 
 
+def _plot_controller_state(rec: RunRecord, extras: dict, path: Path) -> None:
+    fig = Figure(figsize=(10, 8))
+    axes = fig.subplots(len(_STATE_LABELS), 1, sharex=True)
+    for ax, (key, label) in zip(axes, _STATE_LABELS.items()):
+        data = extras["controller_state"][key]
+        for i in range(data.shape[1]):
+            ax.plot(rec.t, data[:, i, 0], color=_colour(i), lw=1.1, label=f"USV {i + 1} x")
+            ax.plot(rec.t, data[:, i, 1], color=_colour(i), lw=1.1, ls="--", label=f"USV {i + 1} y")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title("Sliding surfaces and adapted gains per world axis (x solid, y dashed)")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=7, ncol=4)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
@@ -351,6 +376,8 @@ def _report(bag_dir: Path, metrics: dict, slots: np.ndarray, slots_source: str, 
         f"![Trajectories]({PLOTS['trajectories']}) ![Formation error]({PLOTS['formation_error']})",
         "",
         f"![Pixel tracks]({PLOTS['pixel_tracks']}) ![Velocity commands]({PLOTS['commands']})",
+        "",
+        f"![Sliding surfaces and adapted gains]({PLOTS['controller_state']})",
         "",
     ]
     if extras["dropped_poses"]:
@@ -391,6 +418,7 @@ def analyze(bag_dir: Path, out_dir: Path, band_m: float | None = None, slots: np
     _plot_formation_error(rec, slots_xy, band, metrics["convergence_time_s"], out_dir / PLOTS["formation_error"])
     _plot_pixel_tracks(extras, out_dir / PLOTS["pixel_tracks"])
     _plot_commands(rec, v_limits, w_limits, out_dir / PLOTS["commands"])
+    _plot_controller_state(rec, extras, out_dir / PLOTS["controller_state"])
     (out_dir / "report.md").write_text(_report(bag_dir, metrics, slots_xy, source, extras), encoding="utf-8")
     return metrics
 

@@ -2,8 +2,9 @@
 
 Run as ``python -m hawkeye_tools.recorder_node --ros-args -p output:=DIR [-p topics:="['/a','/b']"]
 [-p compression:=zstd] [-p discovery_period_s:=0.2]``. Messages are taken raw (serialized CDR, never
-deserialized) and written with log time = wall-clock receive time and publish time = the sender's source
-timestamp. Topics appearing later are picked up by a discovery poll. On Ctrl-C or SIGTERM the recorder first takes
+deserialized) and written with log time = publish time = wall-clock receive time (MCAP's rule when the send time
+is unknown: rclpy 7.1.6's events executor cannot pass a callback the MessageInfo that holds it, and the
+SingleThreadedExecutor that can took twice the CPU here) and a per-topic sequence number counting from 1. Topics appearing later are picked up by a discovery poll. On Ctrl-C or SIGTERM the recorder first takes
 in every message already delivered to it, then finishes the bag; a context shutdown finishes it too.
 """
 
@@ -11,13 +12,13 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.qos import (
     DurabilityPolicy,
@@ -101,9 +102,6 @@ def subscription_qos(publishers: list[TopicEndpointInfo]) -> QoSProfile:
 
 class RecorderNode(HawkeyeNode):
     """Subscribes raw to the graph's topics and writes them into a BagWriter; close() (or destroy_node) finishes it."""
-
-    # rclpy 7.1.6's EventsExecutor raises SystemError on callbacks that take the MessageInfo (the publish time).
-    executor_type = SingleThreadedExecutor
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -224,19 +222,23 @@ class RecorderNode(HawkeyeNode):
                 self._skip_once(topic, str(exc))
                 continue
             self._subscriptions_by_topic[topic] = self.create_subscription(
-                msg_type, topic, partial(self._on_message, topic), subscription_qos(publishers), raw=True
+                msg_type, topic, self._writer_for(topic), subscription_qos(publishers), raw=True
             )
             self.get_logger().info(f"recording '{topic}' ({type_name})")
 
-    def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
-        """Raw callback: `data` is the serialized message, `info` rclpy's MessageInfo dict."""
-        log_time = time.time_ns()
-        if self._closed:
-            return
-        source = info.get("source_timestamp") if isinstance(info, dict) else None
-        publish_time = int(source) if isinstance(source, int) and source > 0 else log_time
-        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
-        self._bag.write(topic, data, log_time, publish_time, sequence=int(sequence or 0))
+    def _writer_for(self, topic: str) -> Callable[[bytes], None]:
+        """Raw callback of one topic: `data` is the serialized message."""
+        sequence = 0
+
+        def write(data: bytes) -> None:
+            nonlocal sequence
+            if self._closed:
+                return
+            now = time.time_ns()
+            sequence += 1
+            self._bag.write(topic, data, now, now, sequence=sequence)
+
+        return write
 
     def close(self) -> None:
         """Stop recording, finish the bag (MCAP summary and metadata.yaml) and log per-topic counts."""

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -53,7 +53,8 @@ def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, ex
     executor.add_node(driver)
     pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
     ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
-    out = Collector(driver, [(Twist, "/usv_1/cmd_vel"), (TwistStamped, "/usv_1/lockstep/ack")])
+    out = Collector(driver, [(Twist, "/usv_1/cmd_vel"), (TwistStamped, "/usv_1/lockstep/ack"),
+                             *((Vector3Stamped, "/" + topics.controller_state(1, key)) for key in ("S", "R", "Pi"))])
     ref = cv.Reference(0, np.array([3.0, 0.0]), np.array([1.0, 0.0]), np.array([2.7, 0.0]), np.array([1.0, 0.0]))
 
     def send(stamp_ns: int, pose) -> None:
@@ -68,6 +69,13 @@ def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, ex
     assert 0.0 < first.twist.linear.x <= 1.5
     spin_until(executor, lambda: len(out.msgs["/usv_1/cmd_vel"]) >= 1)
     assert out.msgs["/usv_1/cmd_vel"][0] == first.twist
+    # The internals of that step: S = E (no integral yet) = control point (0.3, 0) - reference point (3, 0), and
+    # the initial gains r0 = 2, pi0 = 1.
+    state = {key: out.msgs["/" + topics.controller_state(1, key)] for key in ("S", "R", "Pi")}
+    spin_until(executor, lambda: all(state.values()))
+    assert all(cv.to_ns(msgs[0].header.stamp) == 0 for msgs in state.values())
+    np.testing.assert_allclose([(m[0].vector.x, m[0].vector.y) for m in state.values()],
+                               [(-2.7, 0.0), (2.0, 2.0), (1.0, 1.0)], rtol=0, atol=1e-12)
     # A re-sent step is answered again with the same command (no second integration of the controller state).
     integral = ctrl.core.integral.copy()
     n = len(acks)

@@ -112,9 +112,8 @@ def test_records_topic_created_after_start(ctx: rclpy.Context, tmp_path: Path) -
     recorded = _read_bag(bag_dir)
     got = recorded["/test/cmd_vel"]
     assert [deserialize_message(data, Twist) for *_, data in got] == sent
-    assert all(log > 0 and pub > 0 for log, pub, _, _ in got)
-    sequences = [seq for _, _, seq, _ in got]
-    assert sequences == sorted(set(sequences))
+    assert all(log > 0 and pub == log for log, pub, _, _ in got)
+    assert [seq for _, _, seq, _ in got] == list(range(1, N + 1))
     lossy_got = [deserialize_message(data, Twist) for *_, data in recorded["/test/lossy"]]
     assert lossy_got and all(m in lossy_sent for m in lossy_got)
 

@@ -15,6 +15,8 @@ from geometry_msgs.msg import TwistStamped
 from rclpy.serialization import serialize_message
 
 from hawkeye_common import conversions as cv
+from hawkeye_common import topics
+from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_perception.scene import CameraConfig
 from hawkeye_tools.analyze import PLOTS, analyze, main, read_run
 from hawkeye_tools.bag import BagWriter
@@ -44,7 +46,18 @@ def _truth() -> dict[str, np.ndarray]:
     v = np.column_stack([np.linspace(0.2, 1.5, K), np.full(K, 0.7)])  # USV 1 ends at the speed limit
     w = np.column_stack([np.sin(0.3 * t), np.full(K, -10.0)])  # USV 2 always at the yaw-rate limit
     v[3, 0] = w[3, 0] = np.nan  # USV 1 did not answer step 3
-    return {"t": t, "leader": leader, "usv": usv, "est": est, "v": v, "w": w}
+    # Controller internals per (step, USV, world axis); none published where a USV was not seen.
+    axis = np.array([1.0, -0.5])
+    state = {"S": (xy - leader[:, None, :] - SLOTS) * axis,
+             "R": 2.0 - 0.01 * t[:, None, None] * axis + np.zeros((K, 2, 2)),
+             "Pi": 1.0 + 0.002 * t[:, None, None] * np.array([[1.0], [2.0]]) + np.zeros((K, 2, 2))}
+    for rows in state.values():
+        rows[7, 1] = np.nan
+    return {"t": t, "leader": leader, "usv": usv, "est": est, "v": v, "w": w, "state": state}
+
+
+def controller_state_topic(i: int, key: str) -> str:
+    return "/" + topics.controller_state(i, key)
 
 
 def _odom(stamp: int, child: str, x: float, y: float, z: float, yaw: float) -> bytes:
@@ -61,6 +74,8 @@ def _write_bag(path: Path, d: dict[str, np.ndarray]) -> None:
             bag.add_topic(f"/usv_{i}/pose", "geometry_msgs/msg/PoseStamped")
             bag.add_topic(f"/usv_{i}/lockstep/ack", "geometry_msgs/msg/TwistStamped")
             bag.add_topic(f"/usv_{i}/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory")
+            for key in CONTROLLER_STATE:
+                bag.add_topic(controller_state_topic(i, key), "geometry_msgs/msg/Vector3Stamped")
 
         def step(k: int, stamp: int) -> None:
             lx, ly = d["leader"][k]
@@ -79,6 +94,10 @@ def _write_bag(path: Path, d: dict[str, np.ndarray]) -> None:
                     ack.header.stamp = cv.to_stamp(stamp)
                     ack.twist.linear.x, ack.twist.angular.z = float(d["v"][k, i]), float(d["w"][k, i])
                     bag.write(name + "/lockstep/ack", serialize_message(ack), stamp, stamp)
+                for key, rows in d["state"].items():
+                    if not np.isnan(rows[k, i, 0]):
+                        bag.write(controller_state_topic(i + 1, key),
+                                  serialize_message(cv.vector_stamped(stamp, rows[k, i])), stamp, stamp)
 
         for k in range(K):
             step(k, k * DT_NS)
@@ -121,6 +140,9 @@ def test_read_run_rebuilds_the_known_arrays(synthetic: tuple[Path, dict[str, np.
     np.testing.assert_array_equal(extras["slots"], SLOTS)
     np.testing.assert_allclose(extras["ref_slot_xy"], d["leader"][:, None, :] + SLOTS, rtol=0, atol=1e-12)
     assert extras["sim_report"] == REPORT and extras["final_stamp_ns"] == (K - 1) * DT_NS
+    assert extras["controller_state"].keys() == d["state"].keys()
+    for key, rows in d["state"].items():
+        np.testing.assert_allclose(extras["controller_state"][key], rows, rtol=0, atol=1e-12, err_msg=key)
 
 
 def test_pixel_tracks_follow_the_nadir_pinhole(synthetic: tuple[Path, dict[str, np.ndarray]]) -> None:
