@@ -11,7 +11,6 @@ import argparse
 import json
 import re
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -27,7 +26,7 @@ from hawkeye_perception.scene import CameraConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_tools import metrics as m
 from hawkeye_tools.bag import MessageDefinitionError, mcap_file, message_class
-from hawkeye_tools.evaluate import RunRecord, summarize
+from hawkeye_tools.evaluate import RunRecord, StepTables, run_summary, table_row, table_rows
 
 RUN_COMPLETE = "sim: run complete"
 DEFAULT_BAND_M = 0.005
@@ -78,17 +77,6 @@ class _Progress:
             self.stream.flush()
 
 
-def _row(table: dict[int, np.ndarray], stamp: int, width: tuple[int, ...]) -> np.ndarray:
-    if stamp not in table:
-        table[stamp] = np.full(width, np.nan)
-    return table[stamp]
-
-
-def _table(table: dict[int, np.ndarray], stamps: Sequence[int], width: tuple[int, ...]) -> np.ndarray:
-    nan = np.full(width, np.nan)
-    return np.array([table.get(s, nan) for s in stamps]).reshape(len(stamps), *width)
-
-
 def _infer_slots(ref_slot: np.ndarray, leader_xy: np.ndarray) -> np.ndarray | None:
     """Slot offsets delta_i (N, 2) in m from reference slot joints minus the leader, or None if a USV has no
     reference or the offsets change during the run."""
@@ -115,11 +103,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
     report is missing or ground truth of some step is.
     """
     path = mcap_file(bag_dir)
-    leader: dict[int, np.ndarray] = {}
     uav: dict[int, np.ndarray] = {}
-    usv: dict[int, np.ndarray] = {}
-    est: dict[int, np.ndarray] = {}
-    cmd: dict[int, np.ndarray] = {}
     ref_slot: dict[int, np.ndarray] = {}
     ref_point: dict[int, np.ndarray] = {}
     state: dict[str, dict[int, np.ndarray]] = {key: {} for key in _STATE_LABELS}
@@ -145,6 +129,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
         n = len(ids)
         if ids != list(range(1, n + 1)):
             raise BagContentError(f"USV ground-truth topics are numbered {ids}, expected 1..{n}")
+        tables = StepTables(n)
         base = prefix if prefix.startswith("/") else "/" + prefix
         handlers: dict[str, tuple[str, int]] = {
             f"{base}uav/odom": ("uav", -1),
@@ -180,10 +165,10 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
                 stamp = cv.to_ns(msg.header.stamp)
                 if kind == "uav":
                     p = msg.pose.pose.position
-                    leader[stamp] = np.array([p.x, p.y])
+                    tables.set_leader(stamp, (p.x, p.y))
                     uav[stamp] = np.array([p.x, p.y, p.z, cv.euler_from_quaternion(msg.pose.pose.orientation)[2]])
                 elif kind == "gt":
-                    _row(usv, stamp, (n, 3))[i] = cv.odometry_pose2d(msg)
+                    tables.set_usv(stamp, i, cv.odometry_pose2d(msg))
                 elif kind == "pose":
                     try:
                         pose = cv.pose2d(msg)
@@ -191,33 +176,27 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
                         dropped += 1  # the evaluator drops these too
                         continue
                     if pose is not None:
-                        _row(est, stamp, (n, 3))[i] = pose
+                        tables.set_estimate(stamp, i, pose)
                 elif kind == "ack":
-                    _row(cmd, stamp, (n, 2))[i] = (msg.twist.linear.x, msg.twist.angular.z)
+                    tables.set_command(stamp, i, msg.twist.linear.x, msg.twist.angular.z)
                 elif kind in state:
-                    _row(state[kind], stamp, (n, 2))[i] = (msg.vector.x, msg.vector.y)
+                    table_row(state[kind], stamp, (n, 2))[i] = (msg.vector.x, msg.vector.y)
                 else:
                     try:
                         ref = cv.reference(msg)
                     except cv.MessageError:
                         continue
-                    _row(ref_slot, stamp, (n, 2))[i] = ref.slot
-                    _row(ref_point, stamp, (n, 2))[i] = ref.point
+                    table_row(ref_slot, stamp, (n, 2))[i] = ref.slot
+                    table_row(ref_point, stamp, (n, 2))[i] = ref.point
         finally:
             bar.close()
     if sim_report is None or final_stamp is None:
         raise BagContentError(f"bag '{bag_dir}' has no '{RUN_COMPLETE}' report on /diagnostics (run not finished?)")
-    stamps = sorted(s for s in leader if s in usv and s <= final_stamp)
+    stamps = tables.steps(final_stamp)
     expected = int(sim_report["steps"]) + 1
     if len(stamps) != expected:
         raise BagContentError(f"bag has UAV odometry and ground truth for {len(stamps)} of {expected} steps")
-    cmd_rows = _table(cmd, stamps, (n, 2))
-    rec = RunRecord(
-        t=np.array(stamps) * 1e-9,
-        leader_xy=np.array([leader[s] for s in stamps]),
-        usv=np.array([usv[s] for s in stamps]),
-        est=_table(est, stamps, (n, 3)),
-        v=cmd_rows[:, :, 0], w=cmd_rows[:, :, 1])
+    rec = tables.record(stamps)
     if intrinsics is None:
         intrinsics = CameraConfig().intrinsics
     uav_rows = np.array([uav[s] for s in stamps])
@@ -227,20 +206,20 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
         for rows, out in ((rec.usv, pixels_true), (rec.est, pixels_est)):
             points = np.column_stack([rows[k, :, :2], np.zeros(n)])  # hull centres on the water plane z = 0
             out[k] = project(points, cam_pos, r_wc, intrinsics)[0]
-    ref_slot_rows = _table(ref_slot, stamps, (n, 2))
+    ref_slot_rows = table_rows(ref_slot, stamps, (n, 2))
     extras: dict[str, Any] = {
         "t_s": rec.t,
         "uav_xyz": uav_rows[:, :3],
         "uav_yaw": uav_rows[:, 3],
         "ref_slot_xy": ref_slot_rows,
-        "ref_point_xy": _table(ref_point, stamps, (n, 2)),
+        "ref_point_xy": table_rows(ref_point, stamps, (n, 2)),
         "pixels_true": pixels_true,
         "pixels_est": pixels_est,
         "intrinsics": intrinsics,
         "sim_report": sim_report,
         "final_stamp_ns": final_stamp,
         "slots": _infer_slots(ref_slot_rows, rec.leader_xy),
-        "controller_state": {key: _table(rows, stamps, (n, 2)) for key, rows in state.items()},
+        "controller_state": {key: table_rows(rows, stamps, (n, 2)) for key, rows in state.items()},
         "dropped_poses": dropped,
         "topic_prefix": base,
     }
@@ -405,13 +384,7 @@ def analyze(bag_dir: Path, out_dir: Path, band_m: float | None = None, slots: np
         slots_xy, source = FormationConfig().slots, "paper default"
     if slots_xy.shape != (n, 2):
         raise ValueError(f"slots must have shape ({n}, 2) for the bag's {n} USVs, got {slots_xy.shape}")
-    metrics = summarize(rec, slots_xy, band, v_limits, w_limits)
-    report = extras["sim_report"]
-    metrics["stale_commands"] = int(report["stale_commands"])
-    metrics["resent_steps"] = int(report["resent_steps"])
-    metrics["sim_time_s"] = float(report["sim_time_s"])
-    metrics["stepping_wall_time_s"] = float(report["wall_time_s"])
-    metrics["pacing"] = report["pacing"]
+    metrics = run_summary(rec, slots_xy, band, v_limits, w_limits, extras["sim_report"])
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     _plot_trajectories(rec, slots_xy, out_dir / PLOTS["trajectories"])

@@ -1,7 +1,11 @@
-"""`hawkeye bag info` and `hawkeye bag play` for rosbag2 bags with MCAP storage (no rosbag2 needed).
+"""`hawkeye bag record`, `hawkeye bag info` and `hawkeye bag play` for rosbag2 bags with MCAP storage (no rosbag2
+needed).
 
+    python -m hawkeye_tools.bag_tools record (-a | TOPIC ...) [-o DIR] [--compression lz4|zstd|none]
     python -m hawkeye_tools.bag_tools info DIR
     python -m hawkeye_tools.bag_tools play DIR [--rate R] [--clock] [--topics T ...]
+
+`record` runs the recorder node (hawkeye_tools.recorder_node) until Ctrl-C, which finishes the bag.
 
 `play` republishes the serialized CDR messages as they were recorded (no decode/encode), keeping their original
 spacing in log time divided by --rate; --clock also publishes /clock with each message's log time.
@@ -228,9 +232,28 @@ def _stamp(ns: int):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def record(topics: list[str], output: Path | None, compression: str) -> int:
+    """Run the recorder node on `topics` (every topic if empty) until Ctrl-C; its exit code (2: bad parameter)."""
+    from hawkeye_tools.recorder_node import main as recorder_main
+
+    out = output or Path(datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))  # ros2 bag record's default name
+    # Its own node name, so that it can run beside a launcher's /recorder.
+    argv = ["hawkeye bag record", "--ros-args", "-r", "__node:=hawkeye_bag_recorder", "-p", f"output:={out}",
+            "-p", f"compression:={compression}"]
+    if topics:
+        argv += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in topics) + "]"]
+    return recorder_main(argv)
+
+
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="hawkeye bag", description="Inspect and replay rosbag2 (MCAP) bags.")
+    p = argparse.ArgumentParser(prog="hawkeye bag", description="Record, inspect and replay rosbag2 (MCAP) bags.")
     sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("record", help="record topics into a bag until Ctrl-C")
+    r.add_argument("topics", nargs="*", help="topics to record (relative names are taken from /)")
+    r.add_argument("-a", "--all", action="store_true", help="record every topic, including ones that appear later")
+    r.add_argument("-o", "--output", type=Path, help="bag directory to create (default rosbag2_<date>-<time>)")
+    r.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
+                   help="MCAP chunk compression (default lz4)")
     i = sub.add_parser("info", help="print a bag's summary like ros2 bag info")
     i.add_argument("bag", type=Path)
     pl = sub.add_parser("play", help="republish a bag's messages with their original timing")
@@ -239,6 +262,10 @@ def main(argv: list[str] | None = None) -> int:
     pl.add_argument("--clock", action="store_true", help="also publish /clock from the messages' log times")
     pl.add_argument("--topics", nargs="+", help="only these topics")
     args = p.parse_args(argv)
+    if args.cmd == "record":
+        if args.all == bool(args.topics):
+            p.error("record needs either -a/--all or a list of topics, not both")
+        return record(args.topics, args.output, args.compression)
     try:
         if args.cmd == "info":
             sys.stdout.write(format_info(read_info(args.bag)))

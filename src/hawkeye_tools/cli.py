@@ -11,7 +11,9 @@
     hawkeye param list|dump NODE
     hawkeye param get NODE NAME
     hawkeye param set NODE NAME VALUE
-    hawkeye bag info DIR | bag play DIR [--rate R] [--clock] [--topics ...]   (hawkeye_tools.bag_tools)
+    hawkeye bag record (-a | TOPIC ...) [-o DIR] [--compression C]          (hawkeye_tools.bag_tools)
+    hawkeye bag info DIR
+    hawkeye bag play DIR [--rate R] [--clock] [--topics ...]
     hawkeye analyze DIR [--out OUT] [--band B]                                 (hawkeye_tools.analyze)
 
 Like ros2cli, a topic's type is found from the graph. An unknown topic, node, type or parameter gives a one-line
@@ -561,7 +563,7 @@ def _periodic(topic: Any, name: str, help: str, func: Any, window: int, window_h
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hawkeye", description="Inspect a running Hawk-eye (or any ROS 2) graph. "
-                                "Also: 'hawkeye bag info|play ...' and 'hawkeye analyze DIR' for recorded bags.")
+                                "Also: 'hawkeye bag record|info|play ...' and 'hawkeye analyze DIR' for bags.")
     verbs = p.add_subparsers(dest="verb", required=True)
     topic = verbs.add_parser("topic", help="topics of the graph").add_subparsers(dest="cmd", required=True)
     t_list = topic.add_parser("list", help="list topics")

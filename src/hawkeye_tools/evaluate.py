@@ -3,6 +3,7 @@ usable on arrays read back from a bag."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,66 @@ class RunRecord:
     est: np.ndarray
     v: np.ndarray
     w: np.ndarray
+
+
+def table_row(table: dict[int, np.ndarray], stamp: int, width: tuple[int, ...]) -> np.ndarray:
+    """The row of `stamp` in a per-stamp table, created as NaN on first use."""
+    if stamp not in table:
+        table[stamp] = np.full(width, np.nan)
+    return table[stamp]
+
+
+def table_rows(table: Mapping[int, np.ndarray], stamps: Sequence[int], width: tuple[int, ...]) -> np.ndarray:
+    """(len(stamps), *width) array of the rows of `stamps`, NaN where a stamp has none."""
+    nan = np.full(width, np.nan)
+    return np.array([table.get(s, nan) for s in stamps]).reshape(len(stamps), *width)
+
+
+class StepTables:
+    """A run's per-step samples keyed by header stamp (ns), filled as messages arrive live or from a bag; a re-sent
+    step simply overwrites its identical row. The evaluator node and `hawkeye analyze` both build their RunRecord
+    here, so the two agree by construction."""
+
+    def __init__(self, n_usv: int) -> None:
+        self.n = n_usv
+        self.leader: dict[int, np.ndarray] = {}
+        self.usv: dict[int, np.ndarray] = {}
+        self.est: dict[int, np.ndarray] = {}
+        self.cmd: dict[int, np.ndarray] = {}
+
+    def set_leader(self, stamp: int, xy: Sequence[float]) -> None:
+        self.leader[stamp] = np.asarray(xy, dtype=float)
+
+    def set_usv(self, stamp: int, i: int, pose: np.ndarray) -> None:
+        table_row(self.usv, stamp, (self.n, 3))[i] = pose
+
+    def set_estimate(self, stamp: int, i: int, pose: np.ndarray) -> None:
+        table_row(self.est, stamp, (self.n, 3))[i] = pose
+
+    def set_command(self, stamp: int, i: int, v: float, w: float) -> None:
+        table_row(self.cmd, stamp, (self.n, 2))[i] = (v, w)
+
+    def steps(self, final_stamp: int) -> list[int]:
+        """Stamps up to `final_stamp` that have both the UAV's position and ground truth, ascending."""
+        return sorted(s for s in self.leader if s in self.usv and s <= final_stamp)
+
+    def record(self, stamps: Sequence[int]) -> RunRecord:
+        cmd = table_rows(self.cmd, stamps, (self.n, 2))
+        return RunRecord(t=np.array(stamps) * 1e-9, leader_xy=np.array([self.leader[s] for s in stamps]),
+                         usv=np.array([self.usv[s] for s in stamps]), est=table_rows(self.est, stamps, (self.n, 3)),
+                         v=cmd[:, :, 0], w=cmd[:, :, 1])
+
+
+def run_summary(rec: RunRecord, slots: np.ndarray, band_m: float, v_limits: tuple[float, float],
+                w_limits: tuple[float, float], sim_report: Mapping[str, str]) -> dict:
+    """summarize() plus the sim's end-of-run report ("sim: run complete" on /diagnostics)."""
+    summary = summarize(rec, slots, band_m, v_limits, w_limits)
+    summary["stale_commands"] = int(sim_report["stale_commands"])
+    summary["resent_steps"] = int(sim_report["resent_steps"])
+    summary["sim_time_s"] = float(sim_report["sim_time_s"])
+    summary["stepping_wall_time_s"] = float(sim_report["wall_time_s"])
+    summary["pacing"] = sim_report["pacing"]
+    return summary
 
 
 def _none_if_nan(x: float) -> float | None:

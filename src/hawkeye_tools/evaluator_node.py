@@ -1,7 +1,7 @@
 """Evaluator node: records ground truth, perception estimates and commands per sim step (acknowledging each complete
 step on `evaluator/step_done`) and, when the sim reports the end of the run on /diagnostics, writes the run's
-metrics as JSON (`output`) and ends. It is the only consumer
-of ground truth besides the camera simulation and the recorder."""
+metrics as JSON (`output`) and ends. It is the only consumer of ground truth besides the camera simulation and the
+recorder."""
 
 from __future__ import annotations
 
@@ -12,12 +12,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Header
 from rclpy.clock import Clock, ClockType
+from std_msgs.msg import Header
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
@@ -26,7 +25,7 @@ from hawkeye_common.node_main import EXIT_FAILURE, EXIT_OK, HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_sim.usv import UsvLimits
-from hawkeye_tools.evaluate import RunRecord, summarize
+from hawkeye_tools.evaluate import StepTables, run_summary
 
 
 @dataclass(frozen=True)
@@ -47,10 +46,7 @@ class EvaluatorNode(HawkeyeNode):
         self.formation = declare_config(self, FormationConfig, "formation.")
         self.limits = declare_config(self, UsvLimits)
         n = self.n = self.formation.n_usv
-        self.leader: dict[int, np.ndarray] = {}
-        self.usv: dict[int, np.ndarray] = {}
-        self.est: dict[int, np.ndarray] = {}
-        self.cmd: dict[int, np.ndarray] = {}
+        self.tables = StepTables(n)
         self.sim_report: dict[str, str] | None = None
         self.final_stamp: int | None = None
         self._deadline = math.inf
@@ -70,11 +66,6 @@ class EvaluatorNode(HawkeyeNode):
         # Steady clock: sim time stops when the sim ends, and that is when this timer matters.
         self.create_timer(0.1, self._check_complete, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _row(self, table: dict[int, np.ndarray], stamp: int, width: tuple[int, ...]) -> np.ndarray:
-        if stamp not in table:
-            table[stamp] = np.full(width, np.nan)
-        return table[stamp]
-
     def _received(self, stamp: int, key: tuple) -> None:
         """Note that `key` of step `stamp` arrived; once all of the step has, tell the sim (every time, so that a
         re-sent step is acknowledged again)."""
@@ -86,12 +77,12 @@ class EvaluatorNode(HawkeyeNode):
     def _on_uav(self, msg: Odometry) -> None:
         p = msg.pose.pose.position
         stamp = cv.to_ns(msg.header.stamp)
-        self.leader[stamp] = np.array([p.x, p.y])
+        self.tables.set_leader(stamp, (p.x, p.y))
         self._received(stamp, ("uav",))
 
     def _on_gt(self, i: int, msg: Odometry) -> None:
         stamp = cv.to_ns(msg.header.stamp)
-        self._row(self.usv, stamp, (self.n, 3))[i] = cv.odometry_pose2d(msg)
+        self.tables.set_usv(stamp, i, cv.odometry_pose2d(msg))
         self._received(stamp, ("gt", i))
 
     def _on_pose(self, i: int, msg: PoseStamped) -> None:
@@ -102,12 +93,12 @@ class EvaluatorNode(HawkeyeNode):
             self.get_logger().warn(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
             return
         if pose is not None:
-            self._row(self.est, stamp, (self.n, 3))[i] = pose
+            self.tables.set_estimate(stamp, i, pose)
         self._received(stamp, ("pose", i))
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
         stamp = cv.to_ns(msg.header.stamp)
-        self._row(self.cmd, stamp, (self.n, 2))[i] = (msg.twist.linear.x, msg.twist.angular.z)
+        self.tables.set_command(stamp, i, msg.twist.linear.x, msg.twist.angular.z)
         self._received(stamp, ("ack", i))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
@@ -126,28 +117,15 @@ class EvaluatorNode(HawkeyeNode):
         timed_out = time.monotonic() > self._deadline
         if not (self._complete() or timed_out):
             return
-        stamps = sorted(s for s in self.leader if s in self.usv and s <= self.final_stamp)
+        stamps = self.tables.steps(self.final_stamp)
         expected = int(self.sim_report["steps"]) + 1
         if len(stamps) != expected:
             self.get_logger().error(f"have ground truth for {len(stamps)} of {expected} steps: metrics not written")
             self.finish(EXIT_FAILURE)
             return
-        nan3, nan2 = np.full((self.n, 3), np.nan), np.full((self.n, 2), np.nan)
-        cmd = np.array([self.cmd.get(s, nan2) for s in stamps])
-        rec = RunRecord(
-            t=np.array(stamps) * 1e-9,
-            leader_xy=np.array([self.leader[s] for s in stamps]),
-            usv=np.array([self.usv[s] for s in stamps]),
-            est=np.array([self.est.get(s, nan3) for s in stamps]),
-            v=cmd[:, :, 0], w=cmd[:, :, 1])
         lim = self.limits
-        summary = summarize(rec, self.formation.slots, self.cfg.band_m, (lim.v_min_mps, lim.v_max_mps),
-                            (-lim.w_max_radps, lim.w_max_radps))
-        summary["stale_commands"] = int(self.sim_report["stale_commands"])
-        summary["resent_steps"] = int(self.sim_report["resent_steps"])
-        summary["sim_time_s"] = float(self.sim_report["sim_time_s"])
-        summary["stepping_wall_time_s"] = float(self.sim_report["wall_time_s"])
-        summary["pacing"] = self.sim_report["pacing"]
+        summary = run_summary(self.tables.record(stamps), self.formation.slots, self.cfg.band_m,
+                              (lim.v_min_mps, lim.v_max_mps), (-lim.w_max_radps, lim.w_max_radps), self.sim_report)
         out = Path(self.cfg.output)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(summary, indent=2) + "\n")

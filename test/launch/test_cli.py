@@ -231,3 +231,39 @@ def test_offline_verbs_need_no_graph(tmp_path):
     out = hawkeye("bag", "info", str(tmp_path / "b"))
     assert out.returncode == 0 and "Storage id:        mcap" in out.stdout
     assert hawkeye("analyze", str(tmp_path / "nothing")).returncode == 1
+
+
+def test_bag_record_records_until_ctrl_c(chatter, tmp_path):
+    """`hawkeye bag record TOPIC -o DIR` subscribes, and Ctrl-C finishes a bag holding every acknowledged message."""
+    import signal
+
+    from rclpy.duration import Duration
+
+    from hawkeye_tools.bag_tools import read_info
+
+    node = rclpy.create_node("cli_record_source", context=chatter)
+    pub = node.create_publisher(Twist, "/cli_record", 50)
+    bag = tmp_path / "recorded"
+    proc = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.cli", "bag", "record", "/cli_record", "-o",
+                             str(bag)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        deadline = time.monotonic() + 60
+        while pub.get_subscription_count() == 0:  # the fixture's executor thread does the spinning
+            assert proc.poll() is None and time.monotonic() < deadline, "the recorder never subscribed"
+            time.sleep(0.05)
+        for k in range(20):
+            msg = Twist()
+            msg.linear.x = float(k)
+            pub.publish(msg)
+        assert pub.wait_for_all_acked(Duration(seconds=30))
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        node.destroy_node()
+    assert proc.returncode == 0, err
+    assert {t.name: t.count for t in read_info(bag).topics}["/cli_record"] == 20
+    usage = hawkeye("bag", "record", "-o", str(tmp_path / "never"))
+    assert usage.returncode == 2 and "either -a/--all or a list of topics" in usage.stderr

@@ -204,3 +204,26 @@ def test_main_writes_analysis_next_to_bag(synthetic: tuple[Path, dict[str, np.nd
 
 
 # --- the recorded paper run ------------------------------------------------------------------------------------
+
+
+def test_step_tables_keep_complete_steps_and_fill_gaps_with_nan() -> None:
+    from hawkeye_tools.evaluate import StepTables
+
+    tables = StepTables(2)
+    for stamp in (0, 10, 20, 30):
+        tables.set_leader(stamp, (stamp, -stamp))
+    for stamp in (0, 10, 30):  # step 20 has no ground truth; 30 comes after the final stamp
+        for i in range(2):
+            tables.set_usv(stamp, i, np.array([stamp, i, 0.0]))
+    tables.set_estimate(10, 1, np.array([1.0, 2.0, 3.0]))
+    tables.set_command(0, 0, 0.5, -0.25)
+    tables.set_command(0, 0, 0.5, -0.25)  # a re-sent step overwrites its identical row
+    steps = tables.steps(final_stamp=20)
+    assert steps == [0, 10]
+    rec = tables.record(steps)
+    np.testing.assert_array_equal(rec.t, [0.0, 10e-9])
+    np.testing.assert_array_equal(rec.leader_xy, [[0, 0], [10, -10]])
+    assert np.isnan(rec.est[0]).all() and np.isnan(rec.est[1, 0]).all()
+    np.testing.assert_array_equal(rec.est[1, 1], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(rec.v, [[0.5, np.nan], [np.nan, np.nan]])
+    np.testing.assert_array_equal(rec.w, [[-0.25, np.nan], [np.nan, np.nan]])
