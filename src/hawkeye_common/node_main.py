@@ -120,10 +120,12 @@ class HawkeyeNode(Node):
             self.create_timer(ANNOUNCE_PERIOD_S, self.announce_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
         pubs = [p for p in self.publishers if p.topic_name in self.published]
         subs = list(self.subscriptions)
+        pub_matched = _least(pubs, Publisher.get_subscription_count)
+        sub_matched = _least(subs, Subscription.get_publisher_count)
         values = sorted({(PUB + p.topic_name, _type_name(p.msg_type)) for p in pubs}
                         | {(SUB + s.topic_name, _type_name(s.msg_type)) for s in subs}
-                        | {(PUB_MATCHED + t, str(n)) for t, n in _least(pubs, Publisher.get_subscription_count).items()}
-                        | {(SUB_MATCHED + t, str(n)) for t, n in _least(subs, Subscription.get_publisher_count).items()})
+                        | {(PUB_MATCHED + t, str(n)) for t, n in pub_matched.items()}
+                        | {(SUB_MATCHED + t, str(n)) for t, n in sub_matched.items()})
         if values == self._announced:
             return
         self._announced = values

@@ -43,14 +43,14 @@ def cmd_vel(i: int) -> str:
     return f"{usv_name(i)}/cmd_vel"
 
 
-# Controller internals (geometry_msgs/Vector3Stamped, x and y per world axis, z = 0), private to each controller
-# node, stamped with the frame they answer: for plots and analysis only.
-CONTROLLER_STATE = {"S": "~/sliding_surface", "R": "~/gain_r", "Pi": "~/gain_pi"}
+# Controller internals (geometry_msgs/Vector3Stamped, x and y per world axis, z = 0), published on the controller
+# node's private topics `~/<name>`, stamped with the frame they answer: for plots and analysis only.
+CONTROLLER_STATE = {"S": "sliding_surface", "R": "gain_r", "Pi": "gain_pi"}
 
 
 def controller_state(i: int, key: str) -> str:
     """Full name of USV i's controller internal `key` (one of CONTROLLER_STATE)."""
-    return f"{usv_name(i)}/controller/{CONTROLLER_STATE[key][2:]}"
+    return f"{usv_name(i)}/controller/{CONTROLLER_STATE[key]}"
 
 
 def ack(i: int) -> str:

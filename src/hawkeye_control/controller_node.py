@@ -29,7 +29,7 @@ class ControllerNode(HawkeyeNode):
         self.out = OutputCache([self.create_publisher(Twist, "cmd_vel", STATE_QOS),
                                 self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)])
         # After the ack, off the lockstep's critical path.
-        self.state_pubs = {key: self.create_publisher(Vector3Stamped, name, STATE_QOS)
+        self.state_pubs = {key: self.create_publisher(Vector3Stamped, f"~/{name}", STATE_QOS)
                            for key, name in CONTROLLER_STATE.items()}
         self._prev_stamp: int | None = None
         self.join = StampJoin(["pose", "reference"], self._control, self.out.publish)

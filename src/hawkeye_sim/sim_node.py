@@ -161,6 +161,9 @@ class SimNode(HawkeyeNode):
                     pending.append(f"{node} on {topic}")
                 elif n < self.count_publishers(topic):
                     pending.append(f"{node} to match {self.count_publishers(topic)} publishers on {topic}")
+        pending += [f"{self.fully_qualified_name} to match {self.count_publishers(s.topic_name)} publishers on "
+                    f"{s.topic_name}" for s in self.subscriptions
+                    if s.get_publisher_count() < self.count_publishers(s.topic_name)]
         # Publishers and the subscriptions each has matched; the sim's own counts are live.
         own = [p for p in self.publishers if p.topic_name in self.published]
         matched = {self.fully_qualified_name: {p.topic_name: p.get_subscription_count() for p in own}}

@@ -140,7 +140,7 @@ def read_run(bag_dir: Path, progress: bool = False) -> tuple[RunRecord, dict]:
             name = f"{base}usv_{i + 1}/"
             handlers |= {name + "ground_truth/odom": ("gt", i), name + "pose": ("pose", i),
                          name + "lockstep/ack": ("ack", i), name + "reference": ("ref", i)}
-            handlers |= {f"{name}controller/{suffix[2:]}": (key, i) for key, suffix in CONTROLLER_STATE.items()}
+            handlers |= {f"{name}controller/{suffix}": (key, i) for key, suffix in CONTROLLER_STATE.items()}
         wanted = [t for t in handlers if t in topics]
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         total = sum(counts.get(cid, 0) for cid, ch in summary.channels.items() if ch.topic in handlers)

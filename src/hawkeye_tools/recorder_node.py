@@ -4,8 +4,9 @@ Run as ``python -m hawkeye_tools.recorder_node --ros-args -p output:=DIR [-p top
 [-p compression:=zstd] [-p discovery_period_s:=0.2]``. Messages are taken raw (serialized CDR, never
 deserialized) and written with log time = publish time = wall-clock receive time (MCAP's rule when the send time
 is unknown: rclpy 7.1.6's events executor cannot pass a callback the MessageInfo that holds it, and the
-SingleThreadedExecutor that can took twice the CPU here) and a per-topic sequence number counting from 1. Topics appearing later are picked up by a discovery poll. On Ctrl-C or SIGTERM the recorder first takes
-in every message already delivered to it, then finishes the bag; a context shutdown finishes it too.
+SingleThreadedExecutor that can took twice the CPU here) and a per-topic sequence number counting from 1. Topics
+appearing later are picked up by a discovery poll. On Ctrl-C or SIGTERM the recorder first takes in every message
+already delivered to it, then finishes the bag; a context shutdown finishes it too.
 """
 
 from __future__ import annotations

@@ -103,8 +103,8 @@ def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp
     bag = tmp_path / "killed"
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args", "-p",
-                            f"output:={bag}", "-p", "topics:=['/img']", "-p", "compression:=none"], env=env, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
+                            f"output:={bag}", "-p", "topics:=['/img']", "-p", "compression:=none"], env=env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = rclpy.Context()
     ctx.init(domain_id=DOMAIN + 1)
     node = rclpy.create_node("camera", context=ctx)
