@@ -18,7 +18,7 @@
     v_min_mps: 0.0
     v_max_mps: 1.5
     w_max_radps: 10.0
-    lookahead_m: 0.3         # l of T (Eq. 7); see docs/design-notes.md
+    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design-notes.md
 
 /sim:
   ros__parameters:

@@ -1,1 +1,2 @@
-"""Small shared layer: config dataclasses, ROS parameter declaration, message conversion, topics, lockstep join, node main."""
+"""Small shared layer: config dataclasses, ROS parameter declaration, message conversion, topics, lockstep join,
+node main, DDS settings."""

@@ -15,8 +15,8 @@ from typing import Any
 class StampJoin:
     """Collect one value per key per stamp (ns) and call `on_complete(stamp, {key: value})` once per stamp, or
     `on_repeat(stamp)` each further time a complete set of that stamp arrives. An `on_complete` that returns False
-    leaves the stamp pending, so that the next message of that stamp calls it again. Stamps older than the newest
-    completed one are dropped; at most `history` incomplete stamps are kept."""
+    leaves the stamp pending, so that `retry()` or the next message of that stamp calls it again. Stamps older than
+    the newest completed one are dropped; at most `history` incomplete stamps are kept."""
 
     def __init__(self, keys: Iterable[Hashable], on_complete: Callable[[int, dict[Hashable, Any]], None],
                  on_repeat: Callable[[int], None] | None = None, history: int = 8) -> None:
@@ -46,15 +46,25 @@ class StampJoin:
         slot = self._pending.setdefault(stamp_ns, {})
         slot[key] = value
         if len(slot) == len(self.keys):
-            if self._on_complete(stamp_ns, slot) is False:
-                return  # not handled yet: keep the inputs, the next arrival of this stamp retries
-            for old in [s for s in self._pending if s <= stamp_ns]:
-                del self._pending[old]
-            self._done_stamp, self._done_rounds = stamp_ns, 1
-            self._rounds = {k: 1 for k in self.keys}
+            self._complete(stamp_ns)
         elif len(self._pending) > self._history:
             del self._pending[min(self._pending)]
             self.dropped += 1
+
+    def retry(self) -> None:
+        """Call `on_complete` again for the newest complete stamp it left pending (it returned False), e.g. once
+        the side input it waited for has arrived."""
+        complete = [s for s, slot in self._pending.items() if len(slot) == len(self.keys)]
+        if complete:
+            self._complete(max(complete))
+
+    def _complete(self, stamp_ns: int) -> None:
+        if self._on_complete(stamp_ns, self._pending[stamp_ns]) is False:
+            return  # not handled yet: keep the inputs; retry() or the next arrival of this stamp tries again
+        for old in [s for s in self._pending if s <= stamp_ns]:
+            del self._pending[old]
+        self._done_stamp, self._done_rounds = stamp_ns, 1
+        self._rounds = {k: 1 for k in self.keys}
 
     def _count_repeat(self, key: Hashable) -> None:
         self._rounds[key] = self._rounds.get(key, 0) + 1

@@ -40,7 +40,7 @@ class FsmcConfig:
     pi_min: float = param(0.05, "lower bound of the adapted Pi", "1/s")
     pi_max: float = param(5.0, "upper bound of the adapted Pi", "1/s")
     s_deadzone_m: float = param(0.0, "no adaptation while |S| is below this (noise dead zone)", "m")
-    lookahead_m: float = param(0.3, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
+    lookahead_m: float = param(0.1, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
                                "has l = 1 m; smaller settles the heading faster)", "m")
     v_min_mps: float = param(0.0, "lower limit of the linear velocity command", "m/s")
     v_max_mps: float = param(1.5, "upper limit of the linear velocity command", "m/s")

@@ -66,12 +66,15 @@ class DetectorNode(HawkeyeNode):
         self.join.add(key, cv.to_ns(msg.header.stamp), msg)
 
     def _on_info(self, msg: CameraInfo) -> None:
+        first = self._info is None
         self._info = msg
+        if first:
+            self.join.retry()  # a frame that came before the first camera_info (another writer, no ordering)
 
     def _on_frame(self, stamp_ns: int, msgs: dict) -> bool:
         if self._info is None:
             self.get_logger().info("waiting for camera_info", throttle_duration_sec=2.0)
-            return False  # keep the frame: the next arrival of its stamp retries
+            return False  # keep the frame: the first camera_info retries it
         self._detect_latest(stamp_ns, msgs)
         return True
 

@@ -28,7 +28,7 @@ from hawkeye_sim.uav import REFERENCES, reference_track
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    lookahead_m: float = param(0.3, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
+    lookahead_m: float = param(0.1, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
                                "has l = 1 m; smaller settles the heading faster)", "m")
     min_path_speed_mps: float = param(0.05, "below this slot speed the path direction t_hat is held", "m/s")
     initial_direction_rad: float = param(0.0, "path direction t_hat assumed before the leader moves", "rad")

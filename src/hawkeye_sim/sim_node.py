@@ -1,5 +1,6 @@
-"""Plant simulation node: integrates the UAV (Eq. 9) and the USVs (Eq. 6-7), publishes /clock, the UAV's odometry
-and the USVs' ground truth, and applies /usv_<i>/cmd_vel.
+"""Plant simulation node: integrates the UAV (Eq. 9) and the USVs (Eq. 6-7, drifted by the random sea and current
+of `sea.*`, off in the paper scenario), publishes /clock, the UAV's odometry and the USVs' ground truth, and applies
+/usv_<i>/cmd_vel.
 
 Pacing. `lockstep`: step k+1 is integrated only once every controller has answered step k (its ack on
 `usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
@@ -43,7 +44,8 @@ from hawkeye_common.node_main import (
 )
 from hawkeye_common.ros_params import declare_config
 from hawkeye_sim.uav import UavConfig, UavModel
-from hawkeye_sim.usv import UsvLimits, saturate, step_unicycle
+from hawkeye_sim.sea import RandomSea, SeaConfig
+from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
 
 PACINGS = ("lockstep", "realtime")
 
@@ -92,11 +94,13 @@ class SimNode(HawkeyeNode):
         self.cfg = declare_config(self, SimConfig)
         self.uav_cfg = declare_config(self, UavConfig, "uav.")
         self.limits = declare_config(self, UsvLimits)
+        self.sea = RandomSea(declare_config(self, SeaConfig, "sea."))
         n = self.cfg.n_usv
         self.uav = UavModel(self.uav_cfg)
         self.usv = np.asarray(self.cfg.usv_initial_poses, float).reshape(n, 3)
         self.k = 0
         self.commands = np.zeros((n, 2))  # (v, w) applied over the current step
+        self.drift = np.zeros((n, 2))  # sea and current velocity over the current step, m/s
         self._last_twist: list[tuple[float, ...] | None] = [None] * n
         self._ack: list[tuple[int, tuple[float, ...]] | None] = [None] * n
         self.stale_commands = 0
@@ -250,7 +254,8 @@ class SimNode(HawkeyeNode):
         v, w = saturate(self.commands[:, 0], self.commands[:, 1], self.limits)
         dt = self.cfg.step_s
         t = self.k * dt
-        self.usv = step_unicycle(self.usv, v, w, dt)
+        self.drift = self.sea.velocity_disturbance(t + 0.5 * dt, self.usv[:, :2])
+        self.usv = step_drifting_unicycle(self.usv, v, w, dt, self.drift)
         self.uav.step(t, dt)
         self.k += 1
         self._publish_step()
@@ -263,8 +268,9 @@ class SimNode(HawkeyeNode):
         for i, pub in enumerate(self.gt_pubs):
             x, y, yaw = self.usv[i]
             v, w = self.commands[i]
+            dx, dy = self.drift[i]
             pub.publish(cv.odometry(t_ns, f"{topics.usv_name(i + 1)}/base_link", np.array([x, y, 0.0]),
-                                    (0.0, 0.0, float(yaw)), np.array([v * np.cos(yaw), v * np.sin(yaw), 0.0]),
+                                    (0.0, 0.0, float(yaw)), np.array([v * np.cos(yaw) + dx, v * np.sin(yaw) + dy, 0.0]),
                                     np.array([0.0, 0.0, w])))
         self._sent_at = time.monotonic()
         t = t_ns * 1e-9

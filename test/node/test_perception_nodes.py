@@ -154,3 +154,23 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
     assert m["missed_detections"] == 4 * (steps + 1)
     assert sorted(set(done)) == [k * dt_ns for k in range(steps + 1)]
     assert m["steps"] == steps + 1
+
+
+def test_a_frame_that_comes_before_the_first_camera_info_is_detected_when_it_arrives(ros_context, executor):
+    detector = DetectorNode(context=ros_context)
+    driver = rclpy.create_node("driver", context=ros_context)
+    for n in (detector, driver):
+        executor.add_node(n)
+    img_pub = driver.create_publisher(Image, topics.IMAGE, IMAGE_QOS)
+    info_pub = driver.create_publisher(CameraInfo, topics.CAMERA_INFO, STATE_QOS)
+    uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
+    got: list[PoseStamped] = []
+    driver.create_subscription(PoseStamped, topics.pose(1), got.append, STATE_QOS)
+    spin_until(executor, lambda: all(p.get_subscription_count() for p in (img_pub, info_pub, uav_pub)))
+    img_pub.publish(cv.image_msg(0, "cam", np.full((512, 512, 3), (28, 72, 118), np.uint8)))
+    uav_pub.publish(_uav(0))
+    spin_until(executor, lambda: detector.join._pending.get(0, {}).keys() == {"image", "uav"})
+    assert got == []  # held: no intrinsics yet
+    info_pub.publish(cv.camera_info_msg(0, "cam", 512, 512, 214.81, 214.81, 256.0, 256.0))
+    spin_until(executor, lambda: len(got) >= 1)  # no re-send of the frame needed
+    assert cv.to_ns(got[0].header.stamp) == 0

@@ -5,23 +5,27 @@ hawkeye_tools.metrics as design.md "How results are judged" defines."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
 from hawkeye_sim.uav import UavConfig, UavModel
-from hawkeye_sim.usv import UsvLimits, saturate, step_unicycle
+from hawkeye_sim.sea import RandomSea, SeaConfig
+from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
 from hawkeye_tools import metrics
 
+ROOT = Path(__file__).resolve().parents[2]
 STEP_S = 0.05
 DURATION_S = 60.0
 BAND_M = 0.005
 # config/paper_ideal.yaml
-LOOKAHEAD_M = 0.3
+LOOKAHEAD_M = 0.1
 # The sim node integrates the UAV with 10 RK4 substeps per step; 2 keep this test fast and move the UAV state by
 # less than 3e-8 (m, m/s, ...) over the 60 s run, far below every tolerance here (test_uav covers the integrator).
 UAV_SUBSTEPS = 2
@@ -46,7 +50,7 @@ class Run:
     Pi: np.ndarray
 
 
-def _simulate(duration_s: float) -> Run:
+def _simulate(duration_s: float, sea: RandomSea | None = None) -> Run:
     formation = FormationConfig()
     planner = FormationPlanner(PlannerConfig(lookahead_m=LOOKAHEAD_M), formation, ApfConfig())
     controllers = [FuzzySlidingModeController(PAPER_FSMC) for _ in range(formation.n_usv)]
@@ -75,7 +79,8 @@ def _simulate(duration_s: float) -> Run:
             sat[k, i] = out.saturated
             internals[:, k, i] = out.S, out.R, out.Pi
         v, w = saturate(cmd[k, :, 0], cmd[k, :, 1], limits)
-        usv = step_unicycle(usv, v, w, STEP_S)
+        drift = np.zeros((n, 2)) if sea is None else sea.velocity_disturbance((k + 0.5) * STEP_S, usv[:, :2])
+        usv = step_drifting_unicycle(usv, v, w, STEP_S, drift)
         uav.step(k * STEP_S, STEP_S, UAV_SUBSTEPS)
     return Run(t, leader, poses, cmd[..., 0], cmd[..., 1], sat, *internals)
 
@@ -113,3 +118,20 @@ def test_run_is_bit_for_bit_deterministic(paper_run: Run) -> None:
     again = _simulate(DURATION_S)
     for name in ("t", "leader_xy", "usv", "v", "w", "saturated", "S", "R", "Pi"):
         np.testing.assert_array_equal(getattr(again, name), getattr(paper_run, name), err_msg=name)
+
+
+def scenario_sea(path: Path) -> SeaConfig:
+    """The SeaConfig of a scenario params file's /sim sea.* parameters."""
+    sim = yaml.safe_load(path.read_text())["/sim"]["ros__parameters"]
+    return SeaConfig(**{key[len("sea."):]: value for key, value in sim.items() if key.startswith("sea.")})
+
+
+def test_random_sea_keeps_the_formation_within_2_cm() -> None:
+    """config/paper_waves_ideal.yaml in the core: a JONSWAP sea (H_s 0.5 m, T_p 3 s) as a 0.1 m/s velocity
+    disturbance of the kinematic plant (issue 4: steady-state max error <= 0.02 m with ideal sensing)."""
+    sea = RandomSea(scenario_sea(ROOT / "config" / "paper_waves_ideal.yaml"))
+    run = _simulate(DURATION_S, sea)
+    errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
+    assert metrics.steady_state_max_error(run.t, errors) <= 0.02
+    assert metrics.convergence_time(run.t, errors, 0.05) is not None
+    assert metrics.min_separation(run.usv[..., :2]) >= 2.0

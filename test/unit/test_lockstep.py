@@ -155,3 +155,25 @@ def test_unknown_key_raises_and_changes_nothing() -> None:
     with pytest.raises(KeyError):
         rec.join.add("usv_1", 100, "x")  # also for a completed stamp
     assert rec.repeats == []
+
+
+def test_a_refused_stamp_stays_pending_until_retry_succeeds() -> None:
+    ready = {"info": False}
+    calls: list[int] = []
+
+    def on_complete(stamp: int, _msgs: dict) -> bool:
+        calls.append(stamp)
+        return ready["info"]
+
+    join = StampJoin(KEYS, on_complete)
+    for stamp in (10, 20):
+        for key in KEYS:
+            join.add(key, stamp, key)
+    assert calls == [10, 20] and join.last_completed is None
+    join.retry()  # still refused: nothing changes
+    assert calls == [10, 20, 20] and join.last_completed is None
+    ready["info"] = True
+    join.retry()  # the newest complete stamp is taken, and the older one with it
+    assert calls == [10, 20, 20, 20] and join.last_completed == 20
+    join.retry()  # nothing pending any more
+    assert calls == [10, 20, 20, 20]

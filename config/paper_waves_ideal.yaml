@@ -1,0 +1,64 @@
+# The paper scenario under random waves, ideal sensing (the paper's Fig. 14): paper_ideal.yaml plus /sim's sea.*.
+# A ROS 2 params file: each node can also be started by hand with `--ros-args --params-file config/paper_waves_ideal.yaml`.
+/bringup:
+  ros__parameters:
+    perception: ideal        # camera | ideal
+    band_m: 0.005            # headline convergence band (paper: +/-0.005 m)
+
+/**:
+  ros__parameters:
+    use_sim_time: true
+    n_usv: 4
+    formation.slots_m: [-5.0, -5.0, -10.0, 10.0, -10.0, -10.0, -5.0, 5.0]
+    formation.adjacency: [0, 1, 1, 0, 0,
+                          0, 0, 1, 1, 0,
+                          0, 1, 0, 0, 1,
+                          0, 1, 0, 0, 1,
+                          0, 0, 1, 1, 0]
+    v_min_mps: 0.0
+    v_max_mps: 1.5
+    w_max_radps: 10.0
+    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design-notes.md
+
+/sim:
+  ros__parameters:
+    use_sim_time: false      # the sim publishes /clock
+    step_s: 0.05
+    duration_s: 60.0
+    pacing: lockstep
+    lockstep_timeout_s: 1.0   # wall time before an unanswered step is re-sent
+    usv_initial_poses: [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0]
+    uav.r1: 0.1
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
+    uav.altitude_m: 30.0
+    uav.reference: sine      # flight plan P_A = (t, sin t)
+    # Random sea (issue 4, the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
+    # velocity, rescaled to a 0.1 m/s amplitude for the kinematic plant (RMS |d| = 0.1 / sqrt(2) m/s).
+    sea.spectrum: jonswap
+    sea.hs_m: 0.5
+    sea.tp_s: 3.0
+    sea.gamma: 3.3
+    sea.direction_rad: 0.5
+    sea.spread_rad: 0.5
+    sea.components: 32
+    sea.seed: 1
+    sea.velocity_amplitude_mps: 0.1
+
+/planner:
+  ros__parameters:
+    apf.a: 0.5
+    apf.b: 5.0
+    apf.c: 0.15
+    flight_plan: sine        # the UAV's flight plan, to aim the approach at the meeting point
+
+/**/controller:
+  ros__parameters:
+    lambda1: 1.0
+    lambda2: 3.0
+    delta: 3.0
+    alpha: 10.0
+    omega: 50000.0
+    r0: 2.0
+    pi0: 1.0

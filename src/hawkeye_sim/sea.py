@@ -1,0 +1,127 @@
+"""Random sea and current: a seeded, reproducible disturbance of the USVs (pure; no clock, no ROS).
+
+The sea is a sum of `components` regular deep-water waves whose amplitudes follow a JONSWAP (or, with gamma = 1,
+Pierson-Moskowitz) spectrum of significant height `hs_m` and peak period `tp_s` (DNV-RP-C205 (2010) Sec. 3.5.5,
+with its normalising factor 1 - 0.287 ln gamma), random phases, frequencies jittered inside equal bins (so the sea
+does not repeat after 2 pi / d_omega) and directions spread uniformly around `direction_rad`.
+
+For the kinematic plant the disturbance is a velocity: the waves' surface orbital velocity at the hull, rescaled so
+that its amplitude is `velocity_amplitude_mps` (the amplitude of the equivalent regular wave, whose orbital speed
+is constant: RMS |d| = amplitude / sqrt(2)), plus a current that turns slowly around its mean.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from hawkeye_common.config import param, require, require_positive
+
+G_MPS2 = 9.81
+SPECTRA = ("none", "jonswap", "pierson_moskowitz")
+# Frequencies of the discretised spectrum, as multiples of the peak frequency: below 0.5 and above 3 the JONSWAP
+# spectrum (gamma 3.3) holds 1 % of its energy.
+OMEGA_RANGE = (0.5, 3.0)
+
+
+@dataclass(frozen=True)
+class SeaConfig:
+    spectrum: str = param("none", "wave spectrum: none (calm, the paper scenario), jonswap or pierson_moskowitz")
+    hs_m: float = param(0.5, "significant wave height H_s", "m")
+    tp_s: float = param(3.0, "peak period T_p", "s")
+    gamma: float = param(3.3, "JONSWAP peak enhancement factor (1 gives Pierson-Moskowitz)")
+    direction_rad: float = param(0.0, "mean direction the waves travel to, from +x counter-clockwise", "rad")
+    spread_rad: float = param(0.5, "half-width of the uniform spread of wave directions around the mean", "rad")
+    components: int = param(32, "number of regular waves summed")
+    seed: int = param(1, "seed of the phases, frequencies and directions")
+    velocity_amplitude_mps: float = param(0.1, "amplitude of the velocity disturbance of the kinematic plant "
+                                          "(RMS |d| = amplitude / sqrt(2))", "m/s")
+    current_mps: tuple[float, ...] = param([0.0, 0.0], "mean current [x, y]", "m/s")
+    current_variation_mps: float = param(0.0, "magnitude of the slowly turning part of the current", "m/s")
+    current_period_s: float = param(120.0, "period in which the varying part of the current turns once", "s")
+
+    def __post_init__(self) -> None:
+        require(self.spectrum in SPECTRA, "spectrum", f"must be one of {SPECTRA}, got {self.spectrum!r}")
+        require_positive(self, "hs_m", "tp_s", "current_period_s")
+        require(self.gamma >= 1.0, "gamma", f"must be >= 1, got {self.gamma}")
+        require(self.spread_rad >= 0.0, "spread_rad", f"must be >= 0, got {self.spread_rad}")
+        require(self.components >= 1, "components", f"must be >= 1, got {self.components}")
+        require(self.velocity_amplitude_mps >= 0.0, "velocity_amplitude_mps",
+                f"must be >= 0, got {self.velocity_amplitude_mps}")
+        require(len(self.current_mps) == 2 and all(map(math.isfinite, self.current_mps)), "current_mps",
+                f"needs two finite numbers [x, y], got {list(self.current_mps)}")
+        require(self.current_variation_mps >= 0.0, "current_variation_mps",
+                f"must be >= 0, got {self.current_variation_mps}")
+        for key in ("hs_m", "tp_s", "gamma", "direction_rad", "spread_rad", "velocity_amplitude_mps",
+                    "current_variation_mps", "current_period_s"):
+            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+
+
+def jonswap(omega: ArrayLike, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:
+    """One-sided JONSWAP spectral density S(omega) in m^2 s/rad (DNV-RP-C205 Eq. 3.5.5); gamma = 1 gives the
+    Pierson-Moskowitz spectrum. Its zeroth moment is H_s^2 / 16 to within about 1 % for 1 <= gamma <= 7."""
+    w = np.asarray(omega, dtype=float)
+    wp = 2.0 * math.pi / tp_s
+    sigma = np.where(w <= wp, 0.07, 0.09)
+    pm = 5.0 / 16.0 * hs_m ** 2 * wp ** 4 * w ** -5.0 * np.exp(-1.25 * (w / wp) ** -4.0)
+    return (1.0 - 0.287 * math.log(gamma)) * pm * gamma ** np.exp(-0.5 * ((w - wp) / (sigma * wp)) ** 2)
+
+
+class RandomSea:
+    """The sea and current of one scenario; every quantity is a function of time t (s) and position xy (m)."""
+
+    def __init__(self, cfg: SeaConfig) -> None:
+        self.cfg = cfg
+        rng = np.random.default_rng(cfg.seed)
+        n = cfg.components
+        wp = 2.0 * math.pi / cfg.tp_s
+        lo, hi = OMEGA_RANGE[0] * wp, OMEGA_RANGE[1] * wp
+        d_omega = (hi - lo) / n
+        self.omega = lo + (np.arange(n) + rng.uniform(0.0, 1.0, n)) * d_omega  # rad/s
+        gamma = 1.0 if cfg.spectrum == "pierson_moskowitz" else cfg.gamma
+        self.amplitude = np.sqrt(2.0 * jonswap(self.omega, cfg.hs_m, cfg.tp_s, gamma) * d_omega)  # m
+        self.direction = cfg.direction_rad + cfg.spread_rad * rng.uniform(-1.0, 1.0, n)
+        self.wavenumber = self.omega ** 2 / G_MPS2  # deep water, rad/m
+        self.phase = rng.uniform(0.0, 2.0 * math.pi, n)
+        self._current_phase = float(rng.uniform(0.0, 2.0 * math.pi))
+        self.calm = cfg.spectrum == "none"
+        # Orbital speed amplitude of each component at the surface is a_k omega_k; the sum's "equivalent regular
+        # wave" amplitude is the root of their sum of squares.
+        self._velocity_scale = cfg.velocity_amplitude_mps / float(np.sqrt(np.sum((self.amplitude * self.omega) ** 2)))
+
+    def _phases(self, t: float, xy: np.ndarray) -> np.ndarray:
+        """(N, K) phase of every component at every position."""
+        k_vec = self.wavenumber[:, None] * np.column_stack([np.cos(self.direction), np.sin(self.direction)])  # (K, 2)
+        return np.asarray(xy, dtype=float).reshape(-1, 2) @ k_vec.T - self.omega * t + self.phase
+
+    def elevation(self, t: float, xy: ArrayLike) -> np.ndarray:
+        """Surface elevation (N,) in m at positions xy (N, 2); zero for a calm sea."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if self.calm:
+            return np.zeros(len(xy))
+        return np.cos(self._phases(t, xy)) @ self.amplitude
+
+    def orbital_velocity(self, t: float, xy: ArrayLike) -> np.ndarray:
+        """Horizontal surface orbital velocity (N, 2) in m/s at positions xy (N, 2) (deep water, z = 0)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if self.calm:
+            return np.zeros((len(xy), 2))
+        speed = np.cos(self._phases(t, xy)) * (self.amplitude * self.omega)  # (N, K)
+        return speed @ np.column_stack([np.cos(self.direction), np.sin(self.direction)])
+
+    def current(self, t: float) -> np.ndarray:
+        """Current (2,) in m/s: the mean plus a part of fixed magnitude that turns once per current_period_s."""
+        c = self.cfg
+        angle = 2.0 * math.pi * t / c.current_period_s + self._current_phase
+        return np.asarray(c.current_mps, dtype=float) + c.current_variation_mps * np.array([math.cos(angle),
+                                                                                            math.sin(angle)])
+
+    def velocity_disturbance(self, t: float, xy: ArrayLike) -> np.ndarray:
+        """Velocity (N, 2) in m/s added to the kinematic plant at positions xy (N, 2): the rescaled orbital velocity
+        plus the current."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        waves = np.zeros((len(xy), 2)) if self.calm else self._velocity_scale * self.orbital_velocity(t, xy)
+        return waves + self.current(t)

@@ -1,0 +1,25 @@
+"""The scenario params files in config/: the waves scenarios are their calm twins plus the sea, nothing else."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from hawkeye_sim.sea import SeaConfig
+
+CONFIG = Path(__file__).resolve().parents[2] / "config"
+
+
+@pytest.mark.parametrize("calm, waves", [("paper.yaml", "paper_waves.yaml"),
+                                         ("paper_ideal.yaml", "paper_waves_ideal.yaml")])
+def test_waves_scenario_is_its_calm_twin_plus_the_sea(calm: str, waves: str) -> None:
+    a = yaml.safe_load((CONFIG / calm).read_text())
+    b = yaml.safe_load((CONFIG / waves).read_text())
+    sim = b["/sim"]["ros__parameters"]
+    sea = {key: sim.pop(key) for key in list(sim) if key.startswith("sea.")}
+    assert a == b, f"{waves} differs from {calm} in more than the sea"
+    cfg = SeaConfig(**{key[len("sea."):]: value for key, value in sea.items()})
+    assert cfg.spectrum == "jonswap" and cfg.velocity_amplitude_mps == pytest.approx(0.1)
+    assert not any(key.startswith("sea.") for key in a["/sim"]["ros__parameters"])  # the paper scenario is calm
