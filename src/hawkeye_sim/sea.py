@@ -119,6 +119,11 @@ class RandomSea:
         return np.asarray(c.current_mps, dtype=float) + c.current_variation_mps * np.array([math.cos(angle),
                                                                                             math.sin(angle)])
 
+    def water_velocity(self, t: float, xy: ArrayLike) -> np.ndarray:
+        """The water's horizontal velocity (N, 2) in m/s at positions xy (N, 2): orbital velocity of the waves of
+        height hs_m, not rescaled, plus the current; what a dynamic hull model moves relative to."""
+        return self.orbital_velocity(t, xy) + self.current(t)
+
     def velocity_disturbance(self, t: float, xy: ArrayLike) -> np.ndarray:
         """Velocity (N, 2) in m/s added to the kinematic plant at positions xy (N, 2): the rescaled orbital velocity
         plus the current."""

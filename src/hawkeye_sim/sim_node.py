@@ -44,10 +44,12 @@ from hawkeye_common.node_main import (
 )
 from hawkeye_common.ros_params import declare_config
 from hawkeye_sim.uav import UavConfig, UavModel
+from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.sea import RandomSea, SeaConfig
 from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
 
 PACINGS = ("lockstep", "realtime")
+DYNAMICS = ("kinematic", "fossen")
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,8 @@ class SimConfig:
     step_s: float = param(0.05, "simulation (and camera, control) step", "s")
     duration_s: float = param(60.0, "simulated time after which the sim ends the run", "s")
     pacing: str = param("lockstep", "'lockstep' (deterministic, as fast as the graph can go) or 'realtime'")
+    usv_dynamics: str = param("kinematic", "USV plant: 'kinematic' (the paper's unicycle, Eq. 6-7) or 'fossen' "
+                              "(3-DOF Otter model with thrusters and autopilot, fossen.* parameters)")
     lockstep_timeout_s: float = param(2.0, "wall time after which an unanswered step is re-sent", "s")
     usv_initial_poses: tuple[float, ...] = param(
         [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0],
@@ -71,6 +75,8 @@ class SimConfig:
     def __post_init__(self) -> None:
         require_positive(self, "step_s", "duration_s", "lockstep_timeout_s", "progress_period_s")
         require(self.pacing in PACINGS, "pacing", f"must be one of {PACINGS}, got {self.pacing!r}")
+        require(self.usv_dynamics in DYNAMICS, "usv_dynamics",
+                f"must be one of {DYNAMICS}, got {self.usv_dynamics!r}")
         require(len(self.usv_initial_poses) >= 3 and len(self.usv_initial_poses) % 3 == 0, "usv_initial_poses",
                 f"needs 3 numbers [x, y, yaw] per USV, got {len(self.usv_initial_poses)}")
         require(all(np.isfinite(self.usv_initial_poses)), "usv_initial_poses", "must be finite")
@@ -95,6 +101,8 @@ class SimNode(HawkeyeNode):
         self.uav_cfg = declare_config(self, UavConfig, "uav.")
         self.limits = declare_config(self, UsvLimits)
         self.sea = RandomSea(declare_config(self, SeaConfig, "sea."))
+        self.fossen = (FossenUsvs(declare_config(self, FossenUsvConfig, "fossen."), self.cfg.n_usv)
+                       if self.cfg.usv_dynamics == "fossen" else None)
         n = self.cfg.n_usv
         self.uav = UavModel(self.uav_cfg)
         self.usv = np.asarray(self.cfg.usv_initial_poses, float).reshape(n, 3)
@@ -254,8 +262,11 @@ class SimNode(HawkeyeNode):
         v, w = saturate(self.commands[:, 0], self.commands[:, 1], self.limits)
         dt = self.cfg.step_s
         t = self.k * dt
-        self.drift = self.sea.velocity_disturbance(t + 0.5 * dt, self.usv[:, :2])
-        self.usv = step_drifting_unicycle(self.usv, v, w, dt, self.drift)
+        if self.fossen is None:
+            self.drift = self.sea.velocity_disturbance(t + 0.5 * dt, self.usv[:, :2])
+            self.usv = step_drifting_unicycle(self.usv, v, w, dt, self.drift)
+        else:
+            self.usv = self.fossen.step(self.usv, v, w, dt, self.sea.water_velocity(t + 0.5 * dt, self.usv[:, :2]))
         self.uav.step(t, dt)
         self.k += 1
         self._publish_step()
@@ -267,11 +278,9 @@ class SimNode(HawkeyeNode):
                                           self.uav.velocity, self.uav.angular_velocity))
         for i, pub in enumerate(self.gt_pubs):
             x, y, yaw = self.usv[i]
-            v, w = self.commands[i]
-            dx, dy = self.drift[i]
+            velocity, w = self._true_velocity(i)
             pub.publish(cv.odometry(t_ns, f"{topics.usv_name(i + 1)}/base_link", np.array([x, y, 0.0]),
-                                    (0.0, 0.0, float(yaw)), np.array([v * np.cos(yaw) + dx, v * np.sin(yaw) + dy, 0.0]),
-                                    np.array([0.0, 0.0, w])))
+                                    (0.0, 0.0, float(yaw)), velocity, np.array([0.0, 0.0, w])))
         self._sent_at = time.monotonic()
         t = t_ns * 1e-9
         if t + 1e-9 >= self._next_progress:
@@ -280,6 +289,16 @@ class SimNode(HawkeyeNode):
             self.get_logger().info(f"t = {t:6.2f} s of {self.cfg.duration_s:g} s, real-time factor "
                                    f"{t / max(wall, 1e-9):.2f}, re-sent steps {self.resends}, "
                                    f"stale commands {self.stale_commands}")
+
+    def _true_velocity(self, i: int) -> tuple[np.ndarray, float]:
+        """USV i's world velocity (3,) m/s and yaw rate rad/s over the step that ended in its present state."""
+        yaw = self.usv[i, 2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        if self.fossen is None:
+            v, w = self.commands[i]
+            return np.array([v * c + self.drift[i, 0], v * s + self.drift[i, 1], 0.0]), float(w)
+        u, v, r = self.fossen.nu[i]
+        return np.array([c * u - s * v, s * u + c * v, 0.0]), float(r)
 
     def _check_timeout(self) -> None:
         if self._started and not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:

@@ -138,10 +138,11 @@ def test_ideal_sensor_republishes_ground_truth_as_pose_reports(ros_context, exec
         np.testing.assert_allclose(cv.pose2d(out.msgs[topics.pose(i + 1)][0]), truth[i], atol=1e-12)
 
 
-def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
+def _run_sim_at_1_mps(ros_context, executor, *params: Parameter) -> tuple[SimNode, Collector]:
+    """A two-USV sim of 0.5 s whose USVs are answered with v = 1 m/s, w = 0 at every step."""
     sim = SimNode(context=ros_context, parameter_overrides=[
         Parameter("duration_s", value=0.5), Parameter("lockstep_timeout_s", value=0.5),
-        Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0, 0.0, 5.0, math.pi / 2])])
+        Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0, 0.0, 5.0, math.pi / 2]), *params])
     driver = rclpy.create_node("driver", context=ros_context)
     executor.add_node(sim)
     executor.add_node(driver)
@@ -160,6 +161,11 @@ def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
     for i in (0, 1):
         driver.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: answer(m, i), STATE_QOS)
     spin_until(executor, sim.finished.done, timeout_s=30.0)
+    return sim, gt
+
+
+def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
+    sim, gt = _run_sim_at_1_mps(ros_context, executor)
     assert sim.finished.result() == 0
     assert sim.k == 10 and sim.stale_commands == 0
     # 10 steps of 0.05 s at 1 m/s (the first step may have been re-sent, never integrated twice)
@@ -170,6 +176,22 @@ def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
 
     spin_until(executor, lambda: stamps() and stamps()[-1] == 500_000_000)
     assert stamps() == [k * 50_000_000 for k in range(11)]
+
+
+def test_sim_with_fossen_dynamics_and_waves_moves_the_hulls_as_the_core_does(ros_context, executor):
+    from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
+    from hawkeye_sim.sea import RandomSea, SeaConfig
+
+    sim, _ = _run_sim_at_1_mps(ros_context, executor, Parameter("usv_dynamics", value="fossen"),
+                               Parameter("sea.spectrum", value="jonswap"))
+    assert sim.finished.result() == 0 and sim.k == 10
+    core, sea = FossenUsvs(FossenUsvConfig(), 2), RandomSea(SeaConfig(spectrum="jonswap"))
+    pose = np.array([[0.0, 0.0, 0.0], [0.0, 5.0, math.pi / 2]])
+    for k in range(10):  # each step's answer (1 m/s) is applied over that step
+        pose = core.step(pose, np.ones(2), np.zeros(2), 0.05, sea.water_velocity((k + 0.5) * 0.05, pose[:, :2]))
+    np.testing.assert_allclose(sim.usv, pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.fossen.nu, core.nu, rtol=0, atol=1e-12)
+    assert 0.0 < sim.usv[0, 0] < 0.45  # from rest the hull lags a 1 m/s command
 
 
 @pytest.mark.parametrize("factory,key,value", [

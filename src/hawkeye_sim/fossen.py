@@ -1,0 +1,171 @@
+"""3-DOF surge/sway/yaw USV dynamics in Fossen's form, with two thrusters and the USV's own speed autopilot (pure).
+
+    M nu_dot + C(nu_r) nu_r + D(nu_r) nu_r = tau        (Fossen 2021, Handbook of Marine Craft Hydrodynamics and
+                                                         Motion Control, 2nd ed., Ch. 6; nu = [u, v, r] in the body
+                                                         frame, nu_r = nu - nu_water)
+
+The parameters are those of the Otter, a 2 m twin-hull USV by Maritime Robotics, as Fossen models it in the MSS
+toolbox (VESSELS/otter.m): 55 kg hull plus a 25 kg payload, yaw radius of gyration L/4, added mass
+X_udot = -2.7 rho nabla^(5/3) / L^2, Y_vdot = -1.5 m, N_rdot = -1.7 I_z; linear damping from the top speed (6 knots
+at full thrust) and from time constants of 1 s in sway and yaw, yaw damping N_r (1 + 10 |r|) r; two propellers
+0.395 m either side of the centre line, thrust k n|n| up to 119.7 N ahead and 66.7 N astern each, a 0.1 s lag of
+the propeller speed. The centre of gravity is taken at the origin (MSS offsets it by a few cm), and Fossen's
+strip-theory cross-flow drag is replaced by a quadratic sway damping of the same order, 0.5 rho C_d (2 L T) |v| v.
+
+Frames: ROS's ENU world (x east, y north, yaw counter-clockwise) and a body frame x forward, y left, so a right
+propeller pushing harder turns the hull to the left (positive r).
+
+The water's velocity (current plus the waves' orbital velocity) enters through nu_r: a hull moved by the sea is
+pushed towards the water's velocity by its damping, which is how a small craft rides the first-order wave motion.
+The water's own acceleration (the Froude-Krylov and added-mass forces of the waves) is neglected.
+`/usv_<i>/cmd_vel` stays the interface: the autopilot turns the commanded (v, w) into the two thrusts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from hawkeye_common.config import param, require, require_positive
+from hawkeye_sim.usv import wrap_angle
+
+RHO_KGPM3 = 1025.0
+G_MPS2 = 9.81
+
+
+@dataclass(frozen=True)
+class FossenUsvConfig:
+    hull_mass_kg: float = param(55.0, "hull mass (Otter, MSS otter.m)", "kg")
+    payload_kg: float = param(25.0, "payload mass", "kg")
+    length_m: float = param(2.0, "hull length L", "m")
+    draft_m: float = param(0.195, "draft with the payload (MSS: 19.5 cm at 25 kg)", "m")
+    yaw_gyration_radius_m: float = param(0.5, "radius of gyration in yaw (L / 4)", "m")
+    sway_added_mass_ratio: float = param(1.5, "-Y_vdot / m")
+    yaw_added_inertia_ratio: float = param(1.7, "-N_rdot / I_z")
+    top_speed_mps: float = param(6 * 0.5144, "speed at full forward thrust (6 knots), sets X_u", "m/s")
+    sway_time_constant_s: float = param(1.0, "M_22 / -Y_v", "s")
+    yaw_time_constant_s: float = param(1.0, "M_33 / -N_r", "s")
+    yaw_damping_quadratic: float = param(10.0, "k of the yaw damping N_r (1 + k |r|) r", "s/rad")
+    sway_drag_coefficient: float = param(1.0, "C_d of the quadratic sway damping 0.5 rho C_d (2 L T) |v| v")
+    thrust_ahead_max_n: float = param(0.5 * 24.4 * G_MPS2, "maximum forward thrust of one propeller", "N")
+    thrust_astern_max_n: float = param(0.5 * 13.6 * G_MPS2, "maximum reverse thrust of one propeller", "N")
+    propeller_arm_m: float = param(0.395, "distance of each propeller from the centre line", "m")
+    thrust_time_constant_s: float = param(0.1, "first-order lag of each propeller's thrust", "s")
+    surge_bandwidth_radps: float = param(2.0, "autopilot: bandwidth of the surge speed loop", "rad/s")
+    yaw_rate_bandwidth_radps: float = param(5.0, "autopilot: bandwidth of the yaw rate loop", "rad/s")
+    substeps: int = param(10, "integration substeps (RK4) per sim step")
+
+    def __post_init__(self) -> None:
+        require_positive(self, "hull_mass_kg", "length_m", "draft_m", "yaw_gyration_radius_m", "top_speed_mps",
+                         "sway_time_constant_s", "yaw_time_constant_s", "thrust_ahead_max_n",
+                         "thrust_astern_max_n", "propeller_arm_m", "thrust_time_constant_s",
+                         "surge_bandwidth_radps", "yaw_rate_bandwidth_radps")
+        for key in ("payload_kg", "sway_added_mass_ratio", "yaw_added_inertia_ratio", "yaw_damping_quadratic",
+                    "sway_drag_coefficient"):
+            require(getattr(self, key) >= 0.0, key, f"must be >= 0, got {getattr(self, key)}")
+        require(self.substeps >= 1, "substeps", f"must be >= 1, got {self.substeps}")
+
+    @property
+    def mass_kg(self) -> float:
+        return self.hull_mass_kg + self.payload_kg
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """M = M_RB + M_A, diagonal for the centre of gravity at the origin (kg, kg, kg m^2)."""
+        m, L = self.mass_kg, self.length_m
+        x_udot = 2.7 * RHO_KGPM3 * (m / RHO_KGPM3) ** (5.0 / 3.0) / L ** 2  # -X_udot
+        i_z = m * self.yaw_gyration_radius_m ** 2
+        return np.diag([m + x_udot, m * (1.0 + self.sway_added_mass_ratio),
+                        i_z * (1.0 + self.yaw_added_inertia_ratio)])
+
+    @property
+    def linear_damping(self) -> np.ndarray:
+        """-[X_u, Y_v, N_r]: surge from the top speed at full thrust, sway and yaw from their time constants."""
+        M = np.diag(self.inertia_matrix)
+        return np.array([2.0 * self.thrust_ahead_max_n / self.top_speed_mps, M[1] / self.sway_time_constant_s,
+                         M[2] / self.yaw_time_constant_s])
+
+
+class FossenUsvs:
+    """N USVs: their body velocities nu (N, 3) [u m/s, v m/s, r rad/s] and thrusts (N, 2) [left, right] in N."""
+
+    def __init__(self, cfg: FossenUsvConfig, n: int) -> None:
+        self.cfg = cfg
+        self.M = np.diag(cfg.inertia_matrix)  # (3,) diagonal
+        self.D_lin = cfg.linear_damping
+        self.sway_quadratic = 0.5 * RHO_KGPM3 * cfg.sway_drag_coefficient * 2.0 * cfg.length_m * cfg.draft_m
+        self.nu = np.zeros((n, 3))
+        self.thrust = np.zeros((n, 2))
+
+    def damping(self, nu_r: np.ndarray) -> np.ndarray:
+        """D(nu_r) nu_r (N, 3): linear, quadratic in sway, N_r (1 + k |r|) r in yaw."""
+        u, v, r = nu_r[:, 0], nu_r[:, 1], nu_r[:, 2]
+        return np.column_stack([self.D_lin[0] * u, self.D_lin[1] * v + self.sway_quadratic * np.abs(v) * v,
+                                self.D_lin[2] * (1.0 + self.cfg.yaw_damping_quadratic * np.abs(r)) * r])
+
+    def coriolis(self, nu_r: np.ndarray) -> np.ndarray:
+        """C(nu_r) nu_r (N, 3) of the diagonal M (rigid body and added mass together, CG at the origin)."""
+        m11, m22 = self.M[0], self.M[1]
+        u, v, r = nu_r[:, 0], nu_r[:, 1], nu_r[:, 2]
+        return np.column_stack([-m22 * v * r, m11 * u * r, (m22 - m11) * u * v])
+
+    def generalized_force(self, thrust: np.ndarray) -> np.ndarray:
+        """tau (N, 3) of the thrusts [left, right]: surge force and yaw moment, no sway force."""
+        arm = self.cfg.propeller_arm_m
+        return np.column_stack([thrust[:, 0] + thrust[:, 1], np.zeros(len(thrust)),
+                                arm * (thrust[:, 1] - thrust[:, 0])])
+
+    def thrust_demand(self, v_cmd: np.ndarray, w_cmd: np.ndarray) -> np.ndarray:
+        """The autopilot: surge and yaw-rate loops with damping feed-forward, allocated to the two propellers and
+        clipped to their limits (N, 2). It uses the USV's own speed and yaw rate, as an onboard autopilot does."""
+        c = self.cfg
+        u, r = self.nu[:, 0], self.nu[:, 2]
+        X = self.M[0] * c.surge_bandwidth_radps * (v_cmd - u) + self.D_lin[0] * v_cmd
+        N = (self.M[2] * c.yaw_rate_bandwidth_radps * (w_cmd - r)
+             + self.D_lin[2] * (1.0 + c.yaw_damping_quadratic * np.abs(w_cmd)) * w_cmd)
+        diff = N / c.propeller_arm_m
+        thrust = np.column_stack([0.5 * (X - diff), 0.5 * (X + diff)])
+        return np.clip(thrust, -c.thrust_astern_max_n, c.thrust_ahead_max_n)
+
+    def _derivatives(self, yaw: np.ndarray, nu: np.ndarray, thrust: np.ndarray, demand: np.ndarray,
+                     water_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(d pose, d nu, d thrust) / dt for world-frame water velocity water_xy (N, 2)."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        water_body = np.column_stack([c * water_xy[:, 0] + s * water_xy[:, 1],
+                                      -s * water_xy[:, 0] + c * water_xy[:, 1], np.zeros(len(yaw))])
+        nu_r = nu - water_body
+        tau = self.generalized_force(thrust)
+        nu_dot = (tau - self.coriolis(nu_r) - self.damping(nu_r)) / self.M
+        pose_dot = np.column_stack([c * nu[:, 0] - s * nu[:, 1], s * nu[:, 0] + c * nu[:, 1], nu[:, 2]])
+        return pose_dot, nu_dot, (demand - thrust) / self.cfg.thrust_time_constant_s
+
+    def step(self, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike, dt: float,
+             water_xy: ArrayLike | None = None) -> np.ndarray:
+        """Advance by dt (s) with the commands held and the water velocity (N, 2) m/s held: returns the new poses
+        (N, 3) [x, y, yaw] and updates nu and the thrusts (RK4, `substeps` per call)."""
+        x = np.asarray(pose, dtype=float).copy()
+        n = len(self.nu)
+        if x.shape != (n, 3):
+            raise ValueError(f"pose must have shape ({n}, 3), got {x.shape}")
+        v_cmd, w_cmd = np.asarray(v_cmd, dtype=float), np.asarray(w_cmd, dtype=float)
+        water = np.zeros((n, 2)) if water_xy is None else np.asarray(water_xy, dtype=float)
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
+        h = dt / self.cfg.substeps
+        for _ in range(self.cfg.substeps):
+            demand = self.thrust_demand(v_cmd, w_cmd)  # the autopilot runs at the substep rate
+            state = (x, self.nu, self.thrust)
+            k1 = self._derivatives(state[0][:, 2], state[1], state[2], demand, water)
+            mid = [s + 0.5 * h * k for s, k in zip(state, k1)]
+            k2 = self._derivatives(mid[0][:, 2], mid[1], mid[2], demand, water)
+            mid = [s + 0.5 * h * k for s, k in zip(state, k2)]
+            k3 = self._derivatives(mid[0][:, 2], mid[1], mid[2], demand, water)
+            end = [s + h * k for s, k in zip(state, k3)]
+            k4 = self._derivatives(end[0][:, 2], end[1], end[2], demand, water)
+            x, self.nu, self.thrust = (s + h / 6.0 * (a + 2.0 * b + 2.0 * cc + d)
+                                       for s, a, b, cc, d in zip(state, k1, k2, k3, k4))
+        x[:, 2] = wrap_angle(x[:, 2])
+        return x
