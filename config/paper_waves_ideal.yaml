@@ -62,3 +62,4 @@
     omega: 50000.0
     r0: 2.0
     pi0: 1.0
+    terminal_step_fraction: 1.0   # see docs/design-notes.md, "Control"

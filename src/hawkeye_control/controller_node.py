@@ -1,9 +1,10 @@
 """Per-USV controller node (run in namespace /usv_<i>): from the USV's own pose estimate (`pose`) and its
 reference (`reference`), publishes `cmd_vel` (geometry_msgs/Twist) and then `lockstep/ack` (the same Twist,
 stamped with the frame it answers), then the sliding surface and the adapted gains R and Pi on
-`controller/{sliding_surface,gain_r,gain_pi}` (Vector3Stamped, per world axis). A USV reported "not seen" is
-commanded to stop and its controller state is held (and not published) until it is seen again. Sees no ground
-truth."""
+`controller/{sliding_surface,gain_r,gain_pi}` (Vector3Stamped, per world axis). `law` picks the fuzzy adaptive
+terminal SMC (default) or a baseline (hawkeye_control.baselines), which publishes its surface and fixed gains
+there. A USV reported "not seen" is commanded to stop and its controller state is held (and not published) until
+it is seen again. Sees no ground truth."""
 
 from __future__ import annotations
 
@@ -17,14 +18,16 @@ from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_common.topics import CONTROLLER_STATE, STATE_QOS
-from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
+from hawkeye_control.baselines import ControlLawConfig, make_controller
+from hawkeye_control.fsmc import FsmcConfig
 
 
 class ControllerNode(HawkeyeNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("controller", **kwargs)
         self.cfg = declare_config(self, FsmcConfig)
-        self.core = FuzzySlidingModeController(self.cfg)
+        self.law = declare_config(self, ControlLawConfig)
+        self.core = make_controller(self.cfg, self.law)
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.out = OutputCache([self.create_publisher(Twist, "cmd_vel", STATE_QOS),
                                 self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)])

@@ -6,6 +6,9 @@ sgn^(1-1/delta)(E)) (Eq. 26), fuzzy reaching term R (w1 - w3) with triangular me
 Eq. 35 mapped to (v, w) through T^-1 (Eq. 7). E is the error of the USV's control point, `lookahead_m` ahead of
 the hull centre, against the planner's reference for that point.
 
+Sampling: the terminal term's gain grows without bound as E -> 0, so with the 50 ms step it would overshoot and
+chatter (mean |dw| 1.7 rad/s per step in the formation); it is limited to `terminal_step_fraction` |E| / dt.
+
 Anti-windup: while the command is saturated the integral and the adaptation are frozen. The adapted gains are kept
 in [r_min, r_max] and [pi_min, pi_max] by projection, and do not adapt inside a dead zone |S| < s_deadzone_m, so
 measurement noise cannot make them grow without bound.
@@ -40,6 +43,8 @@ class FsmcConfig:
     pi_min: float = param(0.05, "lower bound of the adapted Pi", "1/s")
     pi_max: float = param(5.0, "upper bound of the adapted Pi", "1/s")
     s_deadzone_m: float = param(0.0, "no adaptation while |S| is below this (noise dead zone)", "m")
+    terminal_step_fraction: float = param(1.0, "the terminal term lambda2 sgn^(1-1/delta)(E) asks for at most this "
+                                          "fraction of |E| per step (|E| / dt); 0 = unlimited", "")
     lookahead_m: float = param(0.1, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
                                "has l = 1 m; smaller settles the heading faster)", "m")
     v_min_mps: float = param(0.0, "lower limit of the linear velocity command", "m/s")
@@ -53,6 +58,7 @@ class FsmcConfig:
         require(0.0 <= self.r_min <= self.r0 <= self.r_max, "r0", "need 0 <= r_min <= r0 <= r_max")
         require(0.0 <= self.pi_min <= self.pi0 <= self.pi_max, "pi0", "need 0 <= pi_min <= pi0 <= pi_max")
         require(self.s_deadzone_m >= 0.0, "s_deadzone_m", "must be >= 0")
+        require(self.terminal_step_fraction >= 0.0, "terminal_step_fraction", "must be >= 0")
         require(0.0 <= self.v_min_mps < self.v_max_mps, "v_min_mps", "need 0 <= v_min_mps < v_max_mps")
 
 
@@ -69,22 +75,51 @@ class FsmcOutput:
     saturated: bool
 
 
-class FuzzySlidingModeController:
-    """State: the sliding-surface integral and the adapted gains R, Pi (diagonal, per world axis)."""
+class PointController:
+    """What every control law here shares: the control point `lookahead_m` ahead of the hull, and the mapping of its
+    world-velocity demand u to (v, w) through T^-1 (Eq. 7) with the limits of FsmcConfig."""
 
     def __init__(self, cfg: FsmcConfig) -> None:
         self.cfg = cfg
+
+    def control_point(self, pose: np.ndarray) -> np.ndarray:
+        """World position of the point `lookahead_m` ahead of the hull centre."""
+        l = self.cfg.lookahead_m
+        return pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
+
+    def command(self, u: np.ndarray, pose: np.ndarray, intercept: np.ndarray | None) -> tuple[float, float, bool]:
+        """(v, w, saturated) realising the world velocity u (m/s) of the control point as far as the limits allow.
+
+        While u asks for more than v_max the USV heads for `intercept` at v_max (the time-optimal approach) or, with
+        none, keeps u's direction: clipping v and w separately would turn the hull away from it."""
+        c = self.cfg
+        saturated = False
+        if float(u @ u) > c.v_max_mps ** 2:
+            to_go = None if intercept is None else intercept - self.control_point(pose)
+            if to_go is not None and float(to_go @ to_go) > 1e-12:
+                u = to_go * (c.v_max_mps / np.hypot(*to_go))
+            else:
+                u = u * (c.v_max_mps / np.hypot(*u))
+            saturated = True
+        cos_t, sin_t = np.cos(pose[2]), np.sin(pose[2])
+        v = cos_t * u[0] + sin_t * u[1]  # T^-1 (Eq. 7) for the point l ahead
+        w = (-sin_t * u[0] + cos_t * u[1]) / c.lookahead_m
+        v_sat = min(max(v, c.v_min_mps), c.v_max_mps)
+        w_sat = min(max(w, -c.w_max_radps), c.w_max_radps)
+        return v_sat, w_sat, saturated or v_sat != v or w_sat != w
+
+
+class FuzzySlidingModeController(PointController):
+    """State: the sliding-surface integral and the adapted gains R, Pi (diagonal, per world axis)."""
+
+    def __init__(self, cfg: FsmcConfig) -> None:
+        super().__init__(cfg)
         self.reset()
 
     def reset(self) -> None:
         self.integral = np.zeros(2)
         self.R = np.full(2, self.cfg.r0)
         self.Pi = np.full(2, self.cfg.pi0)
-
-    def control_point(self, pose: np.ndarray) -> np.ndarray:
-        """World position of the point `lookahead_m` ahead of the hull centre."""
-        l = self.cfg.lookahead_m
-        return pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
 
     def step(self, dt: float, pose: np.ndarray, ref_point: np.ndarray, ref_velocity: np.ndarray,
              intercept: np.ndarray | None = None) -> FsmcOutput:
@@ -96,26 +131,16 @@ class FuzzySlidingModeController:
         where scaling Eq. 35's demand would chase the reference's current position."""
         c = self.cfg
         E = self.control_point(pose) - ref_point
-        f_E = c.lambda1 * sgn_pow(E, 1 + 1 / c.delta) + c.lambda2 * sgn_pow(E, 1 - 1 / c.delta)
+        terminal = c.lambda2 * sgn_pow(E, 1 - 1 / c.delta)
+        if dt > 0.0 and c.terminal_step_fraction > 0.0:
+            # The term's gain grows without bound as E -> 0; sampled, it would overshoot within a step and chatter.
+            terminal = np.sign(E) * np.minimum(np.abs(terminal), c.terminal_step_fraction * np.abs(E) / dt)
+        f_E = c.lambda1 * sgn_pow(E, 1 + 1 / c.delta) + terminal
         S = E + self.integral  # Eq. 26
         fuzzy = np.clip(S, -1.0, 1.0)  # w1 - w3 of Eq. 31 for triangular memberships on [-1, 1]
         u = ref_velocity - f_E - self.R * fuzzy - self.Pi * S  # Eq. 35 (ref_velocity = dP_A/dt - grad J)
-        saturated = False
-        if float(u @ u) > c.v_max_mps ** 2:
-            to_go = None if intercept is None else intercept - self.control_point(pose)
-            if to_go is not None and float(to_go @ to_go) > 1e-12:
-                u = to_go * (c.v_max_mps / np.hypot(*to_go))
-            else:
-                # Keep the demanded direction: clipping v and w separately would turn the hull away from it.
-                u = u * (c.v_max_mps / np.hypot(*u))
-            saturated = True
-        cos_t, sin_t = np.cos(pose[2]), np.sin(pose[2])
-        v = cos_t * u[0] + sin_t * u[1]  # T^-1 (Eq. 7) for the point l ahead
-        w = (-sin_t * u[0] + cos_t * u[1]) / c.lookahead_m
-        v_sat = min(max(v, c.v_min_mps), c.v_max_mps)
-        w_sat = min(max(w, -c.w_max_radps), c.w_max_radps)
-        saturated = saturated or v_sat != v or w_sat != w
-        out = FsmcOutput(v_sat, w_sat, E, S, self.R.copy(), self.Pi.copy(), saturated)
+        v, w, saturated = self.command(u, pose, intercept)
+        out = FsmcOutput(v, w, E, S, self.R.copy(), self.Pi.copy(), saturated)
         if not saturated and dt > 0.0:
             self.integral = self.integral + dt * f_E
             adapt = np.abs(S) >= c.s_deadzone_m

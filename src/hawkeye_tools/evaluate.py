@@ -109,6 +109,9 @@ def summarize(rec: RunRecord, slots: np.ndarray, band_m: float, v_limits: tuple[
         "physical_bounds_s": [_none_if_nan(b) for b in bound],
         "max_abs_error_after_convergence_m": _none_if_nan(m.max_abs_error_after(rec.t, errors, t_c)),
         "steady_state_max_error_m": float(m.steady_state_max_error(rec.t, errors)),
+        "steady_state_rms_error_m": float(m.steady_state_rms_error(rec.t, errors)),
+        "control_effort": _none_if_nan(m.control_effort(rec.v, rec.w)),
+        "chattering_radps_per_step": _none_if_nan(m.chattering(rec.w)),
         "final_abs_error_m": float(np.max(np.abs(errors[-1]))),
         "min_separation_m": float(m.min_separation(rec.usv[:, :, :2])),
         "saturation_fraction": float(m.saturation_fraction(rec.v[answered], rec.w[answered], v_limits, w_limits))

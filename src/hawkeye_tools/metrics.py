@@ -142,6 +142,35 @@ def steady_state_max_error(t: ArrayLike, errors: ArrayLike, window_s: float = 20
     return float(np.max(np.abs(e[ta >= ta[-1] - window_s])))
 
 
+def steady_state_rms_error(t: ArrayLike, errors: ArrayLike, window_s: float = 20.0) -> float:
+    """RMS of the error components (m) over the last window_s seconds, all USVs and both axes together."""
+    ta = _times(t)
+    e = _errors(errors, ta.size)
+    if not window_s > 0.0:
+        raise ValueError(f"window_s must be > 0, got {window_s!r}")
+    return float(np.sqrt(np.mean(e[ta >= ta[-1] - window_s] ** 2)))
+
+
+def control_effort(v: ArrayLike, w: ArrayLike) -> float:
+    """Mean over the answered commands (one per USV per step) of v^2 + w^2, in (m/s)^2 + (rad/s)^2: the quadratic
+    cost of the commands with unit weights. Unanswered steps (NaN) are left out."""
+    va, wa = np.asarray(v, dtype=float), np.asarray(w, dtype=float)
+    if va.shape != wa.shape:
+        raise ValueError(f"v and w must have the same shape, got {va.shape} and {wa.shape}")
+    ok = np.isfinite(va) & np.isfinite(wa)
+    return float(np.mean(va[ok] ** 2 + wa[ok] ** 2)) if ok.any() else math.nan
+
+
+def chattering(w: ArrayLike) -> float:
+    """Mean |w[k+1] - w[k]| (rad/s per step) over consecutive answered steps of every USV; w has shape (K, N)."""
+    wa = np.asarray(w, dtype=float)
+    if wa.ndim != 2:
+        raise ValueError(f"w must have shape (K, N), got {wa.shape}")
+    dw = np.abs(np.diff(wa, axis=0))
+    ok = np.isfinite(dw)
+    return float(np.mean(dw[ok])) if ok.any() else math.nan
+
+
 def saturation_fraction(
     v: ArrayLike,
     w: ArrayLike,

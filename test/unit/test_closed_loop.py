@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
@@ -50,10 +51,11 @@ class Run:
     Pi: np.ndarray
 
 
-def _simulate(duration_s: float, sea: RandomSea | None = None) -> Run:
+def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None) -> Run:
     formation = FormationConfig()
     planner = FormationPlanner(PlannerConfig(lookahead_m=LOOKAHEAD_M), formation, ApfConfig())
-    controllers = [FuzzySlidingModeController(PAPER_FSMC) for _ in range(formation.n_usv)]
+    controllers = [FuzzySlidingModeController(PAPER_FSMC) if law is None else make_controller(PAPER_FSMC, law)
+                   for _ in range(formation.n_usv)]
     limits = UsvLimits()
     uav = UavModel(UavConfig())
     usv = INITIAL_POSES.copy()
@@ -108,6 +110,8 @@ def test_paper_scenario_is_safe_and_within_limits(paper_run: Run) -> None:
     # Far from the slots the commands saturate; once in formation they must not (anti-windup is then released).
     assert np.all(paper_run.saturated[0])
     assert not np.any(paper_run.saturated[paper_run.t[:-1] >= 40.0])
+    # In formation w must not chatter (the sampled terminal term would, unlimited: 1.7 rad/s per step).
+    assert metrics.chattering(paper_run.w[paper_run.t[:-1] >= 40.0]) <= 0.1
     c = PAPER_FSMC
     assert np.all((paper_run.R >= c.r_min) & (paper_run.R <= c.r_max))
     assert np.all((paper_run.Pi >= c.pi_min) & (paper_run.Pi <= c.pi_max))
@@ -135,3 +139,15 @@ def test_random_sea_keeps_the_formation_within_2_cm() -> None:
     assert metrics.steady_state_max_error(run.t, errors) <= 0.02
     assert metrics.convergence_time(run.t, errors, 0.05) is not None
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
+
+
+def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
+    """Issue 4's comparison in the core: same sea and seed, same limits; steady-state max error."""
+    sea_cfg = scenario_sea(ROOT / "config" / "paper_waves_ideal.yaml")
+    slots = FormationConfig().slots
+    errors = {}
+    for law in ("fsmc", "smc", "p"):
+        run = _simulate(DURATION_S, RandomSea(sea_cfg), law=ControlLawConfig(law=law))
+        e = metrics.formation_errors(run.leader_xy, run.usv[..., :2], slots)
+        errors[law] = metrics.steady_state_max_error(run.t, e)
+    assert errors["fsmc"] < errors["smc"] and errors["fsmc"] < errors["p"], errors

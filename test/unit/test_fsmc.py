@@ -260,3 +260,20 @@ def test_reset_restores_initial_state() -> None:
     np.testing.assert_array_equal(ctl.integral, 0.0)
     np.testing.assert_array_equal(ctl.R, cfg.r0)
     np.testing.assert_array_equal(ctl.Pi, cfg.pi0)
+
+
+def test_terminal_term_never_asks_for_more_than_the_error_within_one_step() -> None:
+    pose = np.array([0.0, 0.0, 0.0])
+    for fraction, dt in ((1.0, 0.05), (0.5, 0.05), (0.0, 0.05), (1.0, 0.0)):
+        cfg = FsmcConfig(lambda1=1.0, lambda2=3.0, r0=0.1, r_min=0.1, pi0=0.05, pi_min=0.05,
+                         terminal_step_fraction=fraction)
+        ctl = FuzzySlidingModeController(cfg)
+        e = np.array([1e-4, -2e-4])  # tiny: 3 |E|^(2/3) far exceeds |E| / dt
+        ref_point = ctl.control_point(pose) - e
+        out = ctl.step(dt, pose, ref_point, np.array([0.5, 0.0]))
+        terminal = 3.0 * np.sign(e) * np.abs(e) ** (2.0 / 3.0)
+        if fraction > 0.0 and dt > 0.0:
+            terminal = np.sign(e) * np.minimum(np.abs(terminal), fraction * np.abs(e) / dt)
+        f_e = 1.0 * np.sign(e) * np.abs(e) ** (4.0 / 3.0) + terminal
+        u = np.array([0.5, 0.0]) - f_e - 0.1 * e - 0.05 * e  # S = E at the first step
+        np.testing.assert_allclose([out.v, out.w * cfg.lookahead_m], u, rtol=1e-12, atol=1e-15)

@@ -191,3 +191,16 @@ def test_rms_heading_error_wraps_around() -> None:
 def test_wrap_angle_range_is_half_open() -> None:
     got = metrics.wrap_angle([math.pi, -math.pi, 3 * math.pi, 0.5])
     np.testing.assert_allclose(got, [math.pi, math.pi, math.pi, 0.5], rtol=0, atol=1e-12)
+
+
+def test_steady_state_rms_effort_and_chattering_against_hand_values() -> None:
+    from hawkeye_tools.metrics import chattering, control_effort, steady_state_rms_error
+
+    t = np.arange(0.0, 30.0, 1.0)  # 30 samples; the last 20 s window holds t >= 9
+    e = np.zeros((30, 1, 2))
+    e[9:, 0, 0] = 0.03  # constant 3 cm on x over the window, 0 on y
+    assert steady_state_rms_error(t, e) == pytest.approx(0.03 / np.sqrt(2.0))
+    v = np.array([[1.0, 0.0], [1.0, np.nan], [0.5, 2.0]])
+    w = np.array([[0.0, 1.0], [2.0, np.nan], [-2.0, 1.0]])
+    assert control_effort(v, w) == pytest.approx((1.0 + 1.0 + 5.0 + 4.25 + 5.0) / 5)  # NaN row left out
+    assert chattering(w) == pytest.approx((2.0 + 4.0) / 2)  # USV 2's steps around its NaN do not count
