@@ -28,6 +28,7 @@ import math
 import sys
 import time
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 import yaml
@@ -36,7 +37,8 @@ from hawkeye_common.dds import default_environment
 from hawkeye_tools.bag import MessageDefinitionError, message_class
 
 ARRAY_SUMMARY_LEN = 16  # longer arrays are printed as a one-line summary, like ros2 topic echo
-DISCOVERY_TIMEOUT_S = 3.0  # how long a named topic or node may take to show up in the graph
+DISCOVERY_TIMEOUT_S = 3.0  # how long a named topic or node may take to show up once discovery is under way
+DISCOVERY_CAP_S = 10.0  # ... and in any case (on a loaded machine the first discovery alone can take seconds)
 
 
 class CliError(Exception):
@@ -203,16 +205,26 @@ class Graph:
         # a late participant's topics trickle in, so wait until the list stops growing
         return self.settle(lambda: dict(self.node.get_topic_names_and_types()), min_s=wait_s)
 
+    def wait_for(self, found: Callable[[], Any], wait_s: float = DISCOVERY_TIMEOUT_S) -> Any:
+        """found() once it is truthy; None if it is still falsy wait_s after this process first saw another node,
+        or DISCOVERY_CAP_S after it started looking."""
+        start, seen_at = time.monotonic(), None
+        while not (value := found()):
+            now = time.monotonic()
+            if seen_at is None and self._sees_other_nodes():
+                seen_at = now
+            if now - start > DISCOVERY_CAP_S or (seen_at is not None and now - seen_at > wait_s):
+                return None
+            self.spin_for(0.1)
+        return value
+
     def find_node(self, full_name: str, wait_s: float = DISCOVERY_TIMEOUT_S) -> tuple[str, str]:
         """`/ns/name` -> (name, namespace) once it is in the graph; CliError if it does not show up."""
         full_name = full_name if full_name.startswith("/") else f"/{full_name}"
         namespace, _, name = full_name.rpartition("/")
         namespace = namespace or "/"
-        deadline = time.monotonic() + wait_s
-        while (name, namespace) not in self.node.get_node_names_and_namespaces():
-            if time.monotonic() > deadline:
-                raise CliError(f"node '{full_name}' not found")
-            self.spin_for(0.1)
+        if not self.wait_for(lambda: (name, namespace) in self.node.get_node_names_and_namespaces(), wait_s):
+            raise CliError(f"node '{full_name}' not found")
         return name, namespace
 
     def call(self, srv_type: type, service: str, request: Any, timeout_s: float) -> Any:
@@ -229,17 +241,13 @@ class Graph:
         finally:
             self.node.destroy_client(client)
 
-    def topic_type(self, topic: str, wait_s: float = 3.0) -> str:
-        deadline = time.monotonic() + wait_s
-        while True:
-            types = dict(self.node.get_topic_names_and_types()).get(topic)
-            if types:
-                if len(types) > 1:
-                    raise CliError(f"topic '{topic}' has more than one type: {', '.join(types)}")
-                return types[0]
-            if time.monotonic() > deadline:
-                raise CliError(f"topic '{topic}' does not appear to be published yet")
-            self.spin_for(0.1)
+    def topic_type(self, topic: str, wait_s: float = DISCOVERY_TIMEOUT_S) -> str:
+        types = self.wait_for(lambda: dict(self.node.get_topic_names_and_types()).get(topic), wait_s)
+        if not types:
+            raise CliError(f"topic '{topic}' does not appear to be published yet")
+        if len(types) > 1:
+            raise CliError(f"topic '{topic}' has more than one type: {', '.join(types)}")
+        return types[0]
 
 
 def _qos_for(graph: Graph, topic: str):
