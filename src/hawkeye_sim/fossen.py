@@ -17,7 +17,8 @@ propeller pushing harder turns the hull to the left (positive r).
 
 The water's velocity (current plus the waves' orbital velocity) enters through nu_r: a hull moved by the sea is
 pushed towards the water's velocity by its damping, which is how a small craft rides the first-order wave motion.
-The water's own acceleration (the Froude-Krylov and added-mass forces of the waves) is neglected.
+The water's own acceleration (the Froude-Krylov and added-mass forces of the waves) is neglected. The waves'
+mean and slowly varying second-order drift force (hawkeye_sim.sea.RandomSea.drift_force) enters as a force.
 `/usv_<i>/cmd_vel` stays the interface: the autopilot turns the commanded (v, w) into the two thrusts.
 """
 
@@ -41,6 +42,7 @@ class FossenUsvConfig:
     hull_mass_kg: float = param(55.0, "hull mass (Otter, MSS otter.m)", "kg")
     payload_kg: float = param(25.0, "payload mass", "kg")
     length_m: float = param(2.0, "hull length L", "m")
+    beam_m: float = param(1.08, "overall beam of the two hulls", "m")
     draft_m: float = param(0.195, "draft with the payload (MSS: 19.5 cm at 25 kg)", "m")
     yaw_gyration_radius_m: float = param(0.5, "radius of gyration in yaw (L / 4)", "m")
     sway_added_mass_ratio: float = param(1.5, "-Y_vdot / m")
@@ -59,8 +61,8 @@ class FossenUsvConfig:
     substeps: int = param(10, "integration substeps (RK4) per sim step")
 
     def __post_init__(self) -> None:
-        require_positive(self, "hull_mass_kg", "length_m", "draft_m", "yaw_gyration_radius_m", "top_speed_mps",
-                         "sway_time_constant_s", "yaw_time_constant_s", "thrust_ahead_max_n",
+        require_positive(self, "hull_mass_kg", "length_m", "beam_m", "draft_m", "yaw_gyration_radius_m",
+                         "top_speed_mps", "sway_time_constant_s", "yaw_time_constant_s", "thrust_ahead_max_n",
                          "thrust_astern_max_n", "propeller_arm_m", "thrust_time_constant_s",
                          "surge_bandwidth_radps", "yaw_rate_bandwidth_radps")
         for key in ("payload_kg", "sway_added_mass_ratio", "yaw_added_inertia_ratio", "yaw_damping_quadratic",
@@ -131,40 +133,45 @@ class FossenUsvs:
         return np.clip(thrust, -c.thrust_astern_max_n, c.thrust_ahead_max_n)
 
     def _derivatives(self, yaw: np.ndarray, nu: np.ndarray, thrust: np.ndarray, demand: np.ndarray,
-                     water_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(d pose, d nu, d thrust) / dt for world-frame water velocity water_xy (N, 2)."""
+                     water_xy: np.ndarray, force_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(d pose, d nu, d thrust) / dt for world-frame water velocity water_xy and external force force_xy
+        (N, 2)."""
         c, s = np.cos(yaw), np.sin(yaw)
-        water_body = np.column_stack([c * water_xy[:, 0] + s * water_xy[:, 1],
-                                      -s * water_xy[:, 0] + c * water_xy[:, 1], np.zeros(len(yaw))])
-        nu_r = nu - water_body
-        tau = self.generalized_force(thrust)
+
+        def to_body(xy: np.ndarray) -> np.ndarray:
+            return np.column_stack([c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1], np.zeros(len(yaw))])
+
+        nu_r = nu - to_body(water_xy)
+        tau = self.generalized_force(thrust) + to_body(force_xy)
         nu_dot = (tau - self.coriolis(nu_r) - self.damping(nu_r)) / self.M
         pose_dot = np.column_stack([c * nu[:, 0] - s * nu[:, 1], s * nu[:, 0] + c * nu[:, 1], nu[:, 2]])
         return pose_dot, nu_dot, (demand - thrust) / self.cfg.thrust_time_constant_s
 
     def step(self, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike, dt: float,
-             water_xy: ArrayLike | None = None) -> np.ndarray:
-        """Advance by dt (s) with the commands held and the water velocity (N, 2) m/s held: returns the new poses
-        (N, 3) [x, y, yaw] and updates nu and the thrusts (RK4, `substeps` per call)."""
+             water_xy: ArrayLike | None = None, force_xy: ArrayLike | None = None) -> np.ndarray:
+        """Advance by dt (s) with the commands, the water velocity (N, 2) m/s and an external world-frame force
+        (N, 2) N (wave drift) held: returns the new poses (N, 3) [x, y, yaw] and updates nu and the thrusts (RK4,
+        `substeps` per call)."""
         x = np.asarray(pose, dtype=float).copy()
         n = len(self.nu)
         if x.shape != (n, 3):
             raise ValueError(f"pose must have shape ({n}, 3), got {x.shape}")
         v_cmd, w_cmd = np.asarray(v_cmd, dtype=float), np.asarray(w_cmd, dtype=float)
         water = np.zeros((n, 2)) if water_xy is None else np.asarray(water_xy, dtype=float)
+        force = np.zeros((n, 2)) if force_xy is None else np.asarray(force_xy, dtype=float)
         if not (math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
         h = dt / self.cfg.substeps
         for _ in range(self.cfg.substeps):
             demand = self.thrust_demand(v_cmd, w_cmd)  # the autopilot runs at the substep rate
             state = (x, self.nu, self.thrust)
-            k1 = self._derivatives(state[0][:, 2], state[1], state[2], demand, water)
+            k1 = self._derivatives(state[0][:, 2], state[1], state[2], demand, water, force)
             mid = [s + 0.5 * h * k for s, k in zip(state, k1)]
-            k2 = self._derivatives(mid[0][:, 2], mid[1], mid[2], demand, water)
+            k2 = self._derivatives(mid[0][:, 2], mid[1], mid[2], demand, water, force)
             mid = [s + 0.5 * h * k for s, k in zip(state, k2)]
-            k3 = self._derivatives(mid[0][:, 2], mid[1], mid[2], demand, water)
+            k3 = self._derivatives(mid[0][:, 2], mid[1], mid[2], demand, water, force)
             end = [s + h * k for s, k in zip(state, k3)]
-            k4 = self._derivatives(end[0][:, 2], end[1], end[2], demand, water)
+            k4 = self._derivatives(end[0][:, 2], end[1], end[2], demand, water, force)
             x, self.nu, self.thrust = (s + h / 6.0 * (a + 2.0 * b + 2.0 * cc + d)
                                        for s, a, b, cc, d in zip(state, k1, k2, k3, k4))
         x[:, 2] = wrap_angle(x[:, 2])

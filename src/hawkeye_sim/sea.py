@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 from hawkeye_common.config import param, require, require_positive
 
 G_MPS2 = 9.81
+RHO_KGPM3 = 1025.0
 SPECTRA = ("none", "jonswap", "pierson_moskowitz")
 # Frequencies of the discretised spectrum, as multiples of the peak frequency: below 0.5 and above 3 the JONSWAP
 # spectrum (gamma 3.3) holds 1 % of its energy.
@@ -39,6 +40,8 @@ class SeaConfig:
     seed: int = param(1, "seed of the phases, frequencies and directions")
     velocity_amplitude_mps: float = param(0.1, "amplitude of the velocity disturbance of the kinematic plant "
                                           "(RMS |d| = amplitude / sqrt(2))", "m/s")
+    drift_coefficient: float = param(0.1, "second-order drift force as a fraction of that on a wall that reflects "
+                                     "every wave (dynamic plant only; a 2 m hull in 14 m waves lets most pass)")
     current_mps: tuple[float, ...] = param([0.0, 0.0], "mean current [x, y]", "m/s")
     current_variation_mps: float = param(0.0, "magnitude of the slowly turning part of the current", "m/s")
     current_period_s: float = param(120.0, "period in which the varying part of the current turns once", "s")
@@ -53,6 +56,8 @@ class SeaConfig:
                 f"must be >= 0, got {self.velocity_amplitude_mps}")
         require(len(self.current_mps) == 2 and all(map(math.isfinite, self.current_mps)), "current_mps",
                 f"needs two finite numbers [x, y], got {list(self.current_mps)}")
+        require(0.0 <= self.drift_coefficient <= 1.0, "drift_coefficient",
+                f"must be within [0, 1], got {self.drift_coefficient}")
         require(self.current_variation_mps >= 0.0, "current_variation_mps",
                 f"must be >= 0, got {self.current_variation_mps}")
         for key in ("hs_m", "tp_s", "gamma", "direction_rad", "spread_rad", "velocity_amplitude_mps",
@@ -118,6 +123,23 @@ class RandomSea:
         angle = 2.0 * math.pi * t / c.current_period_s + self._current_phase
         return np.asarray(c.current_mps, dtype=float) + c.current_variation_mps * np.array([math.cos(angle),
                                                                                             math.sin(angle)])
+
+    def envelope_squared(self, t: float, xy: ArrayLike) -> np.ndarray:
+        """Squared wave envelope (N,) in m^2, |sum_k a_k exp(i psi_k)|^2: only the difference-frequency terms of the
+        squared elevation, so it varies slowly; its mean is sum a_k^2 (= 2 m0), constant for one regular wave."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if self.calm:
+            return np.zeros(len(xy))
+        return np.abs(np.exp(1j * self._phases(t, xy)) @ self.amplitude) ** 2
+
+    def drift_force(self, t: float, xy: ArrayLike, yaw: ArrayLike, length_m: float, beam_m: float) -> np.ndarray:
+        """Mean and slowly varying second-order wave drift force (N, 2) in N, world frame, on hulls at xy (N, 2)
+        heading yaw (N,): 0.5 rho g C_drift B_eff A(t)^2 along the mean wave direction (Newman's approximation with
+        the wall-sided, deep-water drift of Faltinsen (1990) Sec. 5.2), B_eff the hull's width across the waves."""
+        relative = np.asarray(yaw, dtype=float) - self.cfg.direction_rad
+        width = length_m * np.abs(np.sin(relative)) + beam_m * np.abs(np.cos(relative))
+        magnitude = 0.5 * RHO_KGPM3 * G_MPS2 * self.cfg.drift_coefficient * width * self.envelope_squared(t, xy)
+        return magnitude[:, None] * np.array([math.cos(self.cfg.direction_rad), math.sin(self.cfg.direction_rad)])
 
     def water_velocity(self, t: float, xy: ArrayLike) -> np.ndarray:
         """The water's horizontal velocity (N, 2) in m/s at positions xy (N, 2): orbital velocity of the waves of

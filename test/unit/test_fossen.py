@@ -88,3 +88,20 @@ def test_bad_config_names_the_key() -> None:
     with pytest.raises(ConfigError) as err:
         FossenUsvConfig(thrust_astern_max_n=-1.0)
     assert err.value.key == "thrust_astern_max_n"
+
+
+def test_a_steady_force_pushes_the_hull_to_the_speed_where_damping_balances_it() -> None:
+    usvs = FossenUsvs(CFG, 1)
+    pose = np.array([[0.0, 0.0, 0.0]])
+    force = np.array([[0.0, 20.0]])  # 20 N to the north, across the hull: sway only, no thruster can resist
+    start = _run_force(usvs, pose, force, 30.0)
+    d_lin, d_quad = CFG.linear_damping[1], usvs.sway_quadratic
+    v_eq = (-d_lin + math.sqrt(d_lin ** 2 + 4 * d_quad * 20.0)) / (2 * d_quad)  # D_v v + D_vv v^2 = 20 N
+    assert usvs.nu[0, 1] == pytest.approx(v_eq, rel=1e-3)
+    assert start[0, 1] > 0.0
+
+
+def _run_force(usvs: FossenUsvs, pose: np.ndarray, force: np.ndarray, seconds: float) -> np.ndarray:
+    for _ in range(int(round(seconds / 0.05))):
+        pose = usvs.step(pose, np.zeros(1), np.zeros(1), 0.05, None, force)
+    return pose

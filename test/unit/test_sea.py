@@ -116,3 +116,28 @@ def test_drifting_unicycle_adds_the_drift_to_the_exact_step() -> None:
     np.testing.assert_array_equal(out[:, 2], step_unicycle(state, v, w, dt)[:, 2])  # drift does not turn the hull
     with pytest.raises(ValueError, match="drift"):
         step_drifting_unicycle(state, v, w, dt, np.zeros((1, 2)))
+
+
+def test_envelope_is_constant_for_one_wave_and_beats_at_the_difference_frequency_for_two() -> None:
+    one = RandomSea(SeaConfig(spectrum="jonswap", components=1, spread_rad=0.0))
+    xy = np.array([[0.0, 0.0], [3.0, 1.0]])
+    for t in (0.0, 2.7, 9.1):
+        np.testing.assert_allclose(one.envelope_squared(t, xy), one.amplitude[0] ** 2, rtol=1e-12)
+    two = RandomSea(SeaConfig(spectrum="jonswap", components=2, spread_rad=0.0))
+    a, psi = two.amplitude, lambda t: two._phases(t, xy)
+    for t in (0.0, 1.3, 11.0):
+        dpsi = psi(t)[:, 0] - psi(t)[:, 1]
+        np.testing.assert_allclose(two.envelope_squared(t, xy), a[0] ** 2 + a[1] ** 2 + 2 * a[0] * a[1] * np.cos(dpsi),
+                                   rtol=1e-12)
+
+
+def test_drift_force_pushes_along_the_waves_in_proportion_to_the_width_across_them() -> None:
+    sea = RandomSea(SeaConfig(spectrum="jonswap", components=1, spread_rad=0.0, direction_rad=0.3,
+                              drift_coefficient=0.5))
+    xy = np.zeros((2, 2))
+    force = sea.drift_force(0.0, xy, np.array([0.3, 0.3 + math.pi / 2]), length_m=2.0, beam_m=1.0)
+    mean = 0.5 * 1025.0 * 9.81 * 0.5 * sea.amplitude[0] ** 2  # per metre of width
+    # Head seas meet the 1 m beam; beam seas the 2 m length.
+    np.testing.assert_allclose(force, [[mean * math.cos(0.3), mean * math.sin(0.3)],
+                                       [2 * mean * math.cos(0.3), 2 * mean * math.sin(0.3)]], rtol=1e-9)
+    np.testing.assert_array_equal(RandomSea(SeaConfig()).drift_force(0.0, xy, np.zeros(2), 2.0, 1.0), 0.0)
