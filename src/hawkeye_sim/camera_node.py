@@ -16,8 +16,9 @@ from hawkeye_common.config import param, require
 from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
+from hawkeye_perception.camera_model import camera_rotation
 from hawkeye_perception.scene import AppearanceConfig, CameraConfig
-from hawkeye_sim.renderer import HawkEyeRenderer
+from hawkeye_sim.renderer import HawkEyeRenderer, gimbal_residual
 
 OPTICAL_FRAME = "uav/camera_optical_frame"
 
@@ -26,10 +27,15 @@ OPTICAL_FRAME = "uav/camera_optical_frame"
 class RenderConfig:
     n_usv: int = param(4, "number of USVs to draw")
     supersample: int = param(8, "sub-samples per pixel side for anti-aliasing (area coverage)")
+    gimbal_jitter_rad: float = param(0.0, "standard deviation of the gimbal's residual roll and pitch, drawn anew "
+                                     "for every frame; the detector does not know it (0 = the paper's ideal gimbal)",
+                                     "rad")
+    gimbal_jitter_seed: int = param(1, "seed of the gimbal jitter")
 
     def __post_init__(self) -> None:
         require(self.n_usv >= 1, "n_usv", "must be >= 1")
         require(self.supersample >= 1, "supersample", "must be >= 1")
+        require(self.gimbal_jitter_rad >= 0.0, "gimbal_jitter_rad", f"must be >= 0, got {self.gimbal_jitter_rad}")
 
 
 class CameraNode(HawkeyeNode):
@@ -56,7 +62,13 @@ class CameraNode(HawkeyeNode):
     def _render(self, stamp_ns: int, msgs: dict) -> None:
         uav = cv.uav_observation(msgs["uav"])
         states = np.array([cv.odometry_pose2d(msgs[i]) for i in range(self.cfg.n_usv)])
-        rgb = self.renderer.render(uav.position, self.camera.rotation(uav.attitude), states)
+        # What the lens really looks along: the gimbal's rotation plus its residual error, unknown to the detector.
+        roll, pitch, yaw = uav.attitude
+        jitter_roll, jitter_pitch = gimbal_residual(self.cfg.gimbal_jitter_seed, stamp_ns, self.cfg.gimbal_jitter_rad)
+        if self.camera.gimbal_stabilised:
+            roll, pitch = 0.0, 0.0
+        rotation = camera_rotation(roll + jitter_roll, pitch + jitter_pitch, yaw)
+        rgb = self.renderer.render(uav.position, rotation, states)
         intr = self.camera.intrinsics
         image = cv.image_msg(stamp_ns, OPTICAL_FRAME, rgb)
         info = cv.camera_info_msg(stamp_ns, OPTICAL_FRAME, intr.width_px, intr.height_px, intr.fx, intr.fy,

@@ -212,3 +212,12 @@ class HawkEyeRenderer:
         for region in touched:
             self._delta[region] = 0.0
         return image
+
+
+def gimbal_residual(seed: int, stamp_ns: int, std_rad: float) -> tuple[float, float]:
+    """The gimbal's residual (roll, pitch) in rad of the frame at stamp_ns: Gaussian, the same for a re-rendered
+    frame and in every run (drawn from the seed and the stamp, not from a running generator)."""
+    if std_rad == 0.0:
+        return 0.0, 0.0
+    roll, pitch = np.random.default_rng([seed, stamp_ns]).normal(0.0, std_rad, 2)
+    return float(roll), float(pitch)

@@ -190,3 +190,25 @@ def test_validation() -> None:
     detector = ColourDetector(INTR, HULLS, SEA)
     with pytest.raises(ValueError, match="uint8"):
         detector.detect(np.zeros((256, 256, 3), dtype=np.uint8), CAM, camera_rotation())
+
+
+def test_gimbal_jitter_is_reproducible_per_frame_and_has_its_spread() -> None:
+    from hawkeye_sim.renderer import gimbal_residual
+
+    assert gimbal_residual(1, 50_000_000, 0.0) == (0.0, 0.0)
+    assert gimbal_residual(1, 50_000_000, 0.002) == gimbal_residual(1, 50_000_000, 0.002)
+    assert gimbal_residual(1, 50_000_000, 0.002) != gimbal_residual(2, 50_000_000, 0.002)
+    draws = np.array([gimbal_residual(1, k * 50_000_000, 0.002) for k in range(4000)])
+    np.testing.assert_allclose(draws.std(axis=0), 0.002, rtol=0.05)
+    np.testing.assert_allclose(draws.mean(axis=0), 0.0, atol=2e-4)
+
+
+def test_an_unknown_gimbal_residual_misplaces_hulls_by_altitude_times_angle() -> None:
+    """Rendered with a 2 mrad residual roll the detector does not know of, each hull moves by about 30 m * 2 mrad
+    (more off-centre, where the ray is slanted)."""
+    rng = np.random.default_rng(7)
+    states = random_layout(rng, half_extent_m=15.0)
+    image = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(roll=0.002), states)
+    found = ColourDetector(INTR, HULLS, SEA).detect(image, CAM, camera_rotation())
+    errors = [math.hypot(det.x - s[0], det.y - s[1]) for det, s in zip(found, states)]
+    assert all(0.045 < e < 0.08 for e in errors), errors
