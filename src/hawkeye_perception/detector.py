@@ -66,6 +66,9 @@ class DetectorConfig:
     )
     roi_margin_px: int = param(3, "margin around a candidate's box, beyond the marker length, for unmixing", "px")
     reject_truncated: bool = param(True, "report a hull touching the image border as not seen (biased centroid)")
+    white_balance: bool = param(True, "rescale each channel so that the frame's median is the configured sea "
+                                "colour: calibrates out the light's level and colour temperature, frame by frame "
+                                "(the sea fills most of the view)")
 
     def __post_init__(self) -> None:
         require_positive(self, "min_area_px", "colour_tolerance", "max_jump_m", "min_marker_area_px")
@@ -180,6 +183,15 @@ class ColourDetector:
         near = np.einsum("ij,ij->i", off, off) <= self.config.colour_tolerance**2
         return (t >= self.config.min_body_fraction) & near
 
+    def _balance(self, image: np.ndarray) -> np.ndarray:
+        """The image with each channel scaled so that its median (of every 4th pixel each way) is the sea colour;
+        unchanged when it already is, as under the light the appearance was configured for."""
+        median = np.median(image[::4, ::4].reshape(-1, 3), axis=0)
+        if np.all(median == self._sea):
+            return image
+        gain = np.where(median > 0.0, self._sea / np.maximum(median, 1.0), 1.0)
+        return np.clip(np.rint(image * gain), 0, 255).astype(np.uint8)
+
     def detect(self, image: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray) -> list[Detection | None]:
         """Detections in index order (None = not seen) in an rgb8 image (H, W, 3) taken from cam_pos (m), R_wc."""
         intr = self.intrinsics
@@ -192,6 +204,8 @@ class ColourDetector:
         if cam_pos.shape != (3,) or R_wc.shape != (3, 3):
             raise ValueError(f"cam_pos must be (3,) and R_wc (3, 3), got {cam_pos.shape} and {R_wc.shape}")
         image = np.ascontiguousarray(image)
+        if self.config.white_balance:
+            image = self._balance(image)
         if self._sea_box is None:
             not_sea = np.full(image.shape[:2], 255, dtype=np.uint8)
         else:

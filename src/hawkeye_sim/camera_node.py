@@ -3,6 +3,7 @@ with its CameraInfo, stamped with the step's time. It reads ground truth: it is 
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 
@@ -18,7 +19,7 @@ from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_perception.camera_model import camera_rotation
 from hawkeye_perception.scene import AppearanceConfig, CameraConfig
-from hawkeye_sim.renderer import HawkEyeRenderer, gimbal_residual
+from hawkeye_sim.renderer import HawkEyeRenderer, expose, gimbal_residual
 
 OPTICAL_FRAME = "uav/camera_optical_frame"
 
@@ -31,11 +32,28 @@ class RenderConfig:
                                      "for every frame; the detector does not know it (0 = the paper's ideal gimbal)",
                                      "rad")
     gimbal_jitter_seed: int = param(1, "seed of the gimbal jitter")
+    light_gain_rgb: tuple[float, ...] = param([1.0, 1.0, 1.0], "per-channel gain of the scene's light against the "
+                                              "configured colours: its level and colour temperature (e.g. "
+                                              "[1.1, 1.0, 0.8] for a warm, bright light)")
+    light_variation: float = param(0.0, "relative amplitude of a slow sine change of the light level")
+    light_period_s: float = param(60.0, "period of that change", "s")
+    noise_std_dn: float = param(0.0, "standard deviation of the sensor noise per pixel and channel", "rgb8 units")
+    noise_seed: int = param(1, "seed of the sensor noise")
 
     def __post_init__(self) -> None:
         require(self.n_usv >= 1, "n_usv", "must be >= 1")
         require(self.supersample >= 1, "supersample", "must be >= 1")
         require(self.gimbal_jitter_rad >= 0.0, "gimbal_jitter_rad", f"must be >= 0, got {self.gimbal_jitter_rad}")
+        require(len(self.light_gain_rgb) == 3 and all(g >= 0.0 for g in self.light_gain_rgb), "light_gain_rgb",
+                f"needs 3 gains >= 0, got {list(self.light_gain_rgb)}")
+        require(0.0 <= self.light_variation < 1.0, "light_variation", f"must be in [0, 1), got {self.light_variation}")
+        require(self.light_period_s > 0.0, "light_period_s", f"must be > 0, got {self.light_period_s}")
+        require(self.noise_std_dn >= 0.0, "noise_std_dn", f"must be >= 0, got {self.noise_std_dn}")
+
+    def light_gain(self, t_s: float) -> np.ndarray:
+        """The light's per-channel gain at time t_s."""
+        level = 1.0 + self.light_variation * math.sin(2.0 * math.pi * t_s / self.light_period_s)
+        return level * np.asarray(self.light_gain_rgb, dtype=float)
 
 
 class CameraNode(HawkeyeNode):
@@ -68,7 +86,8 @@ class CameraNode(HawkeyeNode):
         if self.camera.gimbal_stabilised:
             roll, pitch = 0.0, 0.0
         rotation = camera_rotation(roll + jitter_roll, pitch + jitter_pitch, yaw)
-        rgb = self.renderer.render(uav.position, rotation, states)
+        rgb = expose(self.renderer.render(uav.position, rotation, states), self.cfg.light_gain(stamp_ns * 1e-9),
+                     self.cfg.noise_std_dn, self.cfg.noise_seed, stamp_ns)
         intr = self.camera.intrinsics
         image = cv.image_msg(stamp_ns, OPTICAL_FRAME, rgb)
         info = cv.camera_info_msg(stamp_ns, OPTICAL_FRAME, intr.width_px, intr.height_px, intr.fx, intr.fy,

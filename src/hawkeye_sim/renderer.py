@@ -221,3 +221,18 @@ def gimbal_residual(seed: int, stamp_ns: int, std_rad: float) -> tuple[float, fl
         return 0.0, 0.0
     roll, pitch = np.random.default_rng([seed, stamp_ns]).normal(0.0, std_rad, 2)
     return float(roll), float(pitch)
+
+
+def expose(rgb: np.ndarray, gain_rgb: Sequence[float], noise_std_dn: float, seed: int, stamp_ns: int) -> np.ndarray:
+    """What the sensor records of a rendered frame: each channel scaled by the light's gain (level and colour
+    temperature), plus Gaussian noise of noise_std_dn (rgb8 units) drawn from the seed and the frame's stamp,
+    rounded and clipped to uint8. The identity for unit gains and no noise."""
+    gain = np.asarray(gain_rgb, dtype=float)
+    if gain.shape != (3,) or np.any(gain < 0.0):
+        raise ValueError(f"gain_rgb must be 3 values >= 0, got {gain_rgb!r}")
+    if np.all(gain == 1.0) and noise_std_dn == 0.0:
+        return rgb
+    out = rgb * gain
+    if noise_std_dn > 0.0:
+        out = out + np.random.default_rng([seed, stamp_ns]).normal(0.0, noise_std_dn, rgb.shape)
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)

@@ -212,3 +212,31 @@ def test_an_unknown_gimbal_residual_misplaces_hulls_by_altitude_times_angle() ->
     found = ColourDetector(INTR, HULLS, SEA).detect(image, CAM, camera_rotation())
     errors = [math.hypot(det.x - s[0], det.y - s[1]) for det, s in zip(found, states)]
     assert all(0.045 < e < 0.08 for e in errors), errors
+
+
+def test_white_balance_calibrates_out_the_light_and_survives_sensor_noise() -> None:
+    """A warm, dim light ([0.85, 0.75, 0.6] per channel) and 2 rgb8 units of noise: the frame's median gives the
+    light back, so the hulls are found within 3 mm; without the calibration a hull is lost and others are misplaced
+    by up to 30 cm."""
+    from hawkeye_sim.renderer import expose
+
+    rng = np.random.default_rng(11)
+    balanced = ColourDetector(INTR, HULLS, SEA)
+    fixed = ColourDetector(INTR, HULLS, SEA, DetectorConfig(white_balance=False))
+    for k in range(3):
+        states = random_layout(rng, half_extent_m=25.0)
+        clean = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(), states)
+        assert expose(clean, [1.0, 1.0, 1.0], 0.0, 1, k) is clean  # the identity costs nothing
+        image = expose(clean, [0.85, 0.75, 0.6], 2.0, 1, k)
+        balanced.reset(), fixed.reset()  # a new random layout each frame: no track to gate against
+        for det, state in zip(balanced.detect(image, CAM, camera_rotation()), states):
+            assert det is not None and math.hypot(det.x - state[0], det.y - state[1]) < 0.005
+            assert angle_error(det.yaw, state[2]) < 0.05
+        found = fixed.detect(image, CAM, camera_rotation())
+        errors = [math.hypot(det.x - state[0], det.y - state[1]) for det, state in zip(found, states) if det]
+        assert None in found and max(errors) > 0.1  # a hull lost, another misplaced by over 10 cm
+    # Under the configured light, calibrating changes nothing at all.
+    states = random_layout(rng, half_extent_m=25.0)
+    clean = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(), states)
+    assert ColourDetector(INTR, HULLS, SEA).detect(clean, CAM, camera_rotation()) == fixed.__class__(
+        INTR, HULLS, SEA, DetectorConfig(white_balance=False)).detect(clean, CAM, camera_rotation())
