@@ -76,14 +76,24 @@ def apf_gradient(
     valid: ArrayLike,
     cfg: ApfConfig,
     repulsion_mask: ArrayLike | None = None,
+    held: ArrayLike | None = None,
 ) -> np.ndarray:
     """grad_i J for every USV, (N, 2) in m/s when a, b are in 1/s (Eq. 19/25).
 
     points: (N, 2) points attracted to `targets` (N, 2), e.g. hull centres and slots. hulls: (N, 2) hull centres
-    used for the pairwise repulsion. valid: (N,) bool, USVs currently seen; invalid USVs neither feel nor exert
-    forces and their rows are NaN. repulsion_mask[i, j] True: USV j repels USV i (default: all pairs).
+    used for the pairwise repulsion. valid: (N,) bool, USVs currently seen; invalid USVs feel no forces and their
+    rows are NaN. repulsion_mask[i, j] True: USV j repels USV i (default: all pairs). held: (N, 2) where an invalid
+    USV is taken to be (its last seen position; NaN = unknown): it still repels the others from there.
     """
     p, t, h, ok, w = _inputs(points, targets, hulls, valid, repulsion_mask)
+    if held is not None:
+        kept = np.asarray(held, dtype=float)
+        if kept.shape != h.shape:
+            raise ValueError(f"held must have shape {h.shape} like hulls, got {kept.shape}")
+        exerts = ~ok & np.isfinite(kept).all(axis=1)
+        h = np.where(exerts[:, None], kept, h)
+        mask = np.ones_like(w) if repulsion_mask is None else np.asarray(repulsion_mask)
+        w = w | (mask & ok[:, None] & exerts[None, :])
     d = h[:, None, :] - h[None, :, :]  # d_ij = h_i - h_j
     k = np.where(w, cfg.b * np.exp(-np.sum(d * d, axis=-1) / cfg.c), 0.0)
     grad = cfg.a * (p - t) - np.einsum("ij,ijk->ik", k, d)  # Eq. (25)

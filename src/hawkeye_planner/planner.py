@@ -61,13 +61,16 @@ class PlanOutput:
 
 
 class FormationPlanner:
-    """Stateful only in the held path direction (so t_hat is continuous while the leader is at rest)."""
+    """State: the held path direction (so t_hat is continuous while the leader is at rest) and each USV's last seen
+    hull position. A USV that is not seen is stopped by its controller, so the others keep being repelled from
+    where it was last seen (`hold`)."""
 
     def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig) -> None:
         self.cfg, self.formation, self.apf = cfg, formation, apf
         adj = formation.adjacency_matrix[1:, 1:].astype(bool)
         self._mask = None if cfg.repulsion == "all_visible" else (adj | adj.T)
         self._theta = cfg.initial_direction_rad
+        self._last_seen = np.full((formation.n_usv, 2), np.nan)
 
     def plan(self, leader_xy: np.ndarray, leader_vel: np.ndarray, leader_acc: np.ndarray,
              usv_poses: np.ndarray) -> PlanOutput:
@@ -89,7 +92,8 @@ class FormationPlanner:
         hulls = np.where(valid[:, None], usv_poses[:, :2], np.nan)
         yaw = np.where(valid, usv_poses[:, 2], 0.0)
         control_points = hulls + l * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
-        grad = apf_gradient(control_points, point, hulls, valid, self.apf, self._mask)
+        self._last_seen[valid] = hulls[valid]
+        grad = apf_gradient(control_points, point, hulls, valid, self.apf, self._mask, held=self._last_seen)
         n = len(slots)
         return PlanOutput(point, point_vel[None, :] - grad, slots, np.tile(leader_vel, (n, 1)))
 

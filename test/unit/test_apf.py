@@ -132,3 +132,20 @@ def test_input_errors_are_named() -> None:
     with pytest.raises(ConfigError) as info:
         ApfConfig(c=0.0)
     assert info.value.key == "c"
+
+
+def test_an_unseen_usv_still_repels_from_where_it_is_held() -> None:
+    cfg = ApfConfig(a=0.5, b=5.0, c=0.15)
+    hulls = np.array([[0.0, 0.0], [0.3, 0.0], [5.0, 5.0]])
+    targets = hulls.copy()  # no attraction: only the repulsion is left
+    valid = np.array([True, False, True])
+    unseen = np.where(valid[:, None], hulls, np.nan)
+    free = apf_gradient(unseen, targets, unseen, valid, cfg)
+    np.testing.assert_allclose(free[0], 0.0, atol=1e-12)  # without a held position nothing repels USV 1
+    held = np.array([[np.nan, np.nan], [0.3, 0.0], [np.nan, np.nan]])
+    grad = apf_gradient(unseen, targets, unseen, valid, cfg, held=held)
+    # As if USV 2 were seen at its held position, for USV 1 (USV 2 itself still feels nothing: NaN).
+    seen = apf_gradient(hulls, targets, hulls, np.ones(3, bool), cfg)
+    np.testing.assert_allclose(grad[0], seen[0], rtol=1e-12)
+    np.testing.assert_allclose(grad[2], seen[2], rtol=1e-12, atol=1e-300)
+    assert np.all(np.isnan(grad[1]))

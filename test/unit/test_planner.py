@@ -216,3 +216,20 @@ def test_intercepts_off_without_a_flight_plan() -> None:
     with pytest.raises(ConfigError) as info:
         PlannerConfig(flight_plan="circle")
     assert info.value.key == "flight_plan"
+
+
+def test_a_usv_lost_from_view_keeps_repelling_from_where_it_was_last_seen() -> None:
+    slots = FormationConfig().slots
+    leader = np.zeros(2)
+    poses = np.column_stack([slots, np.zeros(4)])
+    poses[1, :2] = poses[0, :2] + [0.3, 0.0]  # USV 2 right next to USV 1
+    planner = FormationPlanner(PlannerConfig(repulsion="all_visible"), FormationConfig(), ApfConfig())
+    seen = planner.plan(leader, np.zeros(2), np.zeros(2), poses)
+    lost = poses.copy()
+    lost[1] = np.nan  # USV 2 not seen in the next frame
+    held = planner.plan(leader, np.zeros(2), np.zeros(2), lost)
+    np.testing.assert_allclose(held.velocity[0], seen.velocity[0], rtol=1e-12)  # still pushed away from USV 2
+    assert np.all(np.isnan(held.velocity[1]))
+    fresh = FormationPlanner(PlannerConfig(repulsion="all_visible"), FormationConfig(), ApfConfig())
+    never = fresh.plan(leader, np.zeros(2), np.zeros(2), lost)  # never seen: nothing to hold
+    assert not np.allclose(never.velocity[0], seen.velocity[0])
