@@ -1,15 +1,16 @@
 """3-DOF surge/sway/yaw USV dynamics in Fossen's form, with two thrusters and the USV's own speed autopilot (pure).
 
     M nu_dot + C(nu_r) nu_r + D(nu_r) nu_r = tau        (Fossen 2021, Handbook of Marine Craft Hydrodynamics and
-                                                         Motion Control, 2nd ed., Ch. 6; nu = [u, v, r] in the body
-                                                         frame, nu_r = nu - nu_water)
+                                                         Motion Control, 2nd ed.; nu = [u, v, r] in the body frame,
+                                                         nu_r = nu - nu_water)
 
 The parameters are those of the Otter, a 2 m twin-hull USV by Maritime Robotics, as Fossen models it in the MSS
 toolbox (VESSELS/otter.m): 55 kg hull plus a 25 kg payload, yaw radius of gyration L/4, added mass
-X_udot = -2.7 rho nabla^(5/3) / L^2, Y_vdot = -1.5 m, N_rdot = -1.7 I_z; linear damping from the top speed (6 knots
-at full thrust) and from time constants of 1 s in sway and yaw, yaw damping N_r (1 + 10 |r|) r; two propellers
-0.395 m either side of the centre line, thrust k n|n| up to 119.7 N ahead and 66.7 N astern each, a 0.1 s lag of
-the propeller speed. The centre of gravity is taken at the origin (MSS offsets it by a few cm), and Fossen's
+X_udot = -2.7 rho nabla^(5/3) / L^2 (Soding 1982, MSS addedMassSurge), Y_vdot = -1.5 m, N_rdot = -1.7 I_z; linear
+damping from the top speed (6 knots at full thrust) and from time constants of 1 s in sway and yaw, yaw damping
+N_r (1 + 10 |r|) r; two propellers 0.395 m either side of the centre line, up to 119.7 N ahead and 66.7 N astern
+each (MSS's k n|n| at its propeller speed limits). Thrust follows its demand with a first-order lag of 0.1 s, in
+place of the propeller speed's. The centre of gravity is taken at the origin (MSS offsets it by a few cm), and Fossen's
 strip-theory cross-flow drag is replaced by a quadratic sway damping of the same order, 0.5 rho C_d (2 L T) |v| v.
 
 Frames: ROS's ENU world (x east, y north, yaw counter-clockwise) and a body frame x forward, y left, so a right
