@@ -17,25 +17,30 @@ from numpy.typing import ArrayLike
 
 from hawkeye_common.config import ConfigError, param, require, require_positive
 
-REFERENCES: tuple[str, ...] = ("sine",)
+REFERENCES: tuple[str, ...] = ("sine", "line")
 
 
 def reference(t: float, kind: str = "sine") -> np.ndarray:
     """Reference ground track at time t (s): rows x, y; columns p, v, a, j, snap (m, m/s, ... m/s^4).
 
-    "sine": P_A(t) = (t, sin t) (paper scenario).
+    "sine": P_A(t) = (t, sin t) (paper scenario). "line": P_A(t) = (t, 0), the same forward speed without the
+    sideways wave, for hulls that cannot turn at the sine's rate.
     """
-    if kind != "sine":
+    if kind not in REFERENCES:
         raise ValueError(f"unknown UAV reference {kind!r}; known: {REFERENCES}")
+    if kind == "line":
+        return np.array([[t, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0]])
     s, c = math.sin(t), math.cos(t)
     return np.array([[t, 1.0, 0.0, 0.0, 0.0], [s, c, -s, -c, s]])
 
 
 def reference_track(times: np.ndarray, kind: str = "sine") -> tuple[np.ndarray, np.ndarray]:
     """Planned ground positions and velocities (K, 2) at `times` (K,) in s: `reference` vectorised over time."""
-    if kind != "sine":
+    if kind not in REFERENCES:
         raise ValueError(f"unknown UAV reference {kind!r}; known: {REFERENCES}")
     t = np.asarray(times, dtype=float)
+    if kind == "line":
+        return np.stack([t, np.zeros_like(t)], axis=1), np.stack([np.ones_like(t), np.zeros_like(t)], axis=1)
     return np.stack([t, np.sin(t)], axis=1), np.stack([np.ones_like(t), np.cos(t)], axis=1)
 
 
@@ -50,7 +55,7 @@ class UavConfig:
     altitude_m: float = param(30.0, "Constant flight altitude z (Assumption 2)", "m")
     start_xy: tuple[float, ...] = param([0.0, 0.0], "Start position (x, y) in the map frame, at rest", "m")
     g_mps2: float = param(9.80665, "Gravitational acceleration g of Eq. (9)", "m/s^2")
-    reference: str = param("sine", "Reference ground track: 'sine' = (t, sin t)", "")
+    reference: str = param("sine", "Reference ground track: 'sine' = (t, sin t), 'line' = (t, 0)", "")
 
     def __post_init__(self) -> None:
         for key in ("r1", "r2", "r3", "r4", "altitude_m", "g_mps2"):

@@ -179,8 +179,10 @@ def format_info(info: BagInfo) -> str:
     return "\n".join(lines) + "\n"
 
 
-def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str] | None = None) -> int:
-    """Republish the bag's messages with their recorded spacing; returns the number published."""
+def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str] | None = None,
+         wait_for_subscribers_s: float = 2.0) -> int:
+    """Republish the bag's messages with their recorded spacing; returns the number published. Playing starts once
+    every topic has a subscriber, or after wait_for_subscribers_s (s) at the latest."""
     import rclpy
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -203,7 +205,7 @@ def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str
     clock_pub = node.create_publisher(Clock, "/clock", 10) if clock else None
     sent = 0
     try:
-        deadline = time.monotonic() + 2.0  # give every topic a moment to find its subscribers
+        deadline = time.monotonic() + wait_for_subscribers_s
         while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
             rclpy.spin_once(node, timeout_sec=0.05)
         t0_wall, t0_bag = time.monotonic(), None
@@ -261,6 +263,8 @@ def main(argv: list[str] | None = None) -> int:
     pl.add_argument("--rate", "-r", type=float, default=1.0, help="playback speed factor")
     pl.add_argument("--clock", action="store_true", help="also publish /clock from the messages' log times")
     pl.add_argument("--topics", nargs="+", help="only these topics")
+    pl.add_argument("--wait-for-subscribers", type=float, default=2.0, metavar="S",
+                    help="wait up to S seconds for every topic to have a subscriber before playing (default 2)")
     args = p.parse_args(argv)
     if args.cmd == "record":
         if args.all == bool(args.topics):
@@ -270,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "info":
             sys.stdout.write(format_info(read_info(args.bag)))
         else:
-            n = play(args.bag, args.rate, args.clock, args.topics)
+            n = play(args.bag, args.rate, args.clock, args.topics, args.wait_for_subscribers)
             print(f"played {n} messages", file=sys.stderr)
     except (BagError, MessageDefinitionError) as exc:
         print(f"hawkeye bag: {exc}", file=sys.stderr)

@@ -79,8 +79,10 @@ def test_play_then_record_gives_identical_messages(tmp_path):
         Parameter("discovery_period_s", value=0.05)])
     executor.add_node(recorder)
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # On a loaded machine the recorder may take seconds to find the player's topics and subscribe.
     player = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bag_tools", "play", str(tmp_path / "a"),
-                               "--rate", "2"], env=env, stderr=subprocess.PIPE, text=True)
+                               "--rate", "2", "--wait-for-subscribers", "30"], env=env, stderr=subprocess.PIPE,
+                              text=True)
     try:
         deadline = time.monotonic() + 60
         while sum(recorder.counts.get(t, 0) for t in ("/cmd", "/img")) < 50:

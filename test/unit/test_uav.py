@@ -136,3 +136,14 @@ def test_step_argument_errors() -> None:
         model.step(0.0, 0.1, substeps=0)
     with pytest.raises(ValueError, match="state"):
         tracking_law(np.zeros((2, 3)), np.zeros((2, 5)), CFG)
+
+
+def test_line_reference_is_the_sine_without_its_sideways_wave() -> None:
+    from hawkeye_sim.uav import reference, reference_track
+
+    for t in (0.0, 1.7, 12.0):
+        np.testing.assert_array_equal(reference(t, "line"), [[t, 1.0, 0.0, 0.0, 0.0], [0.0] * 5])
+        np.testing.assert_array_equal(reference(t, "line")[0], reference(t, "sine")[0])
+    pos, vel = reference_track(np.array([0.0, 2.5]), "line")
+    np.testing.assert_array_equal(pos, [[0.0, 0.0], [2.5, 0.0]])
+    np.testing.assert_array_equal(vel, [[1.0, 0.0], [1.0, 0.0]])
