@@ -5,8 +5,10 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
+import yaml
 
 from hawkeye_common.dds import default_environment
 
@@ -50,3 +52,11 @@ def spin_until(executor, condition: Callable[[], bool], timeout_s: float = 20.0,
         if on_idle is not None and time.monotonic() - last > 0.5:
             last = time.monotonic()
             on_idle()
+
+
+def scenario_sea(path: Path):
+    """The SeaConfig of a scenario params file's /sim sea.* parameters."""
+    from hawkeye_sim.sea import SeaConfig
+
+    sim = yaml.safe_load(path.read_text())["/sim"]["ros__parameters"]
+    return SeaConfig(**{key[len("sea."):]: value for key, value in sim.items() if key.startswith("sea.")})

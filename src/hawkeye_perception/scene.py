@@ -30,10 +30,13 @@ class CameraConfig:
     def intrinsics(self) -> CameraIntrinsics:
         return CameraIntrinsics.from_perspective_angle(self.width_px, self.height_px, self.perspective_angle_deg)
 
-    def rotation(self, attitude: tuple[float, float, float]) -> np.ndarray:
-        """R_wc of the camera for the UAV's (roll, pitch, yaw)."""
+    def rotation(self, attitude: tuple[float, float, float],
+                 residual: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """R_wc of the camera for the UAV's (roll, pitch, yaw), plus a residual (roll, pitch) of the gimbal in rad."""
         roll, pitch, yaw = attitude
-        return camera_rotation(0.0, 0.0, yaw) if self.gimbal_stabilised else camera_rotation(roll, pitch, yaw)
+        if self.gimbal_stabilised:
+            roll, pitch = 0.0, 0.0
+        return camera_rotation(roll + residual[0], pitch + residual[1], yaw)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,6 @@ from hawkeye_common.config import param, require
 from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
-from hawkeye_perception.camera_model import camera_rotation
 from hawkeye_perception.scene import AppearanceConfig, CameraConfig
 from hawkeye_sim.renderer import HawkEyeRenderer, expose, gimbal_residual
 
@@ -81,11 +80,8 @@ class CameraNode(HawkeyeNode):
         uav = cv.uav_observation(msgs["uav"])
         states = np.array([cv.odometry_pose2d(msgs[i]) for i in range(self.cfg.n_usv)])
         # What the lens really looks along: the gimbal's rotation plus its residual error, unknown to the detector.
-        roll, pitch, yaw = uav.attitude
-        jitter_roll, jitter_pitch = gimbal_residual(self.cfg.gimbal_jitter_seed, stamp_ns, self.cfg.gimbal_jitter_rad)
-        if self.camera.gimbal_stabilised:
-            roll, pitch = 0.0, 0.0
-        rotation = camera_rotation(roll + jitter_roll, pitch + jitter_pitch, yaw)
+        residual = gimbal_residual(self.cfg.gimbal_jitter_seed, stamp_ns, self.cfg.gimbal_jitter_rad)
+        rotation = self.camera.rotation(uav.attitude, residual)
         rgb = expose(self.renderer.render(uav.position, rotation, states), self.cfg.light_gain(stamp_ns * 1e-9),
                      self.cfg.noise_std_dn, self.cfg.noise_seed, stamp_ns)
         intr = self.camera.intrinsics

@@ -90,6 +90,8 @@ class RandomSea:
         self.amplitude = np.sqrt(2.0 * jonswap(self.omega, cfg.hs_m, cfg.tp_s, gamma) * d_omega)  # m
         self.direction = cfg.direction_rad + cfg.spread_rad * rng.uniform(-1.0, 1.0, n)
         self.wavenumber = self.omega ** 2 / G_MPS2  # deep water, rad/m
+        self._unit = np.column_stack([np.cos(self.direction), np.sin(self.direction)])  # (K, 2) directions of travel
+        self._k_vec = self.wavenumber[:, None] * self._unit  # (K, 2) wave vectors, rad/m
         self.phase = rng.uniform(0.0, 2.0 * math.pi, n)
         self._current_phase = float(rng.uniform(0.0, 2.0 * math.pi))
         self.calm = cfg.spectrum == "none"
@@ -99,8 +101,7 @@ class RandomSea:
 
     def _phases(self, t: float, xy: np.ndarray) -> np.ndarray:
         """(N, K) phase of every component at every position."""
-        k_vec = self.wavenumber[:, None] * np.column_stack([np.cos(self.direction), np.sin(self.direction)])  # (K, 2)
-        return np.asarray(xy, dtype=float).reshape(-1, 2) @ k_vec.T - self.omega * t + self.phase
+        return np.asarray(xy, dtype=float).reshape(-1, 2) @ self._k_vec.T - self.omega * t + self.phase
 
     def elevation(self, t: float, xy: ArrayLike) -> np.ndarray:
         """Surface elevation (N,) in m at positions xy (N, 2); zero for a calm sea."""
@@ -115,7 +116,7 @@ class RandomSea:
         if self.calm:
             return np.zeros((len(xy), 2))
         speed = np.cos(self._phases(t, xy)) * (self.amplitude * self.omega)  # (N, K)
-        return speed @ np.column_stack([np.cos(self.direction), np.sin(self.direction)])
+        return speed @ self._unit
 
     def current(self, t: float) -> np.ndarray:
         """Current (2,) in m/s: the mean plus a part of fixed magnitude that turns once per current_period_s."""

@@ -106,18 +106,20 @@ def read_info(bag_dir: Path) -> BagInfo:
     """Summary of a bag from its MCAP summary section (channels, schemas, statistics); for a file without one
     (the recorder was killed) from the records that can still be read."""
     path = _mcap_file(bag_dir)
+    published: dict[str, int] = {}
     with open(path, "rb") as f:
+        reader = make_reader(f)
         try:
-            summary = make_reader(f).get_summary()
+            summary = reader.get_summary()
         except Exception:  # the mcap reader raises several types for a damaged or unfinished file
             summary = None
+        if summary is not None and summary.statistics is not None:
+            published = _published_in(reader)
     if summary is None or summary.statistics is None:
         topics, start, end, _clean = salvage(path)
         return BagInfo([path.name + " (not finalised: completed chunks only)"], path.stat().st_size, "mcap",
                        "jazzy", start, end, topics)
     stats = summary.statistics
-    with open(path, "rb") as f:
-        published = _published_in(make_reader(f))
     topics = [TopicInfo(ch.topic, summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "?",
                         stats.channel_message_counts.get(ch_id, 0), ch.message_encoding)
               for ch_id, ch in summary.channels.items()]

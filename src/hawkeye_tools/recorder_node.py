@@ -32,6 +32,7 @@ from rclpy.timer import Timer
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
+from hawkeye_common.topics import DIAGNOSTICS, NODE_READY
 from hawkeye_common.config import ConfigError, param, require, require_positive
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
@@ -40,7 +41,7 @@ from hawkeye_tools.bag import BagWriter, MessageDefinitionError, message_class, 
 NODE_NAME = "recorder"
 COMPRESSIONS = ("none", "lz4", "zstd")
 # Every node publishes these; recording them is wanted even though this node publishes them too.
-_SHARED_TOPICS = frozenset({"/rosout", "/parameter_events", "/diagnostics", "/hawkeye/node_ready"})
+_SHARED_TOPICS = frozenset({"/rosout", "/parameter_events", DIAGNOSTICS, NODE_READY})
 # Stopping: the queues count as drained after this many spins in a row that bring no message.
 _IDLE_SPINS = 3
 

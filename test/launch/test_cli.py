@@ -243,14 +243,16 @@ def test_bag_record_records_until_ctrl_c(chatter, tmp_path):
 
     node = rclpy.create_node("cli_record_source", context=chatter)
     pub = node.create_publisher(Twist, "/cli_record", 50)
+    executor = SingleThreadedExecutor(context=chatter)  # this node's own; the fixture's thread spins the others
+    executor.add_node(node)
     bag = tmp_path / "recorded"
     proc = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.cli", "bag", "record", "/cli_record", "-o",
                              str(bag)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
     try:
         deadline = time.monotonic() + 60
-        while pub.get_subscription_count() == 0:  # the fixture's executor thread does the spinning
+        while pub.get_subscription_count() == 0:
             assert proc.poll() is None and time.monotonic() < deadline, "the recorder never subscribed"
-            time.sleep(0.05)
+            executor.spin_once(timeout_sec=0.05)
         for k in range(20):
             msg = Twist()
             msg.linear.x = float(k)
@@ -262,6 +264,7 @@ def test_bag_record_records_until_ctrl_c(chatter, tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+        executor.shutdown()
         node.destroy_node()
     assert proc.returncode == 0, err
     assert {t.name: t.count for t in read_info(bag).topics}["/cli_record"] == 20

@@ -71,7 +71,9 @@ def test_camera_renders_the_truth_and_the_detector_finds_it(ros_context, executo
     assert detector.missing == [0, 0, 0, 1]
 
 
-def test_detector_drops_a_malformed_image_and_keeps_going(ros_context, executor):
+def _detector_rig(ros_context, executor):
+    """A detector node and a driver with image, camera_info and UAV odometry publishers; the list the driver
+    collects USV 1's pose reports in."""
     detector = DetectorNode(context=ros_context)
     driver = rclpy.create_node("driver", context=ros_context)
     for n in (detector, driver):
@@ -81,6 +83,11 @@ def test_detector_drops_a_malformed_image_and_keeps_going(ros_context, executor)
     uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
     got: list[PoseStamped] = []
     driver.create_subscription(PoseStamped, topics.pose(1), got.append, STATE_QOS)
+    return detector, img_pub, info_pub, uav_pub, got
+
+
+def test_detector_drops_a_malformed_image_and_keeps_going(ros_context, executor):
+    detector, img_pub, info_pub, uav_pub, got = _detector_rig(ros_context, executor)
     info = cv.camera_info_msg(0, "cam", 512, 512, 214.81, 214.81, 256.0, 256.0)
     bad = cv.image_msg(0, "cam", np.zeros((512, 512, 3), np.uint8))
     bad.encoding = "bgr8"
@@ -157,15 +164,7 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
 
 
 def test_a_frame_that_comes_before_the_first_camera_info_is_detected_when_it_arrives(ros_context, executor):
-    detector = DetectorNode(context=ros_context)
-    driver = rclpy.create_node("driver", context=ros_context)
-    for n in (detector, driver):
-        executor.add_node(n)
-    img_pub = driver.create_publisher(Image, topics.IMAGE, IMAGE_QOS)
-    info_pub = driver.create_publisher(CameraInfo, topics.CAMERA_INFO, STATE_QOS)
-    uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
-    got: list[PoseStamped] = []
-    driver.create_subscription(PoseStamped, topics.pose(1), got.append, STATE_QOS)
+    detector, img_pub, info_pub, uav_pub, got = _detector_rig(ros_context, executor)
     spin_until(executor, lambda: all(p.get_subscription_count() for p in (img_pub, info_pub, uav_pub)))
     img_pub.publish(cv.image_msg(0, "cam", np.full((512, 512, 3), (28, 72, 118), np.uint8)))
     uav_pub.publish(_uav(0))

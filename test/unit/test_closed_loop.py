@@ -9,15 +9,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
+from conftest import scenario_sea
 from hawkeye_control.baselines import ControlLawConfig, make_controller
-from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
+from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
 from hawkeye_sim.uav import UavConfig, UavModel
-from hawkeye_sim.sea import RandomSea, SeaConfig
+from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
 from hawkeye_tools import metrics
 
@@ -54,8 +54,7 @@ class Run:
 def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None) -> Run:
     formation = FormationConfig()
     planner = FormationPlanner(PlannerConfig(lookahead_m=LOOKAHEAD_M), formation, ApfConfig())
-    controllers = [FuzzySlidingModeController(PAPER_FSMC) if law is None else make_controller(PAPER_FSMC, law)
-                   for _ in range(formation.n_usv)]
+    controllers = [make_controller(PAPER_FSMC, law or ControlLawConfig()) for _ in range(formation.n_usv)]
     limits = UsvLimits()
     uav = UavModel(UavConfig())
     usv = INITIAL_POSES.copy()
@@ -122,12 +121,6 @@ def test_run_is_bit_for_bit_deterministic(paper_run: Run) -> None:
     again = _simulate(DURATION_S)
     for name in ("t", "leader_xy", "usv", "v", "w", "saturated", "S", "R", "Pi"):
         np.testing.assert_array_equal(getattr(again, name), getattr(paper_run, name), err_msg=name)
-
-
-def scenario_sea(path: Path) -> SeaConfig:
-    """The SeaConfig of a scenario params file's /sim sea.* parameters."""
-    sim = yaml.safe_load(path.read_text())["/sim"]["ros__parameters"]
-    return SeaConfig(**{key[len("sea."):]: value for key, value in sim.items() if key.startswith("sea.")})
 
 
 def test_random_sea_keeps_the_formation_within_2_cm() -> None:

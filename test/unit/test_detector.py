@@ -238,5 +238,6 @@ def test_white_balance_calibrates_out_the_light_and_survives_sensor_noise() -> N
     # Under the configured light, calibrating changes nothing at all.
     states = random_layout(rng, half_extent_m=25.0)
     clean = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(), states)
-    assert ColourDetector(INTR, HULLS, SEA).detect(clean, CAM, camera_rotation()) == fixed.__class__(
-        INTR, HULLS, SEA, DetectorConfig(white_balance=False)).detect(clean, CAM, camera_rotation())
+    fixed.reset()
+    assert ColourDetector(INTR, HULLS, SEA).detect(clean, CAM, camera_rotation()) == fixed.detect(
+        clean, CAM, camera_rotation())

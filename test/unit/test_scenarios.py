@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hawkeye_sim.sea import SeaConfig
+from conftest import scenario_sea
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 
@@ -18,8 +18,9 @@ def test_waves_scenario_is_its_calm_twin_plus_the_sea(calm: str, waves: str) -> 
     a = yaml.safe_load((CONFIG / calm).read_text())
     b = yaml.safe_load((CONFIG / waves).read_text())
     sim = b["/sim"]["ros__parameters"]
-    sea = {key: sim.pop(key) for key in list(sim) if key.startswith("sea.")}
+    for key in [k for k in sim if k.startswith("sea.")]:
+        del sim[key]
     assert a == b, f"{waves} differs from {calm} in more than the sea"
-    cfg = SeaConfig(**{key[len("sea."):]: value for key, value in sea.items()})
+    cfg = scenario_sea(CONFIG / waves)
     assert cfg.spectrum == "jonswap" and cfg.velocity_amplitude_mps == pytest.approx(0.1)
     assert not any(key.startswith("sea.") for key in a["/sim"]["ros__parameters"])  # the paper scenario is calm
