@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import time
 from collections.abc import Callable
@@ -54,9 +55,18 @@ def spin_until(executor, condition: Callable[[], bool], timeout_s: float = 20.0,
             on_idle()
 
 
+def scenario_config(path: Path, node: str, cls: type, prefix: str = ""):
+    """`cls` built from a scenario params file as node `node` (its section key, e.g. "/sim" or "/**/controller")
+    would declare it: the /** parameters overlaid by the node's own, those named `prefix` + a field of cls."""
+    doc = yaml.safe_load(path.read_text())
+    params = {**doc.get("/**", {}).get("ros__parameters", {}), **doc.get(node, {}).get("ros__parameters", {})}
+    names = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{key[len(prefix):]: value for key, value in params.items()
+                  if key.startswith(prefix) and key[len(prefix):] in names})
+
+
 def scenario_sea(path: Path):
     """The SeaConfig of a scenario params file's /sim sea.* parameters."""
     from hawkeye_sim.sea import SeaConfig
 
-    sim = yaml.safe_load(path.read_text())["/sim"]["ros__parameters"]
-    return SeaConfig(**{key[len("sea."):]: value for key, value in sim.items() if key.startswith("sea.")})
+    return scenario_config(path, "/sim", SeaConfig, "sea.")

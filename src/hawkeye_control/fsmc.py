@@ -47,7 +47,7 @@ class FsmcConfig:
                                           "fraction of |E| per step (|E| / dt); 0 = unlimited", "")
     lookahead_m: float = param(0.1, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
                                "has l = 1 m; smaller settles the heading faster)", "m")
-    v_min_mps: float = param(0.0, "lower limit of the linear velocity command", "m/s")
+    v_min_mps: float = param(0.0, "lower limit of the linear velocity command (< 0 lets the USV back up)", "m/s")
     v_max_mps: float = param(1.5, "upper limit of the linear velocity command", "m/s")
     w_max_radps: float = param(10.0, "limit of |angular velocity command|", "rad/s")
 
@@ -59,7 +59,7 @@ class FsmcConfig:
         require(0.0 <= self.pi_min <= self.pi0 <= self.pi_max, "pi0", "need 0 <= pi_min <= pi0 <= pi_max")
         require(self.s_deadzone_m >= 0.0, "s_deadzone_m", "must be >= 0")
         require(self.terminal_step_fraction >= 0.0, "terminal_step_fraction", "must be >= 0")
-        require(0.0 <= self.v_min_mps < self.v_max_mps, "v_min_mps", "need 0 <= v_min_mps < v_max_mps")
+        require(self.v_min_mps < self.v_max_mps, "v_min_mps", "need v_min_mps < v_max_mps")
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ class PlannerNode(HawkeyeNode):
         self.apf = declare_config(self, ApfConfig, "apf.")
         self.cfg = declare_config(self, PlannerConfig)
         self.core = FormationPlanner(self.cfg, self.formation, self.apf)
+        self._prev_stamp: int | None = None
         n = self.formation.n_usv
         self.out = OutputCache([self.create_publisher(MultiDOFJointTrajectory, topics.reference(i + 1),
                                                       topics.STATE_QOS) for i in range(n)])
@@ -54,7 +55,9 @@ class PlannerNode(HawkeyeNode):
         except cv.MessageError as exc:
             self.get_logger().warn(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
             return
-        out = self.core.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, poses)
+        dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
+        self._prev_stamp = stamp_ns
+        out = self.core.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, poses, dt)
         intercepts = self.core.intercepts(stamp_ns * 1e-9, uav.position[:2], poses)
         refs = []
         for i in range(n):

@@ -12,6 +12,11 @@ where it can first meet its reference (the construction of the physical bound). 
 the UAV's flight plan, shifted by the UAV's present offset from the plan, so that the prediction is exact now and
 as good as the UAV's tracking later; chasing the reference's present position instead follows every wiggle of
 the UAV's path and arrives seconds later.
+
+A hull that cannot move sideways (a dynamic plant in a cross current) holds its path at a crab angle beta to the
+slot path; with r = s + l t_hat its centre then sits l sin(beta) to the side of the slot. With
+`crab_time_constant_s` > 0 the reference is r = s + l R(beta_bar) t_hat, beta_bar the low-passed difference between
+the USV's heading estimate and the slot path's direction, so that the centre comes back onto the slot.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from hawkeye_common.config import param, require, require_positive
 from hawkeye_planner.apf import ApfConfig, apf_gradient
 from hawkeye_planner.formation import FormationConfig, slot_positions
 from hawkeye_sim.uav import REFERENCES, reference_track
+from hawkeye_sim.usv import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -39,10 +45,16 @@ class PlannerConfig:
     intercept_horizon_s: float = param(120.0, "how far ahead along the flight plan a meeting point is searched", "s")
     intercept_step_s: float = param(0.05, "time step of that search (the point is interpolated between steps)", "s")
     v_max_mps: float = param(1.5, "USV speed limit assumed for the approach", "m/s")
+    crab_time_constant_s: float = param(0.0, "time constant of the low-pass filter of each USV's crab angle (its "
+                                        "heading estimate less the slot path's direction); 0 = no crab "
+                                        "compensation, the point's reference lies along the path", "s")
+    crab_max_rad: float = param(0.35, "limit of the filtered crab angle", "rad")
 
     def __post_init__(self) -> None:
         require_positive(self, "lookahead_m", "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s",
-                         "v_max_mps")
+                         "v_max_mps", "crab_max_rad")
+        require(self.crab_time_constant_s >= 0.0, "crab_time_constant_s",
+                f"must be >= 0, got {self.crab_time_constant_s}")
         require(self.flight_plan in (*REFERENCES, "none"), "flight_plan",
                 f"must be one of {(*REFERENCES, 'none')}, got {self.flight_plan!r}")
         require(self.repulsion in ("all_visible", "topology"), "repulsion",
@@ -61,9 +73,9 @@ class PlanOutput:
 
 
 class FormationPlanner:
-    """State: the held path direction (so t_hat is continuous while the leader is at rest) and each USV's last seen
-    hull position. A USV that is not seen is stopped by its controller, so the others keep being repelled from
-    where it was last seen (`hold`)."""
+    """State: the held path direction (so t_hat is continuous while the leader is at rest), each USV's last seen
+    hull position and its filtered crab angle. A USV that is not seen is stopped by its controller, so the others
+    keep being repelled from where it was last seen (`hold`)."""
 
     def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig) -> None:
         self.cfg, self.formation, self.apf = cfg, formation, apf
@@ -71,11 +83,12 @@ class FormationPlanner:
         self._mask = None if cfg.repulsion == "all_visible" else (adj | adj.T)
         self._theta = cfg.initial_direction_rad
         self._last_seen = np.full((formation.n_usv, 2), np.nan)
+        self._crab = np.zeros(formation.n_usv)
 
     def plan(self, leader_xy: np.ndarray, leader_vel: np.ndarray, leader_acc: np.ndarray,
-             usv_poses: np.ndarray) -> PlanOutput:
+             usv_poses: np.ndarray, dt: float = 0.0) -> PlanOutput:
         """leader_*: (2,) ground projection of the UAV and its derivatives; usv_poses (N, 3) [x, y, yaw] estimates,
-        NaN rows for USVs not seen in this frame."""
+        NaN rows for USVs not seen in this frame; dt (s) since the previous call, for the crab filter."""
         slots = slot_positions(leader_xy, self.formation.slots)  # world-fixed formation: s_dot = leader_vel
         speed2 = float(leader_vel @ leader_vel)
         if speed2 >= self.cfg.min_path_speed_mps ** 2:
@@ -84,18 +97,24 @@ class FormationPlanner:
         else:
             theta_dot = 0.0
         l = self.cfg.lookahead_m
-        t_hat = np.array([np.cos(self._theta), np.sin(self._theta)])
-        n_hat = np.array([-t_hat[1], t_hat[0]])
+        valid = np.all(np.isfinite(usv_poses), axis=1)
+        tau = self.cfg.crab_time_constant_s
+        if tau > 0.0 and dt > 0.0:
+            crab = np.clip(wrap_angle(usv_poses[valid, 2] - self._theta), -self.cfg.crab_max_rad,
+                           self.cfg.crab_max_rad)
+            self._crab[valid] += min(dt / tau, 1.0) * (crab - self._crab[valid])
+        direction = self._theta + self._crab
+        t_hat = np.stack([np.cos(direction), np.sin(direction)], axis=1)  # (N, 2)
+        n_hat = np.stack([-t_hat[:, 1], t_hat[:, 0]], axis=1)
         point = slots + l * t_hat
         point_vel = leader_vel + l * theta_dot * n_hat
-        valid = np.all(np.isfinite(usv_poses), axis=1)
         hulls = np.where(valid[:, None], usv_poses[:, :2], np.nan)
         yaw = np.where(valid, usv_poses[:, 2], 0.0)
         control_points = hulls + l * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
         self._last_seen[valid] = hulls[valid]
         grad = apf_gradient(control_points, point, hulls, valid, self.apf, self._mask, held=self._last_seen)
         n = len(slots)
-        return PlanOutput(point, point_vel[None, :] - grad, slots, np.tile(leader_vel, (n, 1)))
+        return PlanOutput(point, point_vel - grad, slots, np.tile(leader_vel, (n, 1)))
 
     def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray) -> np.ndarray:
         """(N, 2) earliest points where each USV's control point, at v_max in a straight line, meets its reference

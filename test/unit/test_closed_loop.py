@@ -1,21 +1,23 @@
-"""Core-only closed loop of the paper scenario (no ROS graph): UAV plant, unicycle USVs, formation planner and one
-fuzzy sliding-mode controller per USV, stepped in the sim node's order with ideal (ground-truth) sensing, judged by
-hawkeye_tools.metrics as design.md "How results are judged" defines."""
+"""Core-only closed loop of the scenarios (no ROS graph): UAV plant, unicycle (or Fossen) USVs, formation planner and
+one fuzzy sliding-mode controller per USV, stepped in the sim node's order with ideal (ground-truth) sensing, judged
+by hawkeye_tools.metrics as design.md "How results are judged" defines."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
-from conftest import scenario_sea
+from conftest import scenario_config, scenario_sea
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
+from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.uav import UavConfig, UavModel
 from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
@@ -51,12 +53,32 @@ class Run:
     Pi: np.ndarray
 
 
-def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None) -> Run:
+@dataclass(frozen=True)
+class Scenario:
+    fsmc: FsmcConfig = PAPER_FSMC
+    planner: PlannerConfig = PlannerConfig(lookahead_m=LOOKAHEAD_M)
+    limits: UsvLimits = UsvLimits()
+    uav: UavConfig = UavConfig()
+    fossen: FossenUsvConfig | None = None  # None: the kinematic plant
+
+
+def _scenario(path: Path) -> Scenario:
+    """The core's configs as the nodes would declare them from the params file `path`."""
+    fossen = yaml.safe_load(path.read_text())["/sim"]["ros__parameters"].get("usv_dynamics") == "fossen"
+    return Scenario(scenario_config(path, "/**/controller", FsmcConfig),
+                    scenario_config(path, "/planner", PlannerConfig), scenario_config(path, "/sim", UsvLimits),
+                    scenario_config(path, "/sim", UavConfig, "uav."),
+                    scenario_config(path, "/sim", FossenUsvConfig, "fossen.") if fossen else None)
+
+
+def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None,
+              scenario: Scenario = Scenario()) -> Run:
     formation = FormationConfig()
-    planner = FormationPlanner(PlannerConfig(lookahead_m=LOOKAHEAD_M), formation, ApfConfig())
-    controllers = [make_controller(PAPER_FSMC, law or ControlLawConfig()) for _ in range(formation.n_usv)]
-    limits = UsvLimits()
-    uav = UavModel(UavConfig())
+    planner = FormationPlanner(scenario.planner, formation, ApfConfig())
+    controllers = [make_controller(scenario.fsmc, law or ControlLawConfig()) for _ in range(formation.n_usv)]
+    limits = scenario.limits
+    uav = UavModel(scenario.uav)
+    boats = None if scenario.fossen is None else FossenUsvs(scenario.fossen, formation.n_usv)
     usv = INITIAL_POSES.copy()
     k_end = int(round(duration_s / STEP_S))
     n = len(usv)
@@ -71,7 +93,7 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
         if k == k_end:
             break
         # The sim publishes the state at t_k; planner and controllers answer; then the plant advances to t_k+1.
-        plan = planner.plan(uav.position[:2], uav.velocity[:2], uav.acceleration[:2], usv)
+        plan = planner.plan(uav.position[:2], uav.velocity[:2], uav.acceleration[:2], usv, STEP_S)
         intercepts = planner.intercepts(k * STEP_S, uav.position[:2], usv)
         for i, ctl in enumerate(controllers):
             # The controller node passes dt = 0 at its first stamp; step 0 saturates, which freezes the state anyway.
@@ -80,8 +102,14 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
             sat[k, i] = out.saturated
             internals[:, k, i] = out.S, out.R, out.Pi
         v, w = saturate(cmd[k, :, 0], cmd[k, :, 1], limits)
-        drift = np.zeros((n, 2)) if sea is None else sea.velocity_disturbance((k + 0.5) * STEP_S, usv[:, :2])
-        usv = step_drifting_unicycle(usv, v, w, STEP_S, drift)
+        mid = (k + 0.5) * STEP_S
+        if boats is None:
+            drift = np.zeros((n, 2)) if sea is None else sea.velocity_disturbance(mid, usv[:, :2])
+            usv = step_drifting_unicycle(usv, v, w, STEP_S, drift)
+        else:  # the sim node's Fossen step
+            f = boats.cfg
+            force = sea.drift_force(mid, usv[:, :2], usv[:, 2], f.length_m, f.beam_m)
+            usv = boats.step(usv, v, w, STEP_S, sea.water_velocity(mid, usv[:, :2]), force)
         uav.step(k * STEP_S, STEP_S, UAV_SUBSTEPS)
     return Run(t, leader, poses, cmd[..., 0], cmd[..., 1], sat, *internals)
 
@@ -144,3 +172,35 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
         e = metrics.formation_errors(run.leader_xy, run.usv[..., :2], slots)
         errors[law] = metrics.steady_state_max_error(run.t, e)
     assert errors["fsmc"] < errors["smc"] and errors["fsmc"] < errors["p"], errors
+
+
+def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
+    """config/harsh.yaml's plant and outer loop in the core, ideal sensing: the Otter (Fossen 3-DOF, thrusters,
+    autopilot) in an H_s 0.3 m sea and a turning current. The formation holds within 0.2 m, about twice the
+    wave-frequency motion no thrust-limited hull can cancel (docs/design-notes.md "Harsh scenario")."""
+    path = ROOT / "config" / "harsh.yaml"
+    scenario = _scenario(path)
+    assert scenario.fossen is not None and scenario.limits.w_max_radps == scenario.fsmc.w_max_radps
+    run = _simulate(DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario)
+    errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
+    assert metrics.steady_state_max_error(run.t, errors) <= 0.2
+    assert metrics.steady_state_rms_error(run.t, errors) <= 0.05
+    assert metrics.min_separation(run.usv[..., :2]) >= 2.0
+    # The turn-rate limit binds now and then, but the hulls never turn round: headings stay near the path's.
+    assert np.max(np.abs(run.usv[run.t >= 40.0][..., 2])) <= 0.5
+
+
+def test_harsh_outer_loop_without_crab_compensation_leaves_the_hulls_off_their_slots() -> None:
+    """In a steady cross current the hull crabs; the look-ahead point then sits on its reference with the centre
+    l sin(beta) to the side, unless the planner turns the reference by the filtered crab angle."""
+    path = ROOT / "config" / "harsh.yaml"
+    base = _scenario(path)
+    calm_current = RandomSea(replace(scenario_sea(path), spectrum="none", current_variation_mps=0.0))
+    results = {}
+    for tau in (0.0, base.planner.crab_time_constant_s):
+        scenario = replace(base, planner=replace(base.planner, crab_time_constant_s=tau))
+        run = _simulate(DURATION_S, calm_current, scenario=scenario)
+        errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
+        results[tau] = metrics.steady_state_rms_error(run.t, errors)
+    # beta = atan(0.05 / 1): l sin(beta) = 5 cm without the filter, a few mm with it
+    assert results[0.0] >= 0.03 and results[base.planner.crab_time_constant_s] <= 0.01, results

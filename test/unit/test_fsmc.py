@@ -62,7 +62,7 @@ def test_sgn_pow_keeps_sign_and_is_finite_near_zero() -> None:
         ({"w_max_radps": 0.0}, "w_max_radps"),
         ({"v_max_mps": 0.0}, "v_max_mps"),
         ({"v_min_mps": 1.5}, "v_min_mps"),  # equal to v_max
-        ({"v_min_mps": -0.1}, "v_min_mps"),
+        ({"v_min_mps": 2.0}, "v_min_mps"),
         ({"s_deadzone_m": -0.01}, "s_deadzone_m"),
     ],
 )
@@ -159,6 +159,16 @@ def test_reference_behind_gives_zero_speed_not_reverse() -> None:
     out = ctl.step(0.05, pose, np.array([-5.0, 0.0]), np.zeros(2))
     assert out.v == cfg.v_min_mps == 0.0
     assert out.saturated
+
+
+def test_reference_just_behind_backs_up_when_reverse_is_allowed() -> None:
+    # A hull that may back up (v_min < 0) corrects a small overshoot astern instead of turning round.
+    cfg = FsmcConfig(v_min_mps=-0.5, lookahead_m=1.0)
+    ctl = FuzzySlidingModeController(cfg)
+    pose = np.array([0.0, 0.0, 0.0])
+    out = ctl.step(0.05, pose, np.array([0.9, 0.0]), np.zeros(2))  # control point 0.1 m ahead of its reference
+    assert -0.5 <= out.v < 0.0
+    assert out.w == pytest.approx(0.0, abs=1e-12)
 
 
 def test_limits_hold_for_random_inputs() -> None:

@@ -51,7 +51,10 @@ def test_config_validation() -> None:
     with pytest.raises(ConfigError) as info:
         PlannerConfig(repulsion="nearest")
     assert info.value.key == "repulsion"
-    for key in ("lookahead_m", "min_path_speed_mps"):
+    with pytest.raises(ConfigError) as info:
+        PlannerConfig(crab_time_constant_s=-1.0)
+    assert info.value.key == "crab_time_constant_s"
+    for key in ("lookahead_m", "min_path_speed_mps", "crab_max_rad"):
         with pytest.raises(ConfigError) as info:
             PlannerConfig(**{key: 0.0})
         assert info.value.key == key
@@ -233,3 +236,43 @@ def test_a_usv_lost_from_view_keeps_repelling_from_where_it_was_last_seen() -> N
     fresh = FormationPlanner(PlannerConfig(repulsion="all_visible"), FormationConfig(), ApfConfig())
     never = fresh.plan(leader, np.zeros(2), np.zeros(2), lost)  # never seen: nothing to hold
     assert not np.allclose(never.velocity[0], seen.velocity[0])
+
+
+def test_crab_filter_follows_the_heading_offset_as_a_first_order_lag() -> None:
+    # Every USV holds a heading beta off the path (crabbing in a cross current); the reference's direction follows
+    # beta_bar_k = beta (1 - (1 - dt / tau)^k), and the hull centre on its slot at heading beta then has E = 0.
+    l, tau, dt, beta = 1.0, 2.0, 0.05, 0.2
+    pl = _planner(l, crab_time_constant_s=tau)
+    leader, vel = np.zeros(2), np.array([1.0, 0.0])
+    poses = np.column_stack([leader + SLOTS, np.full(4, beta)])
+    for k in range(1, 201):
+        out = pl.plan(leader, vel, np.zeros(2), poses, dt)
+        bar = beta * (1.0 - (1.0 - dt / tau) ** k)
+        np.testing.assert_allclose(out.point, leader + SLOTS + l * np.array([math.cos(bar), math.sin(bar)]),
+                                   rtol=0, atol=1e-12)
+    hull_cp = poses[:, :2] + l * np.array([math.cos(beta), math.sin(beta)])
+    np.testing.assert_allclose(out.point, hull_cp, rtol=0, atol=l * beta * (1.0 - dt / tau) ** 200 + 1e-12)
+    # The turn term of the feed-forward is along the filtered normal.
+    acc = np.array([0.0, 0.3])
+    out = pl.plan(leader, vel, acc, poses, 0.0)  # dt = 0: the filter holds
+    bar = beta * (1.0 - (1.0 - dt / tau) ** 200)
+    grad = _expected_gradient(poses, out.point, l, ApfConfig())
+    np.testing.assert_allclose(out.velocity, vel + l * 0.3 * np.array([-math.sin(bar), math.cos(bar)]) - grad,
+                               rtol=0, atol=1e-12)
+
+
+def test_crab_filter_is_limited_holds_unseen_usvs_and_is_off_by_default() -> None:
+    leader, vel = np.zeros(2), np.array([1.0, 0.0])
+    poses = np.column_stack([leader + SLOTS, [2.5, -2.5, 0.1, 0.0]])  # two hulls turned far off the path
+    pl = _planner(1.0, crab_time_constant_s=0.05, crab_max_rad=0.3)
+    out = pl.plan(leader, vel, np.zeros(2), poses, 0.05)  # dt = tau: one step reaches the target
+    direction = np.arctan2(*(out.point - leader - SLOTS)[:, ::-1].T)
+    np.testing.assert_allclose(direction, [0.3, -0.3, 0.1, 0.0], rtol=0, atol=1e-12)
+    lost = poses.copy()
+    lost[2] = np.nan
+    lost[3, 2] = -0.2
+    out = pl.plan(leader, vel, np.zeros(2), lost, 0.05)
+    direction = np.arctan2(*(out.point - leader - SLOTS)[:, ::-1].T)
+    np.testing.assert_allclose(direction, [0.3, -0.3, 0.1, -0.2], rtol=0, atol=1e-12)  # USV 3 held at 0.1
+    off = _planner(1.0).plan(leader, vel, np.zeros(2), poses, 0.05)
+    np.testing.assert_allclose(off.point, leader + SLOTS + [1.0, 0.0], rtol=0, atol=1e-14)

@@ -1,0 +1,88 @@
+# Harsh: the Otter's dynamics (Fossen 3-DOF, thrusters, autopilot), a physical random sea and a turning current, and
+# an imperfect camera; the formation's outer loop set for a hull that turns at most ~0.3 rad/s and cannot move
+# sideways. See docs/design-notes.md, "Harsh scenario".
+# A ROS 2 params file: each node can also be started by hand with `--ros-args --params-file config/harsh.yaml`.
+/bringup:
+  ros__parameters:
+    perception: camera       # camera | ideal
+    band_m: 0.1              # headline convergence band: issue 4's goal for this scenario
+
+/**:
+  ros__parameters:
+    use_sim_time: true
+    n_usv: 4
+    formation.slots_m: [-5.0, -5.0, -10.0, 10.0, -10.0, -10.0, -5.0, 5.0]
+    formation.adjacency: [0, 1, 1, 0, 0,
+                          0, 0, 1, 1, 0,
+                          0, 1, 0, 0, 1,
+                          0, 1, 0, 0, 1,
+                          0, 0, 1, 1, 0]
+    v_min_mps: -0.5          # the Otter backs up (66.7 N astern per propeller) rather than turning round
+    v_max_mps: 1.5
+    w_max_radps: 0.3         # the Otter's steady turn rate at full differential thrust (test_fossen)
+    lookahead_m: 1.0         # l of T (Eq. 7): ahead of the hull's pivot point (0.45 u ahead of the centre)
+    camera.width_px: 512
+    camera.height_px: 512
+    camera.perspective_angle_deg: 100.0
+    camera.near_m: 15.0
+    camera.far_m: 35.0
+    camera.gimbal_stabilised: true
+    appearance.hull_rgb: [220, 40, 40, 40, 200, 60, 235, 205, 30, 210, 60, 210]
+    appearance.marker_rgb: [255, 255, 255]
+    appearance.sea_rgb: [28, 72, 118]
+
+/sim:
+  ros__parameters:
+    use_sim_time: false      # the sim publishes /clock
+    step_s: 0.05
+    duration_s: 60.0
+    pacing: lockstep
+    lockstep_timeout_s: 1.0   # wall time before an unanswered step is re-sent
+    usv_initial_poses: [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0]
+    uav.r1: 0.1
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
+    uav.altitude_m: 30.0
+    uav.reference: line      # P_A = (t, 0): the sine's 1 m turn radius is below the Otter's ~3.3 m
+    usv_dynamics: fossen     # fossen.* keep the Otter's parameters (hawkeye_sim/fossen.py)
+    # A physical sea: the hulls move relative to the waves' orbital velocity (RMS 0.19 m/s at the surface) and
+    # the current, and take the second-order drift force.
+    sea.spectrum: jonswap
+    sea.hs_m: 0.3
+    sea.tp_s: 3.0
+    sea.gamma: 3.3
+    sea.direction_rad: 0.5
+    sea.spread_rad: 0.5
+    sea.components: 32
+    sea.seed: 1
+    sea.current_mps: [0.1, 0.05]
+    sea.current_variation_mps: 0.05
+    sea.current_period_s: 120.0
+
+/planner:
+  ros__parameters:
+    apf.a: 0.5
+    apf.b: 5.0
+    apf.c: 0.15
+    flight_plan: line        # the UAV's flight plan, to aim the approach at the meeting point
+    crab_time_constant_s: 5.0   # put the hull centre, not the look-ahead point, on the slot while crabbing
+
+/**/controller:
+  ros__parameters:
+    lambda1: 1.0
+    lambda2: 3.0
+    delta: 3.0
+    alpha: 10.0
+    omega: 50000.0
+    r0: 0.5                  # reaching gains below the autopilot's ~3 rad/s surge bandwidth
+    pi0: 0.5
+    terminal_step_fraction: 0.02  # the terminal term's gain at most 0.4 1/s near E = 0: the hull lags
+
+/camera:
+  ros__parameters:
+    light_gain_rgb: [0.85, 0.75, 0.6]   # a warm, dim light (late afternoon)
+    light_variation: 0.1                # +/-10 % over light_period_s (clouds)
+    light_period_s: 40.0
+    noise_std_dn: 2.0                   # sensor noise, rgb8 units
+    gimbal_jitter_rad: 0.0002           # residual roll/pitch of the gimbal (commercial gimbals: +/-0.01 deg)
