@@ -1,6 +1,6 @@
-"""Plant simulation node: integrates the UAV (Eq. 9) and the USVs (Eq. 6-7, drifted by the random sea and current
-of `sea.*`, off in the paper scenario), publishes /clock, the UAV's odometry and the USVs' ground truth, and applies
-/usv_<i>/cmd_vel.
+"""Plant simulation node: integrates the UAV (Eq. 9, or with `uav.model: rigid_body` the quadrotor of Eq. 8) and the
+USVs (Eq. 6-7, drifted by the random sea and current of `sea.*`, off in the paper scenario), publishes /clock, the
+UAV's odometry (with its true attitude and angular velocity) and the USVs' ground truth, and applies /usv_<i>/cmd_vel.
 
 Pacing. `lockstep`: step k+1 is integrated only once every controller has answered step k (its ack on
 `usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
@@ -43,7 +43,7 @@ from hawkeye_common.node_main import (
     run,
 )
 from hawkeye_common.ros_params import declare_config
-from hawkeye_sim.uav import UavConfig, UavModel
+from hawkeye_sim.uav import UavConfig, make_uav
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.sea import RandomSea, SeaConfig
 from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
@@ -104,7 +104,7 @@ class SimNode(HawkeyeNode):
         self.fossen = (FossenUsvs(declare_config(self, FossenUsvConfig, "fossen."), self.cfg.n_usv)
                        if self.cfg.usv_dynamics == "fossen" else None)
         n = self.cfg.n_usv
-        self.uav = UavModel(self.uav_cfg)
+        self.uav = make_uav(self.uav_cfg)  # uav.model: Eq. (9) integrators or the Eq. (8) rigid body
         self.usv = np.asarray(self.cfg.usv_initial_poses, float).reshape(n, 3)
         self.k = 0
         self.commands = np.zeros((n, 2))  # (v, w) applied over the current step
@@ -138,7 +138,8 @@ class SimNode(HawkeyeNode):
         else:
             self.create_timer(self.cfg.step_s, self._realtime_tick, clock=self._wall)
         self.get_logger().info(
-            f"{n} USVs, step {self.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}")
+            f"{n} USVs, step {self.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}, "
+            f"UAV model {self.uav_cfg.model}")
         self._wanted = {"/" + name.strip().lstrip("/") for name in self.cfg.wait_for_nodes.split(",")
                         if name.strip()}
         # node -> ({published topic: subscriptions matched}, {subscribed topic: publishers matched})
