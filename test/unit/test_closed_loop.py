@@ -12,11 +12,12 @@ import pytest
 
 from conftest import scenario_sea
 from hawkeye_control.baselines import ControlLawConfig, make_controller
+from hawkeye_common.conversions import G_MPS2
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
-from hawkeye_sim.uav import UavConfig, UavModel
+from hawkeye_sim.uav import UavConfig, make_uav
 from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
 from hawkeye_tools import metrics
@@ -51,12 +52,15 @@ class Run:
     Pi: np.ndarray
 
 
-def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None) -> Run:
+def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None,
+              uav_cfg: UavConfig | None = None, attitude_acceleration: bool = False) -> Run:
+    """`attitude_acceleration`: the planner gets the UAV's acceleration as the planner node infers it from the
+    reported attitude (Eq. 9, conversions.UavObservation), instead of the plant's true one."""
     formation = FormationConfig()
     planner = FormationPlanner(PlannerConfig(lookahead_m=LOOKAHEAD_M), formation, ApfConfig())
     controllers = [make_controller(PAPER_FSMC, law or ControlLawConfig()) for _ in range(formation.n_usv)]
     limits = UsvLimits()
-    uav = UavModel(UavConfig())
+    uav = make_uav(uav_cfg or UavConfig())
     usv = INITIAL_POSES.copy()
     k_end = int(round(duration_s / STEP_S))
     n = len(usv)
@@ -71,7 +75,9 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
         if k == k_end:
             break
         # The sim publishes the state at t_k; planner and controllers answer; then the plant advances to t_k+1.
-        plan = planner.plan(uav.position[:2], uav.velocity[:2], uav.acceleration[:2], usv)
+        roll, pitch, _ = uav.attitude
+        acc = G_MPS2 * np.array([pitch, -roll]) if attitude_acceleration else uav.acceleration[:2]
+        plan = planner.plan(uav.position[:2], uav.velocity[:2], acc, usv)
         intercepts = planner.intercepts(k * STEP_S, uav.position[:2], usv)
         for i, ctl in enumerate(controllers):
             # The controller node passes dt = 0 at its first stamp; step 0 saturates, which freezes the state anyway.
@@ -121,6 +127,21 @@ def test_run_is_bit_for_bit_deterministic(paper_run: Run) -> None:
     again = _simulate(DURATION_S)
     for name in ("t", "leader_xy", "usv", "v", "w", "saturated", "S", "R", "Pi"):
         np.testing.assert_array_equal(getattr(again, name), getattr(paper_run, name), err_msg=name)
+
+
+def test_paper_scenario_with_the_rigid_body_uav_converges(paper_run: Run) -> None:
+    """`uav.model: rigid_body`: the Eq. (8) quadrotor flies the integrator model's path, so the formation converges
+    as in the paper scenario. The planner infers the UAV's acceleration from its attitude, as the planner node does;
+    the rigid body's attitude also holds the tilt that balances the drag (0.012 rad at 1 m/s), which it misreads
+    as 0.12 m/s^2."""
+    run = _simulate(DURATION_S, uav_cfg=UavConfig(model="rigid_body"), attitude_acceleration=True)
+    np.testing.assert_allclose(run.leader_xy, paper_run.leader_xy, rtol=0, atol=1e-6)
+    slots = FormationConfig().slots
+    errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], slots)
+    t_c = metrics.convergence_time(run.t, errors, BAND_M)
+    assert t_c is not None and t_c <= 32.59, f"convergence to +/-{BAND_M} m at {t_c} s (paper: 32.59 s)"
+    assert metrics.steady_state_max_error(run.t, errors) <= 0.002
+    assert metrics.min_separation(run.usv[..., :2]) >= 2.0
 
 
 def test_random_sea_keeps_the_formation_within_2_cm() -> None:
