@@ -139,7 +139,8 @@ def test_ideal_sensor_republishes_ground_truth_as_pose_reports(ros_context, exec
 
 
 def _run_sim_at_1_mps(ros_context, executor, *params: Parameter) -> tuple[SimNode, Collector]:
-    """A two-USV sim of 0.5 s whose USVs are answered with v = 1 m/s, w = 0 at every step."""
+    """A two-USV sim of 0.5 s whose USVs are answered with v = 1 m/s, w = 0 at every step; the Collector holds the
+    ground truth and the UAV's odometry."""
     sim = SimNode(context=ros_context, parameter_overrides=[
         Parameter("duration_s", value=0.5), Parameter("lockstep_timeout_s", value=0.5),
         Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0, 0.0, 5.0, math.pi / 2]), *params])
@@ -148,7 +149,8 @@ def _run_sim_at_1_mps(ros_context, executor, *params: Parameter) -> tuple[SimNod
     executor.add_node(driver)
     cmd = [driver.create_publisher(Twist, topics.cmd_vel(i), STATE_QOS) for i in (1, 2)]
     ack = [driver.create_publisher(TwistStamped, topics.ack(i), STATE_QOS) for i in (1, 2)]
-    gt = Collector(driver, [(Odometry, topics.ground_truth(1)), (Odometry, topics.ground_truth(2))])
+    gt = Collector(driver, [(Odometry, topics.ground_truth(1)), (Odometry, topics.ground_truth(2)),
+                            (Odometry, topics.UAV_ODOM)])
 
     def answer(m: Odometry, i: int) -> None:
         tw = Twist()
@@ -196,9 +198,36 @@ def test_sim_with_fossen_dynamics_and_waves_moves_the_hulls_as_the_core_does(ros
     assert 0.0 < sim.usv[0, 0] < 0.45  # from rest the hull lags a 1 m/s command
 
 
+def test_sim_with_the_rigid_body_uav_publishes_its_true_attitude(ros_context, executor):
+    from hawkeye_sim.uav import RigidBodyUav, UavConfig
+
+    sim, got = _run_sim_at_1_mps(ros_context, executor, Parameter("uav.model", value="rigid_body"),
+                                 Parameter("uav.start_xy", value=[-8.0, 6.0]))
+    assert sim.finished.result() == 0 and sim.k == 10
+    core = RigidBodyUav(UavConfig(model="rigid_body", start_xy=[-8.0, 6.0]))
+    for k in range(10):
+        core.step(k * 0.05, 0.05)
+    np.testing.assert_allclose(sim.uav.full_state, core.full_state, rtol=0, atol=1e-12)
+
+    def last() -> Odometry | None:
+        msgs = [m for m in got.msgs[topics.UAV_ODOM] if cv.to_ns(m.header.stamp) == 500_000_000]
+        return msgs[-1] if msgs else None
+
+    spin_until(executor, lambda: last() is not None)
+    seen = cv.uav_observation(last())
+    np.testing.assert_allclose(seen.position, core.position, atol=1e-12)
+    np.testing.assert_allclose(seen.attitude, core.attitude, atol=1e-12)
+    np.testing.assert_allclose(seen.velocity, core.velocity, atol=1e-12)
+    w = last().twist.twist.angular
+    np.testing.assert_allclose([w.x, w.y, w.z], core.body_rates, atol=1e-12)  # body frame, as Odometry defines
+    assert abs(seen.attitude[0]) > 0.01 and abs(seen.attitude[1]) > 0.01  # a real attitude, not Eq. (9)'s zeros
+
+
 @pytest.mark.parametrize("factory,key,value", [
     (ControllerNode, "delta", 0.5),
     (SimNode, "pacing", "fast"),
+    (SimNode, "uav.model", "quadrotor"),
+    (SimNode, "uav.inertia_kgm2", [0.02, 0.02]),
     (PlannerNode, "formation.adjacency", [0] * 25),
 ])
 def test_bad_parameter_stops_startup_naming_the_key(ros_context, factory, key, value):

@@ -24,3 +24,14 @@ def test_waves_scenario_is_its_calm_twin_plus_the_sea(calm: str, waves: str) -> 
     cfg = scenario_sea(CONFIG / waves)
     assert cfg.spectrum == "jonswap" and cfg.velocity_amplitude_mps == pytest.approx(0.1)
     assert not any(key.startswith("sea.") for key in a["/sim"]["ros__parameters"])  # the paper scenario is calm
+
+
+@pytest.mark.parametrize("name", ["paper.yaml", "paper_ideal.yaml", "paper_waves.yaml", "paper_waves_ideal.yaml"])
+def test_paper_scenarios_fly_the_integrator_uav_and_take_the_rigid_body_from_one_key(name: str) -> None:
+    from hawkeye_sim.uav import RigidBodyUav, UavConfig, UavModel, make_uav
+
+    sim = yaml.safe_load((CONFIG / name).read_text())["/sim"]["ros__parameters"]
+    uav = {key[len("uav."):]: value for key, value in sim.items() if key.startswith("uav.")}
+    assert uav and "model" not in uav  # the paper's Eq. (9) UAV by default
+    assert isinstance(make_uav(UavConfig(**uav)), UavModel)
+    assert isinstance(make_uav(UavConfig(**uav, model="rigid_body")), RigidBodyUav)
