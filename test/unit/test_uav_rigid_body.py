@@ -199,7 +199,7 @@ def test_closed_loop_tracks_the_sine_like_the_integrator_model() -> None:
 
 
 def test_limits_hold_without_wind_up() -> None:
-    # 100 m off the plan, 0.3 rad tilt and rotors of 5.6 N (hover needs 5.06 N): the acceleration demand, the tilt
+    # 117 m off the plan, 0.3 rad tilt and rotors of 5.6 N (hover needs 5.06 N): the acceleration demand, the tilt
     # and the rotors all reach their limits, and the loop still settles.
     cfg = UavConfig(model="rigid_body", start_xy=[-100.0, 60.0], tilt_max_rad=0.3, rotor_thrust_max_n=5.6)
     ts, rows, _ = _fly(cfg, 120.0, 0.1, 5)
