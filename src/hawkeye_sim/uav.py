@@ -352,9 +352,7 @@ class RigidBodyUav:
         self._t = 0.0
         self._m = allocation_matrix(cfg)
         self._m_inv = np.linalg.inv(self._m)
-        self._inertia = np.asarray(cfg.inertia_kgm2)
         self._k_lin = np.asarray(cfg.linear_drag_nspm)
-        self._k_ang = np.asarray(cfg.angular_drag_nmsprad)
         self._a_max = cfg.g_mps2 * math.tan(cfg.tilt_max_rad)
 
     # --- controller --------------------------------------------------------------------------------------------
