@@ -42,6 +42,10 @@ class PlannerConfig:
                            "sees) or 'topology' (only communication neighbours)")
     flight_plan: str = param("sine", "the UAV's flight plan used to predict the slots for the approach: "
                              f"one of {REFERENCES}, or 'none' to chase the slots' present positions")
+    flight_plan_amplitude_m: float = param(1.0, "A of a sine flight plan (t, A sin(omega t)): the sim's "
+                                           "uav.sine_amplitude_m", "m")
+    flight_plan_omega_radps: float = param(1.0, "omega of a sine flight plan: the sim's uav.sine_omega_radps",
+                                           "rad/s")
     intercept_horizon_s: float = param(120.0, "how far ahead along the flight plan a meeting point is searched", "s")
     intercept_step_s: float = param(0.05, "time step of that search (the point is interpolated between steps)", "s")
     v_max_mps: float = param(1.5, "USV speed limit assumed for the approach", "m/s")
@@ -49,12 +53,14 @@ class PlannerConfig:
                                         "heading estimate less the slot path's direction); 0 = no crab "
                                         "compensation, the point's reference lies along the path", "s")
     crab_max_rad: float = param(0.35, "limit of the filtered crab angle", "rad")
+    feedforward_lead_s: float = param(0.0, "the feed-forward velocity is the slot's, predicted this far ahead "
+                                      "(v + lead a): it makes up for the lag of a USV's own speed control", "s")
 
     def __post_init__(self) -> None:
         require_positive(self, "lookahead_m", "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s",
-                         "v_max_mps", "crab_max_rad")
-        require(self.crab_time_constant_s >= 0.0, "crab_time_constant_s",
-                f"must be >= 0, got {self.crab_time_constant_s}")
+                         "v_max_mps", "crab_max_rad", "flight_plan_omega_radps")
+        for key in ("crab_time_constant_s", "feedforward_lead_s"):
+            require(getattr(self, key) >= 0.0, key, f"must be >= 0, got {getattr(self, key)}")
         require(self.flight_plan in (*REFERENCES, "none"), "flight_plan",
                 f"must be one of {(*REFERENCES, 'none')}, got {self.flight_plan!r}")
         require(self.repulsion in ("all_visible", "topology"), "repulsion",
@@ -107,7 +113,7 @@ class FormationPlanner:
         t_hat = np.stack([np.cos(direction), np.sin(direction)], axis=1)  # (N, 2)
         n_hat = np.stack([-t_hat[:, 1], t_hat[:, 0]], axis=1)
         point = slots + l * t_hat
-        point_vel = leader_vel + l * theta_dot * n_hat
+        point_vel = leader_vel + self.cfg.feedforward_lead_s * leader_acc + l * theta_dot * n_hat
         hulls = np.where(valid[:, None], usv_poses[:, :2], np.nan)
         yaw = np.where(valid, usv_poses[:, 2], 0.0)
         control_points = hulls + l * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
@@ -124,7 +130,8 @@ class FormationPlanner:
         if self.cfg.flight_plan == "none":
             return out
         tau = np.arange(0.0, self.cfg.intercept_horizon_s, self.cfg.intercept_step_s)
-        plan, plan_vel = reference_track(t + tau, self.cfg.flight_plan)
+        plan, plan_vel = reference_track(t + tau, self.cfg.flight_plan, self.cfg.flight_plan_amplitude_m,
+                                         self.cfg.flight_plan_omega_radps)
         plan = plan + (leader_xy - plan[0])  # the UAV's present tracking offset, carried forward
         heading = np.arctan2(plan_vel[:, 1], plan_vel[:, 0])
         ahead = self.cfg.lookahead_m * np.stack([np.cos(heading), np.sin(heading)], axis=1)

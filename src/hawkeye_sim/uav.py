@@ -27,28 +27,32 @@ REFERENCES: tuple[str, ...] = ("sine", "line")
 MODELS: tuple[str, ...] = ("integrator", "rigid_body")
 
 
-def reference(t: float, kind: str = "sine") -> np.ndarray:
+def reference(t: float, kind: str = "sine", amplitude_m: float = 1.0, omega_radps: float = 1.0) -> np.ndarray:
     """Reference ground track at time t (s): rows x, y; columns p, v, a, j, snap (m, m/s, ... m/s^4).
 
-    "sine": P_A(t) = (t, sin t) (paper scenario). "line": P_A(t) = (t, 0), the same forward speed without the
-    sideways wave, for hulls that cannot turn at the sine's rate.
+    "sine": P_A(t) = (t, A sin(omega t)), the paper's (t, sin t) with A = 1 m and omega = 1 rad/s; its tightest
+    turn has radius 1 / (A omega^2). "line": P_A(t) = (t, 0), the same forward speed without the sideways wave.
     """
     if kind not in REFERENCES:
         raise ValueError(f"unknown UAV reference {kind!r}; known: {REFERENCES}")
     if kind == "line":
         return np.array([[t, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0]])
-    s, c = math.sin(t), math.cos(t)
-    return np.array([[t, 1.0, 0.0, 0.0, 0.0], [s, c, -s, -c, s]])
+    a, w = amplitude_m, omega_radps
+    s, c = math.sin(w * t), math.cos(w * t)
+    return np.array([[t, 1.0, 0.0, 0.0, 0.0], [a * s, a * w * c, -a * w**2 * s, -a * w**3 * c, a * w**4 * s]])
 
 
-def reference_track(times: np.ndarray, kind: str = "sine") -> tuple[np.ndarray, np.ndarray]:
+def reference_track(times: np.ndarray, kind: str = "sine", amplitude_m: float = 1.0,
+                    omega_radps: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Planned ground positions and velocities (K, 2) at `times` (K,) in s: `reference` vectorised over time."""
     if kind not in REFERENCES:
         raise ValueError(f"unknown UAV reference {kind!r}; known: {REFERENCES}")
     t = np.asarray(times, dtype=float)
     if kind == "line":
         return np.stack([t, np.zeros_like(t)], axis=1), np.stack([np.ones_like(t), np.zeros_like(t)], axis=1)
-    return np.stack([t, np.sin(t)], axis=1), np.stack([np.ones_like(t), np.cos(t)], axis=1)
+    a, w = amplitude_m, omega_radps
+    return (np.stack([t, a * np.sin(w * t)], axis=1),
+            np.stack([np.ones_like(t), a * w * np.cos(w * t)], axis=1))
 
 
 # Holybro X500 V2 as PX4 models it (PX4-gazebo-models: models/x500_base/model.sdf, models/x500/model.sdf):
@@ -76,7 +80,9 @@ class UavConfig:
     altitude_m: float = param(30.0, "Constant flight altitude z (Assumption 2)", "m")
     start_xy: tuple[float, ...] = param([0.0, 0.0], "Start position (x, y) in the map frame, at rest", "m")
     g_mps2: float = param(9.80665, "Gravitational acceleration g of Eq. (9)", "m/s^2")
-    reference: str = param("sine", "Reference ground track: 'sine' = (t, sin t), 'line' = (t, 0)", "")
+    reference: str = param("sine", "Reference ground track: 'sine' = (t, A sin(omega t)), 'line' = (t, 0)", "")
+    sine_amplitude_m: float = param(1.0, "A of the sine track (paper: 1)", "m")
+    sine_omega_radps: float = param(1.0, "omega of the sine track (paper: 1)", "rad/s")
     model: str = param("integrator", "UAV plant: 'integrator' (Eq. 9, four integrators per axis: the paper) or "
                        "'rigid_body' (Eq. 8, Newton-Euler quadrotor with attitude, rotor limits and drag)", "")
     # Rigid body (model 'rigid_body' only). Defaults: the Holybro X500 V2 as PX4 models it (PX4-gazebo-models,
@@ -125,6 +131,9 @@ class UavConfig:
         )
         object.__setattr__(self, "start_xy", tuple(float(v) for v in start))
         require(self.reference in REFERENCES, "reference", f"unknown {self.reference!r}; known: {REFERENCES}")
+        for key in ("sine_amplitude_m", "sine_omega_radps"):
+            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+        require_positive(self, "sine_omega_radps")
         require(self.model in MODELS, "model", f"unknown {self.model!r}; known: {MODELS}")
         for key in ("mass_kg", "arm_m", "rotor_thrust_max_n", "rotor_moment_constant_m", "tilt_max_rad",
                     "attitude_frequency_radps", "attitude_damping", "altitude_frequency_radps", "altitude_damping"):
@@ -144,6 +153,10 @@ class UavConfig:
         require(4.0 * self.rotor_thrust_max_n * math.cos(self.tilt_max_rad) > weight, "rotor_thrust_max_n",
                 f"four rotors of {self.rotor_thrust_max_n} N cannot hold the weight {weight:.2f} N at the tilt limit "
                 f"{self.tilt_max_rad} rad")
+
+    def ground_track(self, t: float) -> np.ndarray:
+        """This UAV's reference at time t (s): `reference` with its kind and sine parameters."""
+        return reference(t, self.reference, self.sine_amplitude_m, self.sine_omega_radps)
 
 
 def tracking_law(state: ArrayLike, ref: ArrayLike, cfg: UavConfig) -> np.ndarray:
@@ -173,7 +186,7 @@ class UavModel:
         return self._x.copy()
 
     def _rate(self, t: float, x: np.ndarray) -> np.ndarray:
-        u = tracking_law(x, reference(t, self.cfg.reference), self.cfg)
+        u = tracking_law(x, self.cfg.ground_track(t), self.cfg)
         return np.concatenate([x[:, 1:], u[:, None]], axis=1)
 
     def step(self, t: float, dt: float, substeps: int = 10) -> None:
@@ -371,7 +384,7 @@ class RigidBodyUav:
         m = c.mass_kg
         kx, ky, _ = c.linear_drag_nspm
         (px, py, _, vx, vy, _, roll, pitch, yaw, p, q, r, ax, ay, jx, jy) = x.tolist()
-        (rx, rvx, rax, rjx, rsx), (ry, rvy, ray, rjy, rsy) = reference(t, c.reference).tolist()
+        (rx, rvx, rax, rjx, rsx), (ry, rvy, ray, rjy, rsy) = c.ground_track(t).tolist()
         # Outer loop: the r1..r4 law on [p, v, a_c, j_c] (tracking_law, written out).
         snap_x = rsx - c.r4 * (jx - rjx) - c.r3 * (ax - rax) - c.r2 * (vx - rvx) - c.r1 * (px - rx)
         snap_y = rsy - c.r4 * (jy - rjy) - c.r3 * (ay - ray) - c.r2 * (vy - rvy) - c.r1 * (py - ry)

@@ -21,7 +21,7 @@ from hawkeye_planner.planner import FormationPlanner, PlannerConfig
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.uav import UavConfig, make_uav
 from hawkeye_sim.sea import RandomSea
-from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
+from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle, wrap_angle
 from hawkeye_tools import metrics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -195,19 +195,23 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
 
 
 def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
-    """config/harsh.yaml's plant and outer loop in the core, ideal sensing: the Otter (Fossen 3-DOF, thrusters,
-    autopilot) in an H_s 0.3 m sea and a turning current. The formation holds within 0.2 m, about twice the
-    wave-frequency motion no thrust-limited hull can cancel (docs/design-notes.md "Harsh scenario")."""
+    """config/harsh.yaml's plants and outer loop in the core, ideal sensing: the rigid-body UAV, and the Otter (Fossen
+    3-DOF, thrusters, autopilot) in an H_s 0.3 m sea and a turning current, on a gentle sine. The formation holds
+    within 0.2 m, under twice the wave-frequency motion no thrust-limited hull can cancel (0.10 m; docs/design-notes.md
+    "Harsh scenario")."""
     path = ROOT / "config" / "harsh.yaml"
     scenario = _scenario(path)
     assert scenario.fossen is not None and scenario.limits.w_max_radps == scenario.fsmc.w_max_radps
-    run = _simulate(DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario)
+    run = _simulate(DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario,
+                    attitude_acceleration=scenario.uav.model == "rigid_body")
     errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
     assert metrics.steady_state_max_error(run.t, errors) <= 0.2
-    assert metrics.steady_state_rms_error(run.t, errors) <= 0.05
+    assert metrics.steady_state_rms_error(run.t, errors) <= 0.06
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
-    # The turn-rate limit binds now and then, but the hulls never turn round: headings stay near the path's.
-    assert np.max(np.abs(run.usv[run.t >= 40.0][..., 2])) <= 0.5
+    # The turn-rate limit binds now and then, but the hulls never turn round: headings stay near the UAV's course.
+    course = np.arctan2(*np.gradient(run.leader_xy, STEP_S, axis=0)[:, ::-1].T)
+    late = run.t >= 40.0
+    assert np.max(np.abs(wrap_angle(run.usv[late][..., 2] - course[late, None]))) <= 0.4
 
 
 def test_harsh_outer_loop_without_crab_compensation_leaves_the_hulls_off_their_slots() -> None:
@@ -218,7 +222,9 @@ def test_harsh_outer_loop_without_crab_compensation_leaves_the_hulls_off_their_s
     calm_current = RandomSea(replace(scenario_sea(path), spectrum="none", current_variation_mps=0.0))
     results = {}
     for tau in (0.0, base.planner.crab_time_constant_s):
-        scenario = replace(base, planner=replace(base.planner, crab_time_constant_s=tau))
+        # On the straight flight plan, so that the crab angle is the only steady cause of error.
+        scenario = replace(base, uav=replace(base.uav, reference="line"),
+                           planner=replace(base.planner, flight_plan="line", crab_time_constant_s=tau))
         run = _simulate(DURATION_S, calm_current, scenario=scenario)
         errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
         results[tau] = metrics.steady_state_rms_error(run.t, errors)

@@ -51,9 +51,10 @@ def test_config_validation() -> None:
     with pytest.raises(ConfigError) as info:
         PlannerConfig(repulsion="nearest")
     assert info.value.key == "repulsion"
-    with pytest.raises(ConfigError) as info:
-        PlannerConfig(crab_time_constant_s=-1.0)
-    assert info.value.key == "crab_time_constant_s"
+    for key in ("crab_time_constant_s", "feedforward_lead_s"):
+        with pytest.raises(ConfigError) as info:
+            PlannerConfig(**{key: -1.0})
+        assert info.value.key == key
     for key in ("lookahead_m", "min_path_speed_mps", "crab_max_rad"):
         with pytest.raises(ConfigError) as info:
             PlannerConfig(**{key: 0.0})
@@ -276,3 +277,12 @@ def test_crab_filter_is_limited_holds_unseen_usvs_and_is_off_by_default() -> Non
     np.testing.assert_allclose(direction, [0.3, -0.3, 0.1, -0.2], rtol=0, atol=1e-12)  # USV 3 held at 0.1
     off = _planner(1.0).plan(leader, vel, np.zeros(2), poses, 0.05)
     np.testing.assert_allclose(off.point, leader + SLOTS + [1.0, 0.0], rtol=0, atol=1e-14)
+
+
+def test_feedforward_lead_predicts_the_slot_velocity() -> None:
+    leader, vel, acc = np.zeros(2), np.array([1.0, 0.2]), np.array([0.1, -0.3])
+    poses = _far_poses(leader)
+    lag = _planner(1.0).plan(leader, vel, acc, poses)
+    lead = _planner(1.0, feedforward_lead_s=0.4).plan(leader, vel, acc, poses)
+    np.testing.assert_allclose(lead.velocity - lag.velocity, np.tile(0.4 * acc, (4, 1)), rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(lead.point, lag.point)

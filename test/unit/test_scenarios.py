@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import scenario_sea
+from conftest import scenario_config, scenario_sea
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 
@@ -35,3 +35,16 @@ def test_paper_scenarios_fly_the_integrator_uav_and_take_the_rigid_body_from_one
     assert uav and "model" not in uav  # the paper's Eq. (9) UAV by default
     assert isinstance(make_uav(UavConfig(**uav)), UavModel)
     assert isinstance(make_uav(UavConfig(**uav, model="rigid_body")), RigidBodyUav)
+
+
+@pytest.mark.parametrize("path", sorted(CONFIG.glob("*.yaml")), ids=lambda p: p.name)
+def test_the_planner_knows_the_flight_plan_the_uav_flies(path: Path) -> None:
+    from hawkeye_planner.planner import PlannerConfig
+    from hawkeye_sim.uav import UavConfig
+
+    uav = scenario_config(path, "/sim", UavConfig, "uav.")
+    plan = scenario_config(path, "/planner", PlannerConfig)
+    assert plan.flight_plan == uav.reference
+    if uav.reference == "sine":
+        assert (plan.flight_plan_amplitude_m, plan.flight_plan_omega_radps) == (uav.sine_amplitude_m,
+                                                                                uav.sine_omega_radps)

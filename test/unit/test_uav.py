@@ -37,6 +37,25 @@ def test_reference_columns_are_successive_derivatives() -> None:
         np.testing.assert_allclose(r0[:, 0], [t, np.sin(t)], rtol=1e-15)
 
 
+def test_scaled_sine_reference_columns_are_successive_derivatives_and_track_matches() -> None:
+    from hawkeye_sim.uav import reference_track
+
+    h, a, w = 1e-4, 2.5, 0.2
+    for t in (0.0, 3.1, 17.0):
+        r0, rp, rm = (reference(s, "sine", a, w) for s in (t, t + h, t - h))
+        np.testing.assert_allclose((rp[:, :4] - rm[:, :4]) / (2 * h), r0[:, 1:], atol=1e-9)
+        np.testing.assert_allclose(r0[:, 0], [t, a * np.sin(w * t)], rtol=1e-15)
+    times = np.array([0.0, 3.1, 17.0])
+    pos, vel = reference_track(times, "sine", a, w)
+    np.testing.assert_allclose(pos, [reference(t, "sine", a, w)[:, 0] for t in times], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(vel, [reference(t, "sine", a, w)[:, 1] for t in times], rtol=0, atol=1e-15)
+    cfg = UavConfig(sine_amplitude_m=a, sine_omega_radps=w)
+    np.testing.assert_array_equal(cfg.ground_track(3.1), reference(3.1, "sine", a, w))
+    with pytest.raises(ConfigError) as info:
+        UavConfig(sine_omega_radps=0.0)
+    assert info.value.key == "sine_omega_radps"
+
+
 def test_tracking_law_formula() -> None:
     rng = np.random.default_rng(4)
     x, r = rng.normal(size=(2, 4)), rng.normal(size=(2, 5))
