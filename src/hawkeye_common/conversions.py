@@ -155,6 +155,15 @@ def odometry_pose2d(msg: Odometry) -> np.ndarray:
     return np.array([p.x, p.y, euler_from_quaternion(msg.pose.pose.orientation)[2]])
 
 
+def odometry_rates2d(msg: Odometry) -> np.ndarray:
+    """[vx, vy, yaw rate] in the world frame of an odometry message (its twist is in the body frame)."""
+    attitude = euler_from_quaternion(msg.pose.pose.orientation)
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    r = rotation_from_euler(*attitude)
+    lin, ang = r @ np.array([v.x, v.y, v.z]), r @ np.array([w.x, w.y, w.z])
+    return np.array([lin[0], lin[1], ang[2]])
+
+
 # --- images ---------------------------------------------------------------------------------------------------
 def image_msg(stamp_ns: int, frame_id: str, rgb: np.ndarray) -> Image:
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:

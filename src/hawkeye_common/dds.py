@@ -16,4 +16,8 @@ def default_environment(env: MutableMapping[str, str] | None = None) -> MutableM
     env = os.environ if env is None else env
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(PROFILES_FILE))
+    # One BLAS thread per process: a graph of ten processes on a few cores gains nothing from OpenBLAS's threads,
+    # and loses a lot (the camera's sea-slope product ran 10x slower with them on the 2-core test machine). It only
+    # takes effect for processes started with this environment (the launcher's children).
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     return env

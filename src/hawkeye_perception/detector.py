@@ -20,7 +20,8 @@ Per USV i, with sea colour s, body colour b_i and bow-marker colour m_i (all rgb
    perspective when the camera is tilted). The heading points from it to the marker's world centroid.
 
 Pixel conventions are those of :mod:`hawkeye_perception.camera_model`. A USV that is not seen, is only seen
-beyond the gate, is cut by the image border (``reject_truncated``) or shows no marker is reported as None.
+beyond the gate, is cut by the image border (``reject_truncated``), shows less than ``min_area_ratio`` of its area
+(partly hidden) or shows no marker is reported as None.
 """
 
 from __future__ import annotations
@@ -33,13 +34,16 @@ import cv2
 import numpy as np
 
 from hawkeye_common.config import param, require, require_positive
-from hawkeye_perception.camera_model import CameraIntrinsics, ray_plane_intersection
+from hawkeye_perception.camera_model import CameraIntrinsics, project, ray_plane_intersection
 from hawkeye_perception.appearance import HullAppearance
 
 _KERNEL_3X3 = np.ones((3, 3), dtype=np.uint8)
 # Smallest ratio of the body's principal second moments for its long axis to be trusted; a 0.7 L x B body
 # with the default 2 m x 1 m hull has (1.4 / 1.0)^2 = 1.96.
 _MIN_AXIS_RATIO = 1.3
+# Marker fraction from which a pixel counts as white for glint rejection: a glint of 30 rgb8 units over the sea
+# unmixes to about 0.17 marker, the marker's own anti-aliased edge to anything in (0, 1].
+_WHITE_FRACTION = 0.3
 
 
 def _centroid(weights: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
@@ -69,6 +73,14 @@ class DetectorConfig:
     white_balance: bool = param(True, "rescale each channel so that the frame's median is the configured sea "
                                 "colour: calibrates out the light's level and colour temperature, frame by frame "
                                 "(the sea fills most of the view)")
+    local_sea: bool = param(False, "unmix each candidate against the local sea colour (median of its region's outer "
+                            "ring of pixels) instead of the configured one: for a sea textured by waves")
+    reject_glint: bool = param(False, "drop marker-coloured (white) patches that reach beyond the hull's rectangle: "
+                               "sun glints on the water; a glint touching the bow makes the hull missing for the "
+                               "frame (as does a neighbour's marker touching it)")
+    min_area_ratio: float = param(0.0, "smallest hull area seen, on the water, as a fraction of length x beam: a "
+                                  "hull partly hidden (by an occluder) gives a biased centroid, so below this it "
+                                  "is reported missing (0 = off)")
 
     def __post_init__(self) -> None:
         require_positive(self, "min_area_px", "colour_tolerance", "max_jump_m", "min_marker_area_px")
@@ -78,6 +90,7 @@ class DetectorConfig:
             f"must be in (0, 1], got {self.min_body_fraction!r}",
         )
         require(0.0 <= self.min_fraction < 1.0, "min_fraction", f"must be in [0, 1), got {self.min_fraction!r}")
+        require(0.0 <= self.min_area_ratio < 1.0, "min_area_ratio", f"must be in [0, 1), got {self.min_area_ratio!r}")
         require(
             isinstance(self.max_missed_frames, int) and self.max_missed_frames >= 0,
             "max_missed_frames",
@@ -107,7 +120,18 @@ class Detection:
 class _Track:
     x: float
     y: float
+    yaw: float = math.nan
     missed: int = 0
+
+
+@dataclass(frozen=True)
+class _BodyAxis:
+    """The body's core centroid (x, y) in m, its long axis (unit, either sign) and ground area in m^2."""
+
+    x: float
+    y: float
+    axis: np.ndarray
+    area_m2: float
 
 
 @dataclass(frozen=True)
@@ -204,6 +228,8 @@ class ColourDetector:
         if cam_pos.shape != (3,) or R_wc.shape != (3, 3):
             raise ValueError(f"cam_pos must be (3,) and R_wc (3, 3), got {cam_pos.shape} and {R_wc.shape}")
         image = np.ascontiguousarray(image)
+        self._cam_pos, self._R_wc = cam_pos, R_wc
+        self._px_area_m2 = (cam_pos[2] / intr.fx) * (cam_pos[2] / intr.fy)  # at nadir, for area_px only
         if self.config.white_balance:
             image = self._balance(image)
         if self._sea_box is None:
@@ -230,7 +256,7 @@ class ColourDetector:
     def _update_track(self, i: int, detection: Detection | None) -> None:
         track = self._tracks[i]
         if detection is not None:
-            self._tracks[i] = _Track(detection.x, detection.y)
+            self._tracks[i] = _Track(detection.x, detection.y, detection.yaw)
         elif track is not None:
             track.missed += 1
             if track.missed > self.config.max_missed_frames:
@@ -283,9 +309,20 @@ class ColourDetector:
         grow = int(math.ceil(hull.marker_fraction * hull.length_m * px_per_m)) + cfg.roi_margin_px
         r0, r1 = max(chosen.box[0] - grow, 0), min(chosen.box[1] + grow, intr.height_px)
         c0, c1 = max(chosen.box[2] - grow, 0), min(chosen.box[3] + grow, intr.width_px)
-        q = image[r0:r1, c0:c1].astype(np.float64) - self._sea
-        f = q @ self._unmix[i].T  # least-squares fractions of body and marker, sea = 1 - sum
-        resid = q - f @ self._mix[i].T
+        patch = image[r0:r1, c0:c1].astype(np.float64)
+        mix, unmix = self._mix[i], self._unmix[i]
+        sea = self._sea
+        if cfg.local_sea:
+            ring = np.concatenate((patch[0], patch[-1], patch[1:-1, 0], patch[1:-1, -1]))
+            # Only sea-like pixels of the ring: a glint or another hull in it must not shift the estimate.
+            near = ring[np.sum((ring - self._sea) ** 2, axis=1) <= (0.5 * cfg.colour_tolerance) ** 2]
+            if len(near) >= max(8, len(ring) // 4):
+                sea = np.median(near, axis=0)
+                mix = np.column_stack((np.subtract(hull.body_rgb, sea), np.subtract(hull.marker_rgb, sea)))
+                unmix = np.linalg.pinv(mix)
+        q = patch - sea
+        f = q @ unmix.T  # least-squares fractions of body and marker, sea = 1 - sum
+        resid = q - f @ mix.T
         explained = np.einsum("ijk,ijk->ij", resid, resid) <= cfg.colour_tolerance**2
         f = np.clip(f, 0.0, 1.0)
         total = f.sum(axis=2)
@@ -317,7 +354,10 @@ class ColourDetector:
         cell_area, gx, gy = cells
         w_body = np.where(region, f[..., 0], 0.0)
         w_marker = np.where(region, f[..., 1], 0.0)
-        strip = self._hull_strip(i, w_body * cell_area, w_marker * cell_area, cell_area, gx, gy, region)
+        strip, touched = self._hull_strip(i, w_body * cell_area, w_marker * cell_area, cell_area, gx, gy, region,
+                                          f[..., 1] if cfg.reject_glint else None)
+        if touched is not None:
+            return self._from_body(i, touched)
         if strip is not None:
             w_body *= strip
             w_marker *= strip
@@ -325,6 +365,9 @@ class ColourDetector:
         area, marker_area = float(w_hull.sum()), float(w_marker.sum())
         if area < cfg.min_area_px or marker_area < cfg.min_marker_area_px:
             return None
+        if cfg.min_area_ratio > 0.0 and float((w_hull * cell_area).sum()) < (
+                cfg.min_area_ratio * hull.length_m * hull.beam_m):
+            return None  # partly hidden: its centroid would be biased towards the part still seen
         u_grid = np.arange(c0, c1, dtype=np.float64) + 0.5
         v_grid = np.arange(r0, r1, dtype=np.float64) + 0.5
         u = float(u_grid @ w_hull.sum(axis=0)) / area
@@ -335,6 +378,24 @@ class ColourDetector:
         x_m, y_m = _centroid(w_marker * cell_area, gx, gy)
         yaw = math.atan2(y_m - y, x_m - x)
         return Detection(i, u, v, x, y, yaw, area)
+
+    def _from_body(self, i: int, body: _BodyAxis) -> Detection | None:
+        """Hull i measured by its body alone, for a frame where a glint touches it: the body's colour is unique and
+        a glint only mixes with it as the marker would, so its core centroid and axis hold; the bow is the axis end
+        nearer the track's heading. None without a track heading, or with too little body (min_area_ratio)."""
+        track, hull, cfg = self._tracks[i], self.hulls[i], self.config
+        if track is None or not math.isfinite(track.yaw):
+            return None
+        body_share = (1.0 - hull.marker_fraction) * hull.length_m * hull.beam_m
+        if body.area_m2 < max(cfg.min_area_ratio, 0.5) * body_share:
+            return None
+        axis = body.axis if math.cos(math.atan2(body.axis[1], body.axis[0]) - track.yaw) >= 0.0 else -body.axis
+        # The body's centroid lies half the marker's length behind the hull's centre.
+        x, y = body.x + 0.5 * hull.marker_fraction * hull.length_m * axis[0], body.y + 0.5 * (
+            hull.marker_fraction * hull.length_m * axis[1])
+        pixels, _ = project(np.array([[x, y, 0.0]]), self._cam_pos, self._R_wc, self.intrinsics)
+        area_px = body.area_m2 / body_share * hull.length_m * hull.beam_m / self._px_area_m2
+        return Detection(i, float(pixels[0, 0]), float(pixels[0, 1]), x, y, math.atan2(axis[1], axis[0]), area_px)
 
     def _ground_cells(
         self, cam_pos: np.ndarray, R_wc: np.ndarray, r0: int, r1: int, c0: int, c1: int
@@ -370,24 +431,34 @@ class ColourDetector:
         gx: np.ndarray,
         gy: np.ndarray,
         region: np.ndarray,
-    ) -> np.ndarray | None:
-        """Mask of the pixels that can belong to hull i given its body's position and long axis, or None.
+        marker_fraction: np.ndarray | None = None,
+    ) -> tuple[np.ndarray | None, _BodyAxis | None]:
+        """Mask of the pixels that can belong to hull i given its body's position and long axis (None when the
+        body is too close to isotropic for an axis), and the body's axis if a glint touches the hull (else None).
 
         Markers usually share one colour, so a touching neighbour's marker joins the support region; the body
         colour is unique, and the body's principal axis tells where this hull's marker can be. None when the
-        body is too close to isotropic for an axis.
+        body is too close to isotropic for an axis. With marker_fraction (glint rejection), white patches that
+        reach beyond the hull's rectangle in either orientation are glints: those in the slack band around it are
+        left out; one reaching into it may hide or mimic the bow patch, and the body's axis is returned instead of
+        a mask. The bow is the end whose marker window holds more marker.
         """
         hull = self.hulls[i]
+        # Moments of the body's core (pixels at least half body) and its edge pixels only: faint fractions
+        # elsewhere (a wave-textured sea unmixes to a few percent of body) would tilt the axis, their weight
+        # growing with the square of their distance.
+        core = cv2.dilate((body >= 0.5 * cell_area).astype(np.uint8), _KERNEL_3X3) > 0
+        body = np.where(core, body, 0.0)
         total = float(body.sum())
         if total <= 0.0:
-            return None
+            return None, None
         bx, by = _centroid(body, gx, gy)
         ex, ey = gx - bx, gy - by
         cov = np.array([[(body * ex * ex).sum(), (body * ex * ey).sum()], [0.0, (body * ey * ey).sum()]]) / total
         cov[1, 0] = cov[0, 1]
         evals, evecs = np.linalg.eigh(cov)
         if evals[1] < _MIN_AXIS_RATIO * evals[0]:
-            return None
+            return None, None
         axis = evecs[:, 1]
         along = ex * axis[0] + ey * axis[1]
         across = -ex * axis[1] + ey * axis[0]
@@ -395,8 +466,26 @@ class ColourDetector:
         # sqrt(2)/2 px beyond the edge.
         slack = float(np.sqrt(np.median(cell_area[region])))
         in_beam = np.abs(across) <= 0.5 * hull.beam_m + slack
-        if (marker * along * in_beam).sum() < 0.0:
-            along = -along  # the marker is at the bow: point the axis at it
         # Relative to the body centroid the hull spans [-(1 - mf) L / 2, (1 + mf) L / 2] along the axis.
         half_l, shift = 0.5 * hull.length_m, 0.5 * hull.marker_fraction * hull.length_m
-        return in_beam & (along >= -half_l + shift - slack) & (along <= half_l + shift + slack)
+        keep = in_beam
+        if marker_fraction is None:
+            if (marker * along * in_beam).sum() < 0.0:
+                along = -along  # the marker is at the bow: point the axis at it
+        else:
+            # A bow patch lies inside the hull's rectangle; a white patch reaching out of it (either orientation)
+            # is a glint on the water, or one touching the hull, and is dropped whole.
+            white = (region & (marker_fraction >= _WHITE_FRACTION)).astype(np.uint8)
+            _, labels = cv2.connectedComponents(white, connectivity=8)
+            inside = in_beam & (np.abs(along) <= half_l + shift + slack)
+            outside = np.unique(labels[(white > 0) & ~inside])
+            glint = np.isin(labels, outside[outside > 0])
+            if np.any(glint & (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= half_l + shift)):
+                # It reaches into the rectangle either orientation gives the hull: it may hide or mimic the bow
+                # patch, so only the body is to be trusted.
+                return None, _BodyAxis(bx, by, axis.copy(), total)
+            keep = in_beam & ~glint
+            window = np.abs(along) >= half_l - shift - slack  # where either end's bow patch would be
+            if (marker * keep * window * along).sum() < 0.0:
+                along = -along
+        return keep & (along >= -half_l + shift - slack) & (along <= half_l + shift + slack), None

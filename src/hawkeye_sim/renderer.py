@@ -8,6 +8,12 @@ fraction of the pixel's area covered by region k (hull body or bow marker), esti
 pixel_to_ground (so tilted cameras are exact too) and tested against the hull rectangle. The samples form a
 rank-1 lattice rather than a square grid, shifted per pixel; see `_sample_lattice`. Where hulls overlap, the
 later hull wins sample by sample. Pixel conventions are those of :mod:`hawkeye_perception.camera_model`.
+
+`render_radiance` adds what the camera model of issue 4 needs, each optional: a per-pixel sea radiance (wave texture
+and sun glint, see :mod:`hawkeye_sim.sea_surface`) in place of the flat sea colour; motion blur, each sub-pixel
+sample taken at its own time within an exposure centred on the frame's time (stratified per pixel, so the samples
+integrate over space and time together); and an opaque occluder (a convex horizontal polygon above the water, e.g.
+a footbridge deck) that hides whatever lies under it, sample by sample.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from hawkeye_perception.appearance import DEFAULT_SEA_RGB, HullAppearance, check
 from hawkeye_perception.camera_model import CameraIntrinsics, ray_plane_intersection, pixel_to_ground, project
 
 _SHIFT_SEED = 20240611
+_TIME_SEED = 20261212
 
 
 def _sample_lattice(supersample: int) -> np.ndarray:
@@ -52,6 +59,63 @@ class HullCoverage:
     col0: int
     body: np.ndarray  # (h, w)
     marker: np.ndarray  # (h, w)
+
+
+@dataclass(frozen=True)
+class Exposure:
+    """Motion during an exposure of duration_s centred on the frame's time: the hulls' rates (N, 3) [vx m/s,
+    vy m/s, yaw rate rad/s] and the camera's velocity (3,) in m/s, all in the world frame and held constant."""
+
+    duration_s: float
+    usv_rates: np.ndarray
+    cam_velocity: np.ndarray
+
+
+@dataclass(frozen=True)
+class Occluder:
+    """An opaque convex polygon (M, 2) of world xy in m, horizontal at height_m above the water (a footbridge or
+    pier deck, say), of colour rgb (rgb8)."""
+
+    polygon: np.ndarray
+    height_m: float
+    rgb: tuple[int, int, int]
+
+    def __post_init__(self) -> None:
+        poly = np.asarray(self.polygon, dtype=float)
+        if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
+            raise ValueError(f"occluder polygon needs at least 3 (x, y) vertices, got shape {poly.shape}")
+        edges = np.roll(poly, -1, axis=0) - poly
+        cross = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+        if not (np.all(cross > 0.0) or np.all(cross < 0.0)):
+            raise ValueError("occluder polygon must be convex, without repeated or collinear vertices")
+        if not self.height_m >= 0.0:
+            raise ValueError(f"occluder height_m must be >= 0, got {self.height_m!r}")
+        object.__setattr__(self, "polygon", poly)
+        object.__setattr__(self, "rgb", check_rgb("occluder rgb", self.rgb))
+
+    def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Mask of the points (x, y) inside the polygon (or on its edges)."""
+        poly = self.polygon
+        area2 = float(np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - poly[:, 1] * np.roll(poly[:, 0], -1)))
+        sign = 1.0 if area2 > 0.0 else -1.0
+        inside = np.ones(np.shape(x), dtype=bool)
+        for (ax, ay), (bx, by) in zip(poly, np.roll(poly, -1, axis=0)):
+            inside &= sign * ((bx - ax) * (y - ay) - (by - ay) * (x - ax)) >= 0.0
+        return inside
+
+    def covers(self, gx: np.ndarray, gy: np.ndarray, cam_pos: np.ndarray) -> np.ndarray:
+        """Mask of the rays from cam_pos through the water points (gx, gy) that the polygon blocks."""
+        scale = (cam_pos[2] - self.height_m) / cam_pos[2]  # where the ray crosses z = height_m (similar triangles)
+        return self.contains(cam_pos[0] + (gx - cam_pos[0]) * scale, cam_pos[1] + (gy - cam_pos[1]) * scale)
+
+
+@dataclass(frozen=True)
+class OccluderCoverage:
+    """Area fractions in [0, 1] of the pixels [row0, row0 + h) x [col0, col0 + w) covered by the occluder."""
+
+    row0: int
+    col0: int
+    fraction: np.ndarray  # (h, w)
 
 
 class HawkEyeRenderer:
@@ -89,6 +153,12 @@ class HawkEyeRenderer:
         # neighbouring edge pixels, so they average out in a hull's centroid instead of adding up along an edge.
         # A fixed seed keeps rendering deterministic.
         self._shift = np.random.default_rng(_SHIFT_SEED).random((h, w, 2))
+        # Motion blur: sample k of a pixel is taken at exposure fraction (perm_k + shift) / n - 1/2, shift in [0, 1)
+        # per pixel: one sample in every 1/n of the exposure (stratified), the order decorrelated from position.
+        time_rng = np.random.default_rng(_TIME_SEED)
+        n = self._lattice.shape[0]
+        self._time_slot = time_rng.permutation(n) / n - 0.5
+        self._time_shift = time_rng.random((h, w)) / n
 
     def _check_states(self, usv_states: np.ndarray) -> np.ndarray:
         states = np.asarray(usv_states, dtype=float)
@@ -116,15 +186,8 @@ class HawkEyeRenderer:
             return None  # the horizon crosses the box: only possible for a camera tilted beyond its half FOV
         return r0, r1, c0, c1
 
-    def _sample_masks(
-        self,
-        hull: HullAppearance,
-        state: np.ndarray,
-        box: tuple[int, int, int, int],
-        cam_pos: np.ndarray,
-        R_wc: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Boolean (h, w, S*S) masks of the sub-pixel samples that fall on the body and on the marker."""
+    def _box_samples(self, box: tuple[int, int, int, int], cam_pos: np.ndarray, R_wc: np.ndarray) -> np.ndarray:
+        """Water points (h * w * S*S, 3) of the sub-pixel samples of the pixels in box, in (row, col, sample) order."""
         r0, r1, c0, c1 = box
         h, w, n = r1 - r0, c1 - c0, self._lattice.shape[0]
         # Column-major (M, 2) so that the u and v columns are contiguous for pixel_to_ground.
@@ -137,31 +200,95 @@ class HawkEyeRenderer:
                 offset += np.arange(start, stop, dtype=np.float64)[None, :, None]
             else:
                 offset += np.arange(start, stop, dtype=np.float64)[:, None, None]
-        ground = pixel_to_ground(samples.reshape(2, -1).T, cam_pos, R_wc, self.intrinsics)
+        return pixel_to_ground(samples.reshape(2, -1).T, cam_pos, R_wc, self.intrinsics)
+
+    def _sample_masks(
+        self,
+        hull: HullAppearance,
+        state: np.ndarray,
+        box: tuple[int, int, int, int],
+        cam_pos: np.ndarray,
+        R_wc: np.ndarray,
+        motion: tuple[float, np.ndarray, np.ndarray] | None = None,
+        occluder: Occluder | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Boolean (h, w, S*S) masks of the sub-pixel samples that fall on the body and on the marker.
+
+        motion = (exposure s, hull rate [vx, vy, yaw rate], camera velocity (3,)): each sample sees the scene at its
+        own time. The occluder, taken at the frame's time, hides the samples under it.
+        """
+        r0, r1, c0, c1 = box
+        h, w, n = r1 - r0, c1 - c0, self._lattice.shape[0]
+        ground = self._box_samples(box, cam_pos, R_wc)
+        gx, gy = ground[:, 0], ground[:, 1]
         x, y, yaw = state
-        c, s = math.cos(yaw), math.sin(yaw)
-        dx, dy = ground[:, 0] - x, ground[:, 1] - y
+        if motion is None or motion[0] == 0.0:
+            c, s = math.cos(yaw), math.sin(yaw)
+            dx, dy = gx - x, gy - y
+        else:
+            exposure, rate, cam_vel = motion
+            tau = (exposure * (self._time_slot + self._time_shift[r0:r1, c0:c1, None])).ravel()
+            # A camera moved by D sees, along the same pixel ray, the water point moved by D_xy + D_z (g - c)_xy / c_z.
+            dx = gx + tau * (cam_vel[0] + cam_vel[2] * (gx - cam_pos[0]) / cam_pos[2]) - (x + rate[0] * tau)
+            dy = gy + tau * (cam_vel[1] + cam_vel[2] * (gy - cam_pos[1]) / cam_pos[2]) - (y + rate[1] * tau)
+            heading = yaw + rate[2] * tau
+            c, s = np.cos(heading), np.sin(heading)
         along = c * dx + s * dy
         across = -s * dx + c * dy
         half_l = 0.5 * hull.length_m
         on_hull = (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= half_l)
+        if occluder is not None:
+            on_hull &= ~occluder.covers(gx, gy, cam_pos)
         bow = along >= half_l - hull.marker_fraction * hull.length_m
         return (on_hull & ~bow).reshape(h, w, n), (on_hull & bow).reshape(h, w, n)
 
-    def coverage(self, cam_pos: np.ndarray, R_wc: np.ndarray, usv_states: np.ndarray) -> list[HullCoverage | None]:
-        """Per hull, the pixel area fractions of its body and marker (None if not in the image).
+    def _motion_box(
+        self, hull: HullAppearance, state: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray,
+        motion: tuple[float, np.ndarray, np.ndarray] | None,
+    ) -> tuple[int, int, int, int] | None:
+        """The pixel box of the hull over the whole exposure: the union of its boxes at the start and the end."""
+        if motion is None or motion[0] == 0.0:
+            return self._pixel_box(hull, state, cam_pos, R_wc)
+        exposure, rate, cam_vel = motion
+        boxes = [self._pixel_box(hull, state + tau * rate, cam_pos + tau * cam_vel, R_wc)
+                 for tau in (-0.5 * exposure, 0.5 * exposure)]
+        boxes = [b for b in boxes if b is not None]
+        if not boxes:
+            return None
+        return (min(b[0] for b in boxes), max(b[1] for b in boxes), min(b[2] for b in boxes),
+                max(b[3] for b in boxes))
+
+    def coverage(
+        self,
+        cam_pos: np.ndarray,
+        R_wc: np.ndarray,
+        usv_states: np.ndarray,
+        exposure: Exposure | None = None,
+        occluder: Occluder | None = None,
+    ) -> list[HullCoverage | None]:
+        """Per hull, the pixel area fractions of its body and marker (None if not in the image), averaged over the
+        exposure if one is given, with the samples under the occluder left out.
 
         Where hulls overlap, a later hull hides an earlier one sample by sample.
         """
         cam_pos = np.asarray(cam_pos, dtype=float)
         R_wc = np.asarray(R_wc, dtype=float)
         states = self._check_states(usv_states)
+        motions: list[tuple[float, np.ndarray, np.ndarray] | None] = [None] * len(states)
+        if exposure is not None and exposure.duration_s > 0.0:
+            rates = np.asarray(exposure.usv_rates, dtype=float)
+            cam_vel = np.asarray(exposure.cam_velocity, dtype=float)
+            if rates.shape != states.shape or cam_vel.shape != (3,):
+                raise ValueError(f"exposure needs usv_rates of shape {states.shape} and cam_velocity (3,), got "
+                                 f"{rates.shape} and {cam_vel.shape}")
+            motions = [(float(exposure.duration_s), rate, cam_vel) for rate in rates]
         boxes: list[tuple[int, int, int, int] | None] = []
         masks: list[tuple[np.ndarray, np.ndarray] | None] = []
-        for hull, state in zip(self.hulls, states):
-            box = self._pixel_box(hull, state, cam_pos, R_wc)
+        for hull, state, motion in zip(self.hulls, states, motions):
+            box = self._motion_box(hull, state, cam_pos, R_wc, motion)
             boxes.append(box)
-            masks.append(None if box is None else self._sample_masks(hull, state, box, cam_pos, R_wc))
+            masks.append(None if box is None else self._sample_masks(hull, state, box, cam_pos, R_wc, motion,
+                                                                    occluder))
         for j in range(len(boxes)):
             box_j, masks_j = boxes[j], masks[j]
             if box_j is None or masks_j is None:
@@ -214,6 +341,106 @@ class HawkEyeRenderer:
         return image
 
 
+    def _pixel_samples(self, rows: np.ndarray, cols: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray) -> np.ndarray:
+        """Water points (P * S*S, 3) of the sub-pixel samples of the pixels (rows, cols) (P,), the same points as
+        _box_samples takes in those pixels."""
+        out = np.empty((2, rows.size, self._lattice.shape[0]))
+        for axis, index in ((0, cols), (1, rows)):
+            offset = out[axis]
+            np.add(self._lattice[:, axis], self._shift[rows, cols, axis, None], out=offset)
+            offset -= offset >= 1.0
+            offset += index.astype(np.float64)[:, None]
+        return pixel_to_ground(out.reshape(2, -1).T, cam_pos, R_wc, self.intrinsics)
+
+    def occluder_coverage(self, cam_pos: np.ndarray, R_wc: np.ndarray, occluder: Occluder) -> OccluderCoverage | None:
+        """Pixel area fractions of the occluder (None if not in the image).
+
+        A pixel whose four corners' rays all meet the (convex) polygon is covered; one with some corners in, or
+        holding a vertex, is sampled like a hull; the rest is not covered (features narrower than a pixel are
+        not resolved).
+        """
+        cam_pos = np.asarray(cam_pos, dtype=float)
+        R_wc = np.asarray(R_wc, dtype=float)
+        if not occluder.height_m < cam_pos[2]:
+            raise ValueError(f"occluder at {occluder.height_m} m is not below the camera at {cam_pos[2]} m")
+        intr = self.intrinsics
+        vertices = np.column_stack((occluder.polygon, np.full(len(occluder.polygon), occluder.height_m)))
+        pixels, depth = project(vertices, cam_pos, R_wc, intr)
+        if np.any(depth <= 0.0):
+            r0, r1, c0, c1 = 0, intr.height_px, 0, intr.width_px  # reaching behind the camera: test every pixel
+        else:
+            c0 = max(int(math.floor(pixels[:, 0].min())) - 1, 0)
+            c1 = min(int(math.floor(pixels[:, 0].max())) + 2, intr.width_px)
+            r0 = max(int(math.floor(pixels[:, 1].min())) - 1, 0)
+            r1 = min(int(math.floor(pixels[:, 1].max())) + 2, intr.height_px)
+            if c0 >= c1 or r0 >= r1:
+                return None
+        cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
+        corners = pixel_to_ground(np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, intr)
+        inside = occluder.covers(corners[:, 0], corners[:, 1], cam_pos).reshape(cu.shape)
+        all_in = inside[:-1, :-1] & inside[1:, :-1] & inside[:-1, 1:] & inside[1:, 1:]
+        partial = (inside[:-1, :-1] | inside[1:, :-1] | inside[:-1, 1:] | inside[1:, 1:]) & ~all_in
+        if np.all(depth > 0.0):
+            for u, v in pixels:
+                row, col = int(math.floor(v)) - r0, int(math.floor(u)) - c0
+                if 0 <= row < r1 - r0 and 0 <= col < c1 - c0 and not all_in[row, col]:
+                    partial[row, col] = True
+        fraction = all_in.astype(np.float64)
+        rows, cols = np.nonzero(partial)
+        if rows.size:
+            water = self._pixel_samples(rows + r0, cols + c0, cam_pos, R_wc)
+            hidden = occluder.covers(water[:, 0], water[:, 1], cam_pos).reshape(rows.size, -1)
+            fraction[rows, cols] = hidden.mean(axis=1)
+        if not fraction.any():
+            return None
+        return OccluderCoverage(r0, c0, fraction)
+
+    def render_radiance(
+        self,
+        cam_pos: np.ndarray,
+        R_wc: np.ndarray,
+        usv_states: np.ndarray,
+        sea: np.ndarray | None = None,
+        exposure: Exposure | None = None,
+        occluder: Occluder | None = None,
+    ) -> np.ndarray:
+        """Unrounded image (H, W, 3) float32 in rgb8 units: the sea radiance `sea` (H, W, 3) (the flat sea colour if
+        None) with the hulls, blurred over the exposure, and the occluder in front."""
+        intr = self.intrinsics
+        shape = (intr.height_px, intr.width_px, 3)
+        image = np.empty(shape, dtype=np.float32)
+        if sea is None:
+            image[:] = self._sea
+        else:
+            if np.shape(sea) != shape:
+                raise ValueError(f"sea radiance must have shape {shape}, got {np.shape(sea)}")
+            image[:] = sea
+        covered = np.zeros(shape[:2], dtype=np.float32)  # sum of the fractions of everything in front of the sea
+        colour = np.zeros(shape, dtype=np.float32)  # sum of fraction x colour
+        boxes: list[tuple[int, int, int, int]] = []
+        occ = None if occluder is None else self.occluder_coverage(cam_pos, R_wc, occluder)
+        if occ is not None:
+            h, w = occ.fraction.shape
+            covered[occ.row0 : occ.row0 + h, occ.col0 : occ.col0 + w] += occ.fraction
+            colour[occ.row0 : occ.row0 + h, occ.col0 : occ.col0 + w] += occ.fraction[..., None] * np.asarray(
+                occluder.rgb, dtype=np.float32)
+            boxes.append((occ.row0, occ.row0 + h, occ.col0, occ.col0 + w))
+        for i, cov in enumerate(self.coverage(cam_pos, R_wc, usv_states, exposure, occluder)):
+            if cov is None:
+                continue
+            h, w = cov.body.shape
+            region = (slice(cov.row0, cov.row0 + h), slice(cov.col0, cov.col0 + w))
+            covered[region] += cov.body + cov.marker
+            colour[region] += (cov.body[..., None] * np.asarray(self.hulls[i].body_rgb, dtype=np.float64)
+                               + cov.marker[..., None] * np.asarray(self.hulls[i].marker_rgb, dtype=np.float64))
+            boxes.append((cov.row0, cov.row0 + h, cov.col0, cov.col0 + w))
+        if boxes:
+            region = (slice(min(b[0] for b in boxes), max(b[1] for b in boxes)),
+                      slice(min(b[2] for b in boxes), max(b[3] for b in boxes)))
+            image[region] = image[region] * (1.0 - covered[region])[..., None] + colour[region]
+        return image
+
+
 def gimbal_residual(seed: int, stamp_ns: int, std_rad: float) -> tuple[float, float]:
     """The gimbal's residual (roll, pitch) in rad of the frame at stamp_ns: Gaussian, the same for a re-rendered
     frame and in every run (drawn from the seed and the stamp, not from a running generator)."""
@@ -226,12 +453,25 @@ def gimbal_residual(seed: int, stamp_ns: int, std_rad: float) -> tuple[float, fl
 def expose(rgb: np.ndarray, gain_rgb: Sequence[float], noise_std_dn: float, seed: int, stamp_ns: int) -> np.ndarray:
     """What the sensor records of a rendered frame: each channel scaled by the light's gain (level and colour
     temperature), plus Gaussian noise of noise_std_dn (rgb8 units) drawn from the seed and the frame's stamp,
-    rounded and clipped to uint8. The identity for unit gains and no noise."""
+    rounded and clipped to uint8. The identity for a uint8 frame, unit gains and no noise. A float frame
+    (render_radiance) may exceed 255 before the gain: the sensor saturates after it."""
     gain = np.asarray(gain_rgb, dtype=float)
     if gain.shape != (3,) or np.any(gain < 0.0):
         raise ValueError(f"gain_rgb must be 3 values >= 0, got {gain_rgb!r}")
     if np.all(gain == 1.0) and noise_std_dn == 0.0:
-        return rgb
+        if rgb.dtype == np.uint8:
+            return rgb
+        return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+    if rgb.dtype != np.uint8:
+        # The float path of the issue-4 scene effects: single precision throughout, a third of the cost.
+        out = rgb.astype(np.float32, copy=True)
+        out *= gain.astype(np.float32)
+        if noise_std_dn > 0.0:
+            noise = np.random.default_rng([seed, stamp_ns]).standard_normal(rgb.shape, dtype=np.float32)
+            noise *= np.float32(noise_std_dn)
+            out += noise
+        np.clip(out, 0.0, 255.0, out=out)
+        return np.rint(out).astype(np.uint8)
     out = rgb * gain
     if noise_std_dn > 0.0:
         out = out + np.random.default_rng([seed, stamp_ns]).normal(0.0, noise_std_dn, rgb.shape)

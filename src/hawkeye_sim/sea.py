@@ -110,6 +110,38 @@ class RandomSea:
             return np.zeros(len(xy))
         return np.cos(self._phases(t, xy)) @ self.amplitude
 
+    def slope(self, t: float, xy: ArrayLike) -> np.ndarray:
+        """Surface slope (N, 2) = (d eta / dx, d eta / dy) at positions xy (N, 2); zero for a calm sea."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if self.calm:
+            return np.zeros((len(xy), 2))
+        return -np.sin(self._phases(t, xy)) @ (self.amplitude[:, None] * self._k_vec)
+
+    def slope_grid(self, t: float, x: ArrayLike, y: ArrayLike) -> np.ndarray:
+        """Surface slope (len(y), len(x), 2), float32, on the regular grid x (Nx,) by y (Ny,) in m, row j = y[j].
+
+        Each component's exp(i k.p) factors into exp(i k_x x) exp(i k_y y), so the whole grid is one complex
+        (Ny, K) @ (K, 2 Nx) product instead of Nx Ny K sines: what makes a textured sea affordable per frame.
+        """
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        if self.calm:
+            return np.zeros((len(y), len(x), 2), dtype=np.float32)
+        # eta = Re sum_k c_k exp(i k.p) with c_k = a_k exp(i (phase_k - omega_k t)); grad eta = Re sum_k i k c_k ...
+        c = self.amplitude * np.exp(1j * (self.phase - self.omega * t))
+        e_x = np.exp(1j * np.outer(self._k_vec[:, 0], x))  # (K, Nx)
+        e_y = np.exp(1j * np.outer(y, self._k_vec[:, 1]))  # (Ny, K)
+        ikc = 1j * self._k_vec * c[:, None]  # (K, 2)
+        rhs = np.concatenate((ikc[:, 0, None] * e_x, ikc[:, 1, None] * e_x), axis=1).astype(np.complex64)
+        # Single precision: slopes to ~1e-7, and OpenBLAS runs this product over 10x faster than in double.
+        grid = (e_y.astype(np.complex64) @ rhs).real  # (Ny, 2 Nx) float32
+        return np.stack((grid[:, : len(x)], grid[:, len(x):]), axis=-1)
+
+    def mean_square_slope(self) -> np.ndarray:
+        """Mean squares (2,) of d eta / dx and d eta / dy over space and time: sum_k a_k^2 k_{x,y}^2 / 2."""
+        if self.calm:
+            return np.zeros(2)
+        return 0.5 * (self.amplitude[:, None] ** 2 * self._k_vec ** 2).sum(axis=0)
+
     def orbital_velocity(self, t: float, xy: ArrayLike) -> np.ndarray:
         """Horizontal surface orbital velocity (N, 2) in m/s at positions xy (N, 2) (deep water, z = 0)."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
