@@ -43,7 +43,7 @@ CONFIGS = {
     "occluder": dict(occluder_polygon_m=BRIDGE, occluder_height_m=4.0),
     "harsh": HARSH,
 }
-HARSH_DETECTOR = DetectorConfig(local_sea=True, reject_glint=True, min_area_ratio=0.85)
+HARSH_DETECTOR = DetectorConfig(local_sea=True, reject_glint=True, min_area_ratio=0.9)
 
 
 def scene(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

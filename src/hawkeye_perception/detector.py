@@ -73,8 +73,10 @@ class DetectorConfig:
     white_balance: bool = param(True, "rescale each channel so that the frame's median is the configured sea "
                                 "colour: calibrates out the light's level and colour temperature, frame by frame "
                                 "(the sea fills most of the view)")
-    local_sea: bool = param(False, "unmix each candidate against the local sea colour (median of its region's outer "
-                            "ring of pixels) instead of the configured one: for a sea textured by waves")
+    local_sea: bool = param(False, "for a sea textured by waves: unmix each candidate against the local sea colour "
+                            "(median of the sea-like pixels of its region's outer ring) instead of the configured "
+                            "one, and take the body's axis from its core (pixels at least half body, and their "
+                            "neighbours)")
     reject_glint: bool = param(False, "drop marker-coloured (white) patches that reach beyond the hull's rectangle: "
                                "sun glints on the water; a glint touching the bow makes the hull missing for the "
                                "frame (as does a neighbour's marker touching it)")
@@ -193,6 +195,11 @@ class ColourDetector:
         if box >= 0:
             self._sea_box = (np.clip(self._sea - box, 0, 255), np.clip(self._sea + box, 0, 255))
         self._tracks: list[_Track | None] = [None] * len(self.hulls)
+        # t = (c - s) . d / |d|^2 of a pixel colour c as one affine row for cv2.transform, d = b_i - s.
+        self._seed_projection = [
+            np.append(d / float(d @ d), -float(self._sea @ d) / float(d @ d)).astype(np.float32)[None, :]
+            for d in self._body_dir
+        ]
 
     def reset(self) -> None:
         """Forget all tracks: the next detection of each USV is a first detection."""
@@ -214,7 +221,9 @@ class ColourDetector:
         if np.all(median == self._sea):
             return image
         gain = np.where(median > 0.0, self._sea / np.maximum(median, 1.0), 1.0)
-        return np.clip(np.rint(image * gain), 0, 255).astype(np.uint8)
+        # A per-channel look-up table: the same numbers as rint(image * gain), clipped, at a tenth of the cost.
+        lut = np.clip(np.rint(np.arange(256, dtype=np.float64)[:, None] * gain), 0, 255).astype(np.uint8)
+        return cv2.LUT(image, lut.reshape(256, 1, 3))
 
     def detect(self, image: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray) -> list[Detection | None]:
         """Detections in index order (None = not seen) in an rgb8 image (H, W, 3) taken from cam_pos (m), R_wc."""
@@ -236,15 +245,20 @@ class ColourDetector:
             not_sea = np.full(image.shape[:2], 255, dtype=np.uint8)
         else:
             not_sea = cv2.bitwise_not(cv2.inRange(image, *self._sea_box))
-        points = cv2.findNonZero(not_sea)
-        if points is None:
-            rows = cols = np.zeros(0, dtype=np.intp)
-        else:
-            points = points.reshape(-1, 2)  # (x, y) = (column, row); OpenCV 4 adds a middle axis, 5 does not
-            cols, rows = points[:, 0].astype(np.intp), points[:, 1].astype(np.intp)
-        colours = image[rows, cols].astype(np.float64)
+        image_f = image.astype(np.float32)
         results: list[Detection | None] = []
         for i in range(len(self.hulls)):
+            # Seeds are at least min_body_fraction of the way to the body along b - s: a cheap float32 projection
+            # (with a margin below that bound) leaves few pixels for the exact test.
+            t = cv2.transform(image_f, self._seed_projection[i])
+            near = cv2.bitwise_and(not_sea, cv2.compare(t, self.config.min_body_fraction - 1e-3, cv2.CMP_GE))
+            points = cv2.findNonZero(near)
+            if points is None:
+                rows = cols = np.zeros(0, dtype=np.intp)
+            else:
+                points = points.reshape(-1, 2)  # (x, y) = (column, row); OpenCV 4 adds a middle axis, 5 does not
+                cols, rows = points[:, 0].astype(np.intp), points[:, 1].astype(np.intp)
+            colours = image[rows, cols].astype(np.float64)
             seeds = self._is_seed(i, colours) if rows.size else np.zeros(0, dtype=bool)
             detection = None
             if np.any(seeds):
@@ -365,7 +379,7 @@ class ColourDetector:
         area, marker_area = float(w_hull.sum()), float(w_marker.sum())
         if area < cfg.min_area_px or marker_area < cfg.min_marker_area_px:
             return None
-        if cfg.min_area_ratio > 0.0 and float((w_hull * cell_area).sum()) < (
+        if cfg.min_area_ratio > 0.0 and self._seen_area_m2(w_hull, cell_area) < (
                 cfg.min_area_ratio * hull.length_m * hull.beam_m):
             return None  # partly hidden: its centroid would be biased towards the part still seen
         u_grid = np.arange(c0, c1, dtype=np.float64) + 0.5
@@ -378,6 +392,14 @@ class ColourDetector:
         x_m, y_m = _centroid(w_marker * cell_area, gx, gy)
         yaw = math.atan2(y_m - y, x_m - x)
         return Detection(i, u, v, x, y, yaw, area)
+
+    @staticmethod
+    def _seen_area_m2(w_hull: np.ndarray, cell_area: np.ndarray) -> float:
+        """Ground area of the hull seen: its fractions summed over its core (pixels at least half hull) and the
+        core's edge pixels. An occluder's colour may unmix to a fraction of a few tenths of hull; left out this
+        way, it does not make a partly hidden hull look whole."""
+        core = cv2.dilate((w_hull >= 0.5).astype(np.uint8), _KERNEL_3X3) > 0
+        return float((w_hull * cell_area)[core].sum())
 
     def _from_body(self, i: int, body: _BodyAxis) -> Detection | None:
         """Hull i measured by its body alone, for a frame where a glint touches it: the body's colour is unique and
@@ -444,11 +466,12 @@ class ColourDetector:
         a mask. The bow is the end whose marker window holds more marker.
         """
         hull = self.hulls[i]
-        # Moments of the body's core (pixels at least half body) and its edge pixels only: faint fractions
-        # elsewhere (a wave-textured sea unmixes to a few percent of body) would tilt the axis, their weight
-        # growing with the square of their distance.
-        core = cv2.dilate((body >= 0.5 * cell_area).astype(np.uint8), _KERNEL_3X3) > 0
-        body = np.where(core, body, 0.0)
+        # On a textured sea (local_sea), moments of the body's core (pixels at least half body) and its edge
+        # pixels only: faint fractions elsewhere (the waves unmix to a few percent of body) would tilt the axis,
+        # their weight growing with the square of their distance.
+        if self.config.local_sea:
+            core = cv2.dilate((body >= 0.5 * cell_area).astype(np.uint8), _KERNEL_3X3) > 0
+            body = np.where(core, body, 0.0)
         total = float(body.sum())
         if total <= 0.0:
             return None, None
