@@ -192,3 +192,105 @@ def test_validation() -> None:
     renderer = HawkEyeRenderer(INTR, [HULL], SEA)
     with pytest.raises(ValueError, match="usv_states"):
         renderer.render(CAM, camera_rotation(), np.zeros((2, 3)))
+
+
+# --- issue 4: motion blur, occluder, float radiance ------------------------------------------------------------
+from hawkeye_sim.renderer import Exposure, Occluder  # noqa: E402
+
+
+def test_radiance_without_effects_is_the_plain_render() -> None:
+    renderer = HawkEyeRenderer(INTR, default_hulls(4), SEA)
+    states = random_states(np.random.default_rng(4), 4)
+    plain = renderer.render(CAM, camera_rotation(), states).astype(int)
+    radiance = renderer.render_radiance(CAM, camera_rotation(), states)
+    assert radiance.dtype == np.float32
+    # float32 against float64 blending: the same image but for a rare rounding tie.
+    diff = np.abs(np.rint(radiance).astype(int) - plain)
+    assert diff.max() <= 1 and np.count_nonzero(diff) <= 5
+
+
+def test_motion_blur_of_a_moving_edge_is_the_analytic_ramp() -> None:
+    """A hull moving at v along its axis for an exposure T: a water point at distance X ahead of the bow's
+    mid-exposure position is covered for the time fraction clip(1/2 - X / (v T), 0, 1), a linear ramp of length
+    v T; a pixel's coverage is that ramp averaged over the pixel (computed here by quadrature)."""
+    hull = HullAppearance(body_rgb=(255, 0, 0), marker_rgb=(0, 255, 0))
+    renderer = HawkEyeRenderer(INTR, [hull], (0, 0, 0))
+    v, exposure = 8.0, 0.1  # a 0.8 m ramp: 5.7 px
+    state = np.array([[CAM[0] + 0.3, CAM[1] + 0.37, 0.0]])  # yaw 0: moving east, edges along the columns
+    cov = renderer.coverage(CAM, camera_rotation(), state, Exposure(exposure, np.array([[v, 0.0, 0.0]]),
+                                                                     np.zeros(3)))[0]
+    total = cov.body + cov.marker
+    px = 30.0 / INTR.fx  # ground size of a pixel at nadir (m)
+    bow = state[0, 0] + 0.5 * hull.length_m
+    rows = slice(3, total.shape[0] - 3)  # rows well inside the beam
+    cols = np.arange(total.shape[1])
+    x_left = CAM[0] + (cov.col0 + cols - 256.0) * px  # ground x of each column's left edge
+    quad = (np.arange(200) + 0.5) / 200.0
+    ramp = np.clip(0.5 - (x_left[:, None] + quad[None, :] * px - bow) / (v * exposure), 0.0, 1.0).mean(axis=1)
+    ahead = x_left > bow - v * exposure  # the columns around the leading edge's ramp
+    measured = total[rows][:, ahead].mean(axis=0)
+    np.testing.assert_allclose(measured, ramp[ahead], atol=0.02)
+    assert np.ptp(total[rows][:, ahead], axis=0).max() < 0.12  # stratified in time: little noise between rows
+    # Blur keeps the area, and the coverage centroid is the mid-exposure (stamp) position.
+    true_area = hull.length_m * hull.beam_m * PX_PER_M**2
+    assert float(total.sum()) == pytest.approx(true_area, rel=0.005)
+    pix, _ = project(np.array([[state[0, 0], state[0, 1], 0.0]]), CAM, camera_rotation(), INTR)
+    assert np.linalg.norm(centroid(cov, total) - pix[0]) < 0.05
+
+
+def test_a_moving_camera_blurs_like_a_hull_moving_the_other_way() -> None:
+    renderer = HawkEyeRenderer(INTR, [HULL], SEA)
+    state = np.array([[CAM[0] - 4.2, CAM[1] + 6.1, 0.7]])
+    moving_hull = renderer.coverage(CAM, camera_rotation(), state,
+                                    Exposure(0.05, np.array([[3.0, -2.0, 0.0]]), np.zeros(3)))[0]
+    moving_cam = renderer.coverage(CAM, camera_rotation(), state,
+                                   Exposure(0.05, np.zeros((1, 3)), np.array([-3.0, 2.0, 0.0])))[0]
+    assert (moving_hull.row0, moving_hull.col0) == (moving_cam.row0, moving_cam.col0)
+    np.testing.assert_allclose(moving_cam.body + moving_cam.marker, moving_hull.body + moving_hull.marker,
+                               atol=1.0 / 64 + 1e-12)
+    # A zero exposure is no blur at all.
+    still = renderer.coverage(CAM, camera_rotation(), state, Exposure(0.0, np.ones((1, 3)), np.ones(3)))[0]
+    np.testing.assert_array_equal(still.body, renderer.coverage(CAM, camera_rotation(), state)[0].body)
+
+
+BRIDGE = Occluder(np.array([[1.0, -40.0], [3.0, -40.0], [3.0, 40.0], [1.0, 40.0]]), 4.0, (70, 70, 75))
+
+
+def test_occluder_covers_its_projected_area_and_hides_what_is_under_it() -> None:
+    renderer = HawkEyeRenderer(INTR, [HULL], SEA)
+    occ = renderer.occluder_coverage(CAM, camera_rotation(), BRIDGE)
+    # A 2 m wide deck 4 m up seen from 30 m: 2 m * fx / 26 m wide in the image, across the whole image height.
+    width_px = 2.0 * INTR.fx / 26.0
+    assert float(occ.fraction.sum()) == pytest.approx(width_px * 512, rel=0.005)
+    assert occ.fraction.max() == 1.0 and occ.fraction.min() == 0.0
+    # From the camera the deck hides the water from x = C + (1 - C) 30 / 26 (similar triangles) to x = C = 3 m.
+    edge = CAM[0] + (1.0 - CAM[0]) * 30.0 / 26.0
+    for visible_m in (0.0, 0.5, 1.3):
+        state = np.array([[edge + 1.0 - visible_m, CAM[1] + 3.0, math.pi]])  # bow to the west, out from under
+        cov = renderer.coverage(CAM, camera_rotation(), state, occluder=BRIDGE)[0]
+        seen = 0.0 if cov is None else float((cov.body + cov.marker).sum())
+        assert seen == pytest.approx(visible_m * HULL.beam_m * PX_PER_M**2, abs=0.6)
+    image = renderer.render_radiance(CAM, camera_rotation(), state, occluder=BRIDGE)
+    deck_col = int(256 + (2.0 - CAM[0]) * INTR.fx / 26.0)
+    np.testing.assert_allclose(image[100, deck_col], BRIDGE.rgb)
+    # Nothing is counted twice: hull and deck fractions never add up to more than a whole pixel.
+    total = np.zeros((512, 512))
+    h, w = occ.fraction.shape
+    total[occ.row0 : occ.row0 + h, occ.col0 : occ.col0 + w] += occ.fraction
+    h, w = cov.body.shape
+    total[cov.row0 : cov.row0 + h, cov.col0 : cov.col0 + w] += cov.body + cov.marker
+    assert total[cov.row0 : cov.row0 + h, cov.col0 : cov.col0 + w].max() == 1.0
+    assert total.max() <= 1.0 + 1e-12
+
+
+def test_occluder_validation() -> None:
+    with pytest.raises(ValueError, match="convex"):
+        Occluder(np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 0.5], [2.0, 2.0], [0.0, 2.0]]), 3.0, (1, 2, 3))
+    with pytest.raises(ValueError, match="3 \\(x, y\\) vertices"):
+        Occluder(np.array([[0.0, 0.0], [1.0, 0.0]]), 3.0, (1, 2, 3))
+    with pytest.raises(ValueError, match="below the camera"):
+        HawkEyeRenderer(INTR, [HULL], SEA).occluder_coverage(CAM, camera_rotation(),
+                                                             Occluder(BRIDGE.polygon, 31.0, (1, 2, 3)))
+    with pytest.raises(ValueError, match="usv_rates"):
+        HawkEyeRenderer(INTR, [HULL], SEA).coverage(CAM, camera_rotation(), np.zeros((1, 3)),
+                                                    Exposure(0.01, np.zeros((2, 3)), np.zeros(3)))

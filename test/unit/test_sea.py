@@ -141,3 +141,32 @@ def test_drift_force_pushes_along_the_waves_in_proportion_to_the_width_across_th
     np.testing.assert_allclose(force, [[mean * math.cos(0.3), mean * math.sin(0.3)],
                                        [2 * mean * math.cos(0.3), 2 * mean * math.sin(0.3)]], rtol=1e-9)
     np.testing.assert_array_equal(RandomSea(SeaConfig()).drift_force(0.0, xy, np.zeros(2), 2.0, 1.0), 0.0)
+
+
+def test_slope_is_the_gradient_of_the_elevation_and_the_grid_the_pointwise_slope() -> None:
+    sea = RandomSea(SeaConfig(spectrum="jonswap", hs_m=HS, tp_s=TP, direction_rad=0.5, seed=4))
+    rng = np.random.default_rng(2)
+    xy = rng.uniform(-40.0, 90.0, (50, 2))
+    h = 1e-5
+    for t in (0.0, 3.3, 41.0):
+        fd = np.column_stack([(sea.elevation(t, xy + d) - sea.elevation(t, xy - d)) / (2 * h)
+                              for d in (np.array([h, 0.0]), np.array([0.0, h]))])
+        np.testing.assert_allclose(sea.slope(t, xy), fd, atol=1e-8)
+    x, y = np.linspace(20.0, 95.0, 31), np.linspace(-36.0, 36.0, 23)
+    grid = sea.slope_grid(12.5, x, y)
+    gx, gy = np.meshgrid(x, y)
+    # Single precision in the grid product: slopes of about 0.1 to within 1e-6.
+    np.testing.assert_allclose(grid.reshape(-1, 2), sea.slope(12.5, np.column_stack((gx.ravel(), gy.ravel()))),
+                               atol=1e-6)
+    assert sea.slope_grid(0.0, x, y).dtype == np.float32
+    np.testing.assert_array_equal(RandomSea(SeaConfig()).slope_grid(1.0, x, y), 0.0)
+    np.testing.assert_array_equal(RandomSea(SeaConfig()).mean_square_slope(), 0.0)
+
+
+def test_mean_square_slope_is_that_of_the_surface_over_space_and_time() -> None:
+    sea = RandomSea(SeaConfig(spectrum="jonswap", hs_m=HS, tp_s=TP, direction_rad=0.5, seed=4))
+    rng = np.random.default_rng(5)
+    slopes = np.concatenate([sea.slope(t, rng.uniform(-500.0, 500.0, (2000, 2))) for t in np.arange(0.0, 60.0, 3.0)])
+    np.testing.assert_allclose(np.mean(slopes ** 2, axis=0), sea.mean_square_slope(), rtol=0.05)
+    # Hs 0.5 m, Tp 3 s: an rms slope of about 0.1, mostly along the waves' mean direction.
+    assert 0.08 < math.sqrt(sea.mean_square_slope().sum()) < 0.12
