@@ -75,8 +75,7 @@ class DetectorConfig:
                                 "(the sea fills most of the view)")
     local_sea: bool = param(False, "for a sea textured by waves: unmix each candidate against the local sea colour "
                             "(median of the sea-like pixels of its region's outer ring) instead of the configured "
-                            "one, and take the body's axis from its core (pixels at least half body, and their "
-                            "neighbours)")
+                            "one")
     reject_glint: bool = param(False, "drop marker-coloured (white) patches that reach beyond the hull's rectangle: "
                                "sun glints on the water; a glint touching the bow makes the hull missing for the "
                                "frame (as does a neighbour's marker touching it)")
@@ -466,10 +465,11 @@ class ColourDetector:
         a mask. The bow is the end whose marker window holds more marker.
         """
         hull = self.hulls[i]
-        # On a textured sea (local_sea), moments of the body's core (pixels at least half body) and its edge
-        # pixels only: faint fractions elsewhere (the waves unmix to a few percent of body) would tilt the axis,
-        # their weight growing with the square of their distance.
-        if self.config.local_sea:
+        # With any of the options for a harsh scene, moments of the body's core (pixels at least half body) and
+        # its edge pixels only: faint fractions elsewhere (waves unmix to a few percent of body, a grey occluder
+        # next to the hull to a third) would shift and tilt it, their weight growing with their distance squared.
+        cfg = self.config
+        if cfg.local_sea or cfg.reject_glint or cfg.min_area_ratio > 0.0:
             core = cv2.dilate((body >= 0.5 * cell_area).astype(np.uint8), _KERNEL_3X3) > 0
             body = np.where(core, body, 0.0)
         total = float(body.sum())
