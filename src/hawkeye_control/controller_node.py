@@ -3,8 +3,9 @@ reference (`reference`), publishes `cmd_vel` (geometry_msgs/Twist) and then `loc
 stamped with the frame it answers), then the sliding surface and the adapted gains R and Pi on
 `controller/{sliding_surface,gain_r,gain_pi}` (Vector3Stamped, per world axis). `law` picks the fuzzy adaptive
 terminal SMC (default) or a baseline (hawkeye_control.baselines), which publishes its surface and fixed gains
-there. A USV reported "not seen" is commanded to stop and its controller state is held (and not published) until
-it is seen again. Sees no ground truth."""
+there. A USV reported "not seen" is controlled on its dead-reckoned pose for at most `predict_horizon_s`
+(hawkeye_control.prediction; 0 by default), then commanded to stop with its controller state held (and not
+published) until it is seen again. Sees no ground truth."""
 
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from hawkeye_common.ros_params import declare_config
 from hawkeye_common.topics import CONTROLLER_STATE, STATE_QOS
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig
+from hawkeye_control.prediction import LossConfig, PosePredictor
 
 
 class ControllerNode(HawkeyeNode):
@@ -28,6 +30,7 @@ class ControllerNode(HawkeyeNode):
         self.cfg = declare_config(self, FsmcConfig)
         self.law = declare_config(self, ControlLawConfig)
         self.core = make_controller(self.cfg, self.law)
+        self.predictor = PosePredictor(declare_config(self, LossConfig))
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.out = OutputCache([self.create_publisher(Twist, "cmd_vel", STATE_QOS),
                                 self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)])
@@ -55,11 +58,16 @@ class ControllerNode(HawkeyeNode):
         ack.header.stamp = cv.to_stamp(stamp_ns)
         ack.header.frame_id = "base_link"
         out = None
+        seen = pose is not None
+        pose = self.predictor.pose(pose, dt)
         if pose is None:
             self.get_logger().warn("own USV not seen: stopping", throttle_duration_sec=2.0)
         else:
+            if not seen:
+                self.get_logger().warn("own USV not seen: on its predicted pose", throttle_duration_sec=2.0)
             out = self.core.step(dt, pose, ref.point, ref.velocity, ref.intercept)
             ack.twist.linear.x, ack.twist.angular.z = out.v, out.w
+            self.predictor.commanded(out.v, out.w)
         self.out.set([ack.twist, ack])
         if out is not None:
             for key, value in (("S", out.S), ("R", out.R), ("Pi", out.Pi)):

@@ -127,12 +127,15 @@ class _Track:
 
 @dataclass(frozen=True)
 class _BodyAxis:
-    """The body's core centroid (x, y) in m, its long axis (unit, either sign) and ground area in m^2."""
+    """The body's core centroid (x, y) in m, its long axis (unit, either sign), ground area in m^2, and the marker
+    area in m^2 (glints left out) in the bow-patch windows at the axis' + and - ends."""
 
     x: float
     y: float
     axis: np.ndarray
     area_m2: float
+    marker_ahead_m2: float
+    marker_behind_m2: float
 
 
 @dataclass(frozen=True)
@@ -403,14 +406,21 @@ class ColourDetector:
     def _from_body(self, i: int, body: _BodyAxis) -> Detection | None:
         """Hull i measured by its body alone, for a frame where a glint touches it: the body's colour is unique and
         a glint only mixes with it as the marker would, so its core centroid and axis hold; the bow is the axis end
-        nearer the track's heading. None without a track heading, or with too little body (min_area_ratio)."""
+        nearer the track's heading, or without one the end whose window holds at least half a bow patch of marker
+        when the other holds under a tenth. Otherwise None, and with too little body (min_area_ratio)."""
         track, hull, cfg = self._tracks[i], self.hulls[i], self.config
-        if track is None or not math.isfinite(track.yaw):
-            return None
         body_share = (1.0 - hull.marker_fraction) * hull.length_m * hull.beam_m
         if body.area_m2 < max(cfg.min_area_ratio, 0.5) * body_share:
             return None
-        axis = body.axis if math.cos(math.atan2(body.axis[1], body.axis[0]) - track.yaw) >= 0.0 else -body.axis
+        if track is not None and math.isfinite(track.yaw):
+            ahead = math.cos(math.atan2(body.axis[1], body.axis[0]) - track.yaw) >= 0.0
+        else:
+            patch = hull.marker_fraction * hull.length_m * hull.beam_m
+            hi, lo = max(body.marker_ahead_m2, body.marker_behind_m2), min(body.marker_ahead_m2, body.marker_behind_m2)
+            if not (hi >= 0.5 * patch and lo <= 0.1 * patch):
+                return None
+            ahead = body.marker_ahead_m2 > body.marker_behind_m2
+        axis = body.axis if ahead else -body.axis
         # The body's centroid lies half the marker's length behind the hull's centre.
         x, y = body.x + 0.5 * hull.marker_fraction * hull.length_m * axis[0], body.y + 0.5 * (
             hull.marker_fraction * hull.length_m * axis[1])
@@ -506,7 +516,10 @@ class ColourDetector:
             if np.any(glint & (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= half_l + shift)):
                 # It reaches into the rectangle either orientation gives the hull: it may hide or mimic the bow
                 # patch, so only the body is to be trusted.
-                return None, _BodyAxis(bx, by, axis.copy(), total)
+                clean = np.where(glint | ~in_beam, 0.0, marker)
+                ends = np.abs(along) >= half_l - shift - slack
+                return None, _BodyAxis(bx, by, axis.copy(), total, float(clean[ends & (along > 0.0)].sum()),
+                                       float(clean[ends & (along < 0.0)].sum()))
             keep = in_beam & ~glint
             window = np.abs(along) >= half_l - shift - slack  # where either end's bow patch would be
             if (marker * keep * window * along).sum() < 0.0:

@@ -1,0 +1,65 @@
+"""What a controller does while the camera does not see its USV (pure; no clock, no ROS): predict its pose from the
+last estimate and its own commands for at most a horizon, then stop.
+
+The USV has no sensor of its own, so dead reckoning on the commanded unicycle motion is all it has. It ignores the
+sea's drift (about 0.1 m/s under the waves scenario) and the hull's lag, so the horizon should stay short: long
+enough to sail through a short occlusion (out from under a footbridge deck), not so long that the prediction
+wanders. A horizon of 0 stops the USV at once, the behaviour without prediction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hawkeye_common.config import param, require
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    predict_horizon_s: float = param(0.0, "while its USV is not seen, control on the pose dead-reckoned from the "
+                                     "last estimate and the commands for at most this long, then stop (0 = stop "
+                                     "at once)", "s")
+
+    def __post_init__(self) -> None:
+        require(math.isfinite(self.predict_horizon_s) and self.predict_horizon_s >= 0.0, "predict_horizon_s",
+                f"must be finite and >= 0, got {self.predict_horizon_s!r}")
+
+
+def unicycle_step(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
+    """[x, y, yaw] after moving at (v m/s, w rad/s) for dt s on the exact arc (chord along the mid-step heading)."""
+    x, y, yaw = (float(c) for c in pose)
+    half = 0.5 * w * dt
+    chord = v * dt * (math.sin(half) / half if half != 0.0 else 1.0)
+    heading = yaw + half
+    return np.array([x + chord * math.cos(heading), y + chord * math.sin(heading),
+                     math.atan2(math.sin(yaw + 2.0 * half), math.cos(yaw + 2.0 * half))])
+
+
+class PosePredictor:
+    """The pose a controller acts on: the estimate when there is one, else the prediction within the horizon."""
+
+    def __init__(self, cfg: LossConfig) -> None:
+        self.cfg = cfg
+        self._pose: np.ndarray | None = None  # last estimate or prediction
+        self._command = (0.0, 0.0)  # (v, w) last commanded
+        self._unseen_s = 0.0
+
+    def pose(self, estimate: np.ndarray | None, dt: float) -> np.ndarray | None:
+        """The pose to control on after dt s since the last call, or None (stop)."""
+        if estimate is not None:
+            self._pose, self._unseen_s = np.asarray(estimate, dtype=float), 0.0
+            return self._pose
+        self._unseen_s += dt
+        horizon = self.cfg.predict_horizon_s
+        if self._pose is None or horizon == 0.0 or self._unseen_s > horizon + 1e-9:  # 1e-9: sums of steps
+            self._pose, self._command = None, (0.0, 0.0)
+            return None
+        self._pose = unicycle_step(self._pose, self._command[0], self._command[1], dt)
+        return self._pose
+
+    def commanded(self, v: float, w: float) -> None:
+        """The command sent for the pose just returned: the motion the next prediction follows."""
+        self._command = (float(v), float(w))
