@@ -271,3 +271,9 @@ def test_reference_with_intercept_round_trips_as_a_third_joint() -> None:
     no_intercept = cv.Reference(5, ref.point, ref.velocity, ref.slot, ref.slot_velocity, np.array([np.nan, np.nan]))
     msg2 = cv.reference_msg(no_intercept, "usv_2")
     assert len(msg2.joint_names) == 2 and cv.reference(msg2).intercept is None
+
+
+def test_odometry_rates2d_turns_the_body_twist_back_to_the_world() -> None:
+    msg = cv.odometry(5, "usv_1/base_link", np.array([1.0, 2.0, 0.0]), (0.0, 0.0, 1.1), np.array([0.7, -0.4, 0.0]),
+                      np.array([0.0, 0.0, 0.3]))
+    np.testing.assert_allclose(cv.odometry_rates2d(msg), [0.7, -0.4, 0.3], atol=1e-12)
