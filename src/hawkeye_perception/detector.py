@@ -239,8 +239,6 @@ class ColourDetector:
         if cam_pos.shape != (3,) or R_wc.shape != (3, 3):
             raise ValueError(f"cam_pos must be (3,) and R_wc (3, 3), got {cam_pos.shape} and {R_wc.shape}")
         image = np.ascontiguousarray(image)
-        self._cam_pos, self._R_wc = cam_pos, R_wc
-        self._px_area_m2 = (cam_pos[2] / intr.fx) * (cam_pos[2] / intr.fy)  # at nadir, for area_px only
         if self.config.white_balance:
             image = self._balance(image)
         if self._sea_box is None:
@@ -373,7 +371,7 @@ class ColourDetector:
         strip, touched = self._hull_strip(i, w_body * cell_area, w_marker * cell_area, cell_area, gx, gy, region,
                                           f[..., 1] if cfg.reject_glint else None)
         if touched is not None:
-            return self._from_body(i, touched)
+            return self._from_body(i, touched, cam_pos, R_wc, float(np.median(cell_area[region])))
         if strip is not None:
             w_body *= strip
             w_marker *= strip
@@ -403,7 +401,9 @@ class ColourDetector:
         core = cv2.dilate((w_hull >= 0.5).astype(np.uint8), _KERNEL_3X3) > 0
         return float((w_hull * cell_area)[core].sum())
 
-    def _from_body(self, i: int, body: _BodyAxis) -> Detection | None:
+    def _from_body(
+        self, i: int, body: _BodyAxis, cam_pos: np.ndarray, R_wc: np.ndarray, px_area_m2: float
+    ) -> Detection | None:
         """Hull i measured by its body alone, for a frame where a glint touches it: the body's colour is unique and
         a glint only mixes with it as the marker would, so its core centroid and axis hold; the bow is the axis end
         nearer the track's heading, or without one the end whose window holds at least half a bow patch of marker
@@ -424,8 +424,8 @@ class ColourDetector:
         # The body's centroid lies half the marker's length behind the hull's centre.
         x, y = body.x + 0.5 * hull.marker_fraction * hull.length_m * axis[0], body.y + 0.5 * (
             hull.marker_fraction * hull.length_m * axis[1])
-        pixels, _ = project(np.array([[x, y, 0.0]]), self._cam_pos, self._R_wc, self.intrinsics)
-        area_px = body.area_m2 / body_share * hull.length_m * hull.beam_m / self._px_area_m2
+        pixels, _ = project(np.array([[x, y, 0.0]]), cam_pos, R_wc, self.intrinsics)
+        area_px = body.area_m2 / body_share * hull.length_m * hull.beam_m / px_area_m2  # the whole hull's
         return Detection(i, float(pixels[0, 0]), float(pixels[0, 1]), x, y, math.atan2(axis[1], axis[0]), area_px)
 
     def _ground_cells(

@@ -275,6 +275,8 @@ class HawkEyeRenderer:
         cam_pos = np.asarray(cam_pos, dtype=float)
         R_wc = np.asarray(R_wc, dtype=float)
         states = self._check_states(usv_states)
+        if occluder is not None and not occluder.height_m < cam_pos[2]:
+            raise ValueError(f"occluder at {occluder.height_m} m is not below the camera at {cam_pos[2]} m")
         motions: list[tuple[float, np.ndarray, np.ndarray] | None] = [None] * len(states)
         if exposure is not None and exposure.duration_s > 0.0:
             rates = np.asarray(exposure.usv_rates, dtype=float)

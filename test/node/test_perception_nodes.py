@@ -173,3 +173,65 @@ def test_a_frame_that_comes_before_the_first_camera_info_is_detected_when_it_arr
     info_pub.publish(cv.camera_info_msg(0, "cam", 512, 512, 214.81, 214.81, 256.0, 256.0))
     spin_until(executor, lambda: len(got) >= 1)  # no re-send of the frame needed
     assert cv.to_ns(got[0].header.stamp) == 0
+
+
+def test_camera_and_detector_with_the_harsh_camera_options(ros_context, executor):
+    """The camera node with the sim's sea, wave texture, glint, blur and noise renders what its core renders, and
+    the detector node with the harsh-scene options finds the hulls in it."""
+    import math
+
+    from hawkeye_perception.appearance import default_hulls
+    from hawkeye_perception.scene import CameraConfig
+    from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig
+    from hawkeye_sim.sea import RandomSea, SeaConfig
+
+    render = dict(wave_texture_contrast=1.0, sun_azimuth_rad=-math.pi / 2, sun_elevation_rad=1.0,
+                  glint_peak_dn=1000.0, noise_std_dn=2.0, exposure_s=0.01)
+    sea = dict(spectrum="jonswap", hs_m=0.5, tp_s=3.0, direction_rad=0.5)
+    camera = CameraNode(context=ros_context, parameter_overrides=[Parameter(k, value=v) for k, v in render.items()]
+                        + [Parameter(f"sea.{k}", value=v) for k, v in sea.items()])
+    detector = DetectorNode(context=ros_context, parameter_overrides=[
+        Parameter("detector.local_sea", value=True), Parameter("detector.reject_glint", value=True),
+        Parameter("detector.min_area_ratio", value=0.9)])
+    driver = rclpy.create_node("driver", context=ros_context)
+    for n in (camera, detector, driver):
+        executor.add_node(n)
+    uav_pub = driver.create_publisher(Odometry, topics.UAV_ODOM, STATE_QOS)
+    gt_pubs = [driver.create_publisher(Odometry, topics.ground_truth(i), STATE_QOS) for i in range(1, 5)]
+    images, poses = [], {i: [] for i in range(1, 5)}
+    driver.create_subscription(Image, topics.IMAGE, images.append, IMAGE_QOS)
+    for i in range(1, 5):
+        driver.create_subscription(PoseStamped, topics.pose(i), poses[i].append, STATE_QOS)
+    stamp = 3_250_000_000
+    velocity = np.array([1.2, 0.3, 0.0])
+
+    def send() -> None:
+        uav_pub.publish(cv.odometry(stamp, "uav/base_link", np.array([0.0, 0.0, 30.0]), (0.0, 0.0, 0.0), velocity,
+                                    np.zeros(3)))
+        for i, pub in enumerate(gt_pubs):
+            x, y, yaw = TRUTH[i]
+            pub.publish(cv.odometry(stamp, f"usv_{i + 1}/base_link", np.array([x, y, 0.0]), (0.0, 0.0, yaw),
+                                    velocity, np.array([0.0, 0.0, 0.2])))
+
+    send()
+    spin_until(executor, lambda: all(poses[i] for i in range(1, 5)), on_idle=send)
+    rates = np.column_stack((np.tile(velocity[:2], (4, 1)), np.full(4, 0.2)))
+    core = CameraSimulator(RenderConfig(**render), CameraConfig(), default_hulls(4), (28, 72, 118),
+                           RandomSea(SeaConfig(**sea)))
+    expected = core.frame(stamp, np.array([0.0, 0.0, 30.0]), (0.0, 0.0, 0.0), TRUTH, velocity, rates)
+    np.testing.assert_array_equal(cv.image_array(images[0]), expected)
+    assert np.count_nonzero(np.all(expected == 255, axis=2)) > 100  # glints
+    for i in range(1, 5):
+        est = cv.pose2d(poses[i][0])
+        np.testing.assert_allclose(est[:2], TRUTH[i - 1, :2], atol=0.03)
+
+
+def test_camera_node_names_a_bad_realism_parameter(ros_context):
+    import pytest
+
+    from hawkeye_common.config import ConfigError
+
+    for key, value in (("exposure_s", -0.01), ("occluder_polygon_m", [0.0, 0.0, 1.0, 0.0, 1.0]),
+                       ("surface_step_px", 0)):
+        with pytest.raises(ConfigError, match=key):
+            CameraNode(context=ros_context, parameter_overrides=[Parameter(key, value=value)])
