@@ -13,6 +13,7 @@ import pytest
 from conftest import scenario_sea
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig
+from hawkeye_control.prediction import LossConfig, PosePredictor
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
@@ -51,7 +52,10 @@ class Run:
     Pi: np.ndarray
 
 
-def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None) -> Run:
+def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None,
+              unseen: tuple[float, float, tuple[int, ...]] | None = None, loss: LossConfig | None = None) -> Run:
+    """unseen = (t0, t1, USVs): the camera does not see those USVs (0-based) for t0 <= t < t1; planner and
+    controllers then get NaN for them, as from the detector, and the controllers act on `loss`."""
     formation = FormationConfig()
     planner = FormationPlanner(PlannerConfig(lookahead_m=LOOKAHEAD_M), formation, ApfConfig())
     controllers = [make_controller(PAPER_FSMC, law or ControlLawConfig()) for _ in range(formation.n_usv)]
@@ -66,16 +70,27 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
     cmd = np.empty((k_end, n, 2))
     sat = np.empty((k_end, n), dtype=bool)
     internals = np.empty((3, k_end, n, 2))
+    predictors = [PosePredictor(loss or LossConfig()) for _ in range(formation.n_usv)]
     for k in range(k_end + 1):
         leader[k], poses[k] = uav.position[:2], usv
         if k == k_end:
             break
+        seen = usv.copy()
+        if unseen is not None and unseen[0] <= k * STEP_S < unseen[1]:
+            seen[list(unseen[2])] = np.nan
         # The sim publishes the state at t_k; planner and controllers answer; then the plant advances to t_k+1.
-        plan = planner.plan(uav.position[:2], uav.velocity[:2], uav.acceleration[:2], usv)
-        intercepts = planner.intercepts(k * STEP_S, uav.position[:2], usv)
+        plan = planner.plan(uav.position[:2], uav.velocity[:2], uav.acceleration[:2], seen)
+        intercepts = planner.intercepts(k * STEP_S, uav.position[:2], seen)
         for i, ctl in enumerate(controllers):
+            pose = predictors[i].pose(seen[i] if np.all(np.isfinite(seen[i])) else None, STEP_S)
+            if pose is None:  # the controller node commands a stop and holds its state
+                cmd[k, i], sat[k, i], internals[:, k, i] = 0.0, False, np.nan
+                continue
             # The controller node passes dt = 0 at its first stamp; step 0 saturates, which freezes the state anyway.
-            out = ctl.step(STEP_S, usv[i], plan.point[i], plan.velocity[i], intercepts[i])
+            # As the planner node: an unseen USV's feed-forward lacks the APF terms (its row is NaN).
+            vel = plan.velocity[i] if np.all(np.isfinite(plan.velocity[i])) else plan.slot_velocity[i]
+            out = ctl.step(STEP_S, pose, plan.point[i], vel, intercepts[i])
+            predictors[i].commanded(out.v, out.w)
             cmd[k, i] = out.v, out.w
             sat[k, i] = out.saturated
             internals[:, k, i] = out.S, out.R, out.Pi
@@ -144,3 +159,22 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
         e = metrics.formation_errors(run.leader_xy, run.usv[..., :2], slots)
         errors[law] = metrics.steady_state_max_error(run.t, e)
     assert errors["fsmc"] < errors["smc"] and errors["fsmc"] < errors["p"], errors
+
+
+@pytest.mark.parametrize("horizon_s", [0.0, 5.0])
+def test_a_usv_unseen_for_3_s_in_formation_holds_or_sails_on_its_prediction(horizon_s: float) -> None:
+    """USV 2 unseen for 3.3 s in formation under waves (a footbridge crossing): holding stops it while its slot
+    moves on at about 1 m/s, 3.4 m behind when seen again and back within 2 cm 7 s later; sailing on its
+    dead-reckoned pose it stays within 6 cm (what dead reckoning misses is the sea's drift). Either way the
+    formation is within 2 cm by the end and nobody collides."""
+    sea = RandomSea(scenario_sea(ROOT / "config" / "paper_waves_ideal.yaml"))
+    run = _simulate(50.0, sea, unseen=(38.1, 41.4, (1,)), loss=LossConfig(predict_horizon_s=horizon_s))
+    errors = np.linalg.norm(metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots),
+                            axis=2)
+    during = errors[(run.t >= 38.1) & (run.t <= 41.5), 1]
+    if horizon_s == 0.0:
+        assert during.max() > 2.5
+    else:
+        assert during.max() < 0.15
+    assert errors[run.t >= 49.0].max() < 0.02
+    assert metrics.min_separation(run.usv[..., :2]) >= 2.0
