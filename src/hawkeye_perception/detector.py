@@ -77,8 +77,9 @@ class DetectorConfig:
                             "(median of the sea-like pixels of its region's outer ring) instead of the configured "
                             "one")
     reject_glint: bool = param(False, "drop marker-coloured (white) patches that reach beyond the hull's rectangle: "
-                               "sun glints on the water; a glint touching the bow makes the hull missing for the "
-                               "frame (as does a neighbour's marker touching it)")
+                               "sun glints on the water; a hull such a patch reaches into is measured by its body "
+                               "alone (bow from the track's heading) or reported missing (a neighbour's marker "
+                               "touching it counts as a glint too)")
     min_area_ratio: float = param(0.0, "smallest hull area seen, on the water, as a fraction of length x beam: a "
                                   "hull partly hidden (by an occluder) gives a biased centroid, so below this it "
                                   "is reported missing (0 = off)")
