@@ -15,6 +15,7 @@ from conftest import scenario_config, scenario_sea
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_common.conversions import G_MPS2
 from hawkeye_control.fsmc import FsmcConfig
+from hawkeye_control.prediction import LossConfig, PosePredictor
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
@@ -61,6 +62,7 @@ class Scenario:
     limits: UsvLimits = UsvLimits()
     uav: UavConfig = UavConfig()
     fossen: FossenUsvConfig | None = None  # None: the kinematic plant
+    loss: LossConfig = LossConfig()  # what a controller does while its USV is unseen
 
 
 def _scenario(path: Path) -> Scenario:
@@ -69,13 +71,17 @@ def _scenario(path: Path) -> Scenario:
     return Scenario(scenario_config(path, "/**/controller", FsmcConfig),
                     scenario_config(path, "/planner", PlannerConfig), scenario_config(path, "/sim", UsvLimits),
                     scenario_config(path, "/sim", UavConfig, "uav."),
-                    scenario_config(path, "/sim", FossenUsvConfig, "fossen.") if fossen else None)
+                    scenario_config(path, "/sim", FossenUsvConfig, "fossen.") if fossen else None,
+                    scenario_config(path, "/**/controller", LossConfig))
 
 
 def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None,
-              scenario: Scenario = Scenario(), attitude_acceleration: bool = False) -> Run:
+              scenario: Scenario = Scenario(), attitude_acceleration: bool = False,
+              unseen: tuple[float, float, tuple[int, ...]] | None = None) -> Run:
     """`attitude_acceleration`: the planner gets the UAV's acceleration as the planner node infers it from the
-    reported attitude (Eq. 9, conversions.UavObservation), instead of the plant's true one."""
+    reported attitude (Eq. 9, conversions.UavObservation), instead of the plant's true one.
+    unseen = (t0, t1, USVs): the camera does not see those USVs (0-based) for t0 <= t < t1; planner and
+    controllers then get NaN for them, as from the detector, and the controllers act on `scenario.loss`."""
     formation = FormationConfig()
     planner = FormationPlanner(scenario.planner, formation, ApfConfig())
     controllers = [make_controller(scenario.fsmc, law or ControlLawConfig()) for _ in range(formation.n_usv)]
@@ -91,18 +97,29 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
     cmd = np.empty((k_end, n, 2))
     sat = np.empty((k_end, n), dtype=bool)
     internals = np.empty((3, k_end, n, 2))
+    predictors = [PosePredictor(scenario.loss) for _ in range(formation.n_usv)]
     for k in range(k_end + 1):
         leader[k], poses[k] = uav.position[:2], usv
         if k == k_end:
             break
+        seen = usv.copy()
+        if unseen is not None and unseen[0] <= k * STEP_S < unseen[1]:
+            seen[list(unseen[2])] = np.nan
         # The sim publishes the state at t_k; planner and controllers answer; then the plant advances to t_k+1.
         roll, pitch, _ = uav.attitude
         acc = G_MPS2 * np.array([pitch, -roll]) if attitude_acceleration else uav.acceleration[:2]
-        plan = planner.plan(uav.position[:2], uav.velocity[:2], acc, usv, STEP_S)
-        intercepts = planner.intercepts(k * STEP_S, uav.position[:2], usv)
+        plan = planner.plan(uav.position[:2], uav.velocity[:2], acc, seen, STEP_S)
+        intercepts = planner.intercepts(k * STEP_S, uav.position[:2], seen)
         for i, ctl in enumerate(controllers):
+            pose = predictors[i].pose(seen[i] if np.all(np.isfinite(seen[i])) else None, STEP_S)
+            if pose is None:  # the controller node commands a stop and holds its state
+                cmd[k, i], sat[k, i], internals[:, k, i] = 0.0, False, np.nan
+                continue
             # The controller node passes dt = 0 at its first stamp; step 0 saturates, which freezes the state anyway.
-            out = ctl.step(STEP_S, usv[i], plan.point[i], plan.velocity[i], intercepts[i])
+            # As the planner node: an unseen USV's feed-forward lacks the APF terms (its row is NaN).
+            vel = plan.velocity[i] if np.all(np.isfinite(plan.velocity[i])) else plan.slot_velocity[i]
+            out = ctl.step(STEP_S, pose, plan.point[i], vel, intercepts[i])
+            predictors[i].commanded(out.v, out.w)
             cmd[k, i] = out.v, out.w
             sat[k, i] = out.saturated
             internals[:, k, i] = out.S, out.R, out.Pi
@@ -230,3 +247,23 @@ def test_harsh_outer_loop_without_crab_compensation_leaves_the_hulls_off_their_s
         results[tau] = metrics.steady_state_rms_error(run.t, errors)
     # beta = atan(0.05 / 1): l sin(beta) = 5 cm without the filter, a few mm with it
     assert results[0.0] >= 0.03 and results[base.planner.crab_time_constant_s] <= 0.01, results
+
+
+@pytest.mark.parametrize("horizon_s", [0.0, 5.0])
+def test_a_usv_unseen_for_3_s_in_formation_holds_or_sails_on_its_prediction(horizon_s: float) -> None:
+    """USV 2 unseen for 3.3 s in formation under waves (a footbridge crossing): holding stops it while its slot
+    moves on at about 1 m/s, 3.4 m behind when seen again and back within 2 cm 7 s later; sailing on its
+    dead-reckoned pose it stays within 6 cm (what dead reckoning misses is the sea's drift). Either way the
+    formation is within 2 cm by the end and nobody collides."""
+    sea = RandomSea(scenario_sea(ROOT / "config" / "paper_waves_ideal.yaml"))
+    run = _simulate(50.0, sea, scenario=Scenario(loss=LossConfig(predict_horizon_s=horizon_s)),
+                    unseen=(38.1, 41.4, (1,)))
+    errors = np.linalg.norm(metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots),
+                            axis=2)
+    during = errors[(run.t >= 38.1) & (run.t <= 41.5), 1]
+    if horizon_s == 0.0:
+        assert during.max() > 2.5
+    else:
+        assert during.max() < 0.15
+    assert errors[run.t >= 49.0].max() < 0.02
+    assert metrics.min_separation(run.usv[..., :2]) >= 2.0
