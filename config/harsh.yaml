@@ -30,12 +30,26 @@
     appearance.hull_rgb: [220, 40, 40, 40, 200, 60, 235, 205, 30, 210, 60, 210]
     appearance.marker_rgb: [255, 255, 255]
     appearance.sea_rgb: [28, 72, 118]
+    # A physical sea, for the sim and the camera alike: the hulls move relative to the waves' orbital velocity
+    # (RMS 0.19 m/s at the surface) and the current, take the second-order drift force, and the camera sees the
+    # waves' slopes.
+    sea.spectrum: jonswap
+    sea.hs_m: 0.3
+    sea.tp_s: 3.0
+    sea.gamma: 3.3
+    sea.direction_rad: 0.5
+    sea.spread_rad: 0.5
+    sea.components: 32
+    sea.seed: 1
+    sea.current_mps: [0.1, 0.05]
+    sea.current_variation_mps: 0.05
+    sea.current_period_s: 120.0
 
 /sim:
   ros__parameters:
     use_sim_time: false      # the sim publishes /clock
     step_s: 0.05
-    duration_s: 60.0
+    duration_s: 90.0         # the formation passes under the footbridge at 33-41 s; 50 s to hold after
     pacing: lockstep
     lockstep_timeout_s: 1.0   # wall time before an unanswered step is re-sent
     usv_initial_poses: [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0]
@@ -49,19 +63,6 @@
     uav.sine_omega_radps: 0.2
     uav.model: rigid_body    # the quadrotor of Eq. (8) (PX4 X500 parameters), under its cascaded controller
     usv_dynamics: fossen     # fossen.* keep the Otter's parameters (hawkeye_sim/fossen.py)
-    # A physical sea: the hulls move relative to the waves' orbital velocity (RMS 0.19 m/s at the surface) and
-    # the current, and take the second-order drift force.
-    sea.spectrum: jonswap
-    sea.hs_m: 0.3
-    sea.tp_s: 3.0
-    sea.gamma: 3.3
-    sea.direction_rad: 0.5
-    sea.spread_rad: 0.5
-    sea.components: 32
-    sea.seed: 1
-    sea.current_mps: [0.1, 0.05]
-    sea.current_variation_mps: 0.05
-    sea.current_period_s: 120.0
 
 /planner:
   ros__parameters:
@@ -84,11 +85,26 @@
     r0: 0.5                  # reaching gains below the autopilot's ~3 rad/s surge bandwidth
     pi0: 0.5
     terminal_step_fraction: 0.02  # the terminal term's gain at most 0.4 1/s near E = 0: the hull lags
+    predict_horizon_s: 5.0   # sail on dead reckoning while unseen (under the footbridge), for at most 5 s
 
 /camera:
   ros__parameters:
-    light_gain_rgb: [0.85, 0.75, 0.6]   # a warm, dim light (late afternoon)
+    light_gain_rgb: [0.8, 0.7, 0.55]    # a warm, dim light (late afternoon)
     light_variation: 0.1                # +/-10 % over light_period_s (clouds)
-    light_period_s: 40.0
+    light_period_s: 30.0
     noise_std_dn: 2.0                   # sensor noise, rgb8 units
     gimbal_jitter_rad: 0.0002           # residual roll/pitch of the gimbal (commercial gimbals: +/-0.01 deg)
+    wave_texture_contrast: 1.0          # the sea's slopes shade the water
+    sun_azimuth_rad: -1.5708            # sun in the south, 57 deg up: its glitter 19 m south of nadir
+    sun_elevation_rad: 1.0
+    glint_peak_dn: 1000.0               # glints saturate to white
+    glint_roughness: 0.05
+    exposure_s: 0.01                    # motion blur over a 10 ms exposure
+    occluder_polygon_m: [30.0, -30.0, 32.0, -30.0, 32.0, 30.0, 30.0, 30.0]   # a 2 m footbridge deck across the path
+    occluder_height_m: 4.0
+
+/detector:
+  ros__parameters:
+    detector.local_sea: true            # unmix against the sea around each hull (waves shade it)
+    detector.reject_glint: true
+    detector.min_area_ratio: 0.9        # a partly hidden hull is reported missing, not misplaced

@@ -1,4 +1,4 @@
-# The paper scenario under random waves, camera in the loop (the paper's Fig. 14): paper.yaml plus /sim's sea.*.
+# The paper scenario under random waves, camera in the loop (the paper's Fig. 14): paper.yaml plus the sea.*.
 # A ROS 2 params file: each node can also be started by hand with `--ros-args --params-file config/paper_waves.yaml`.
 /bringup:
   ros__parameters:
@@ -28,6 +28,18 @@
     appearance.hull_rgb: [220, 40, 40, 40, 200, 60, 235, 205, 30, 210, 60, 210]
     appearance.marker_rgb: [255, 255, 255]
     appearance.sea_rgb: [28, 72, 118]
+    # Random sea (issue 4, the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
+    # velocity, rescaled to a 0.1 m/s amplitude for the kinematic plant (RMS |d| = 0.1 / sqrt(2) m/s).
+    # Under /** so that the camera draws the same sea.
+    sea.spectrum: jonswap
+    sea.hs_m: 0.5
+    sea.tp_s: 3.0
+    sea.gamma: 3.3
+    sea.direction_rad: 0.5
+    sea.spread_rad: 0.5
+    sea.components: 32
+    sea.seed: 1
+    sea.velocity_amplitude_mps: 0.1
 
 /sim:
   ros__parameters:
@@ -43,17 +55,6 @@
     uav.r4: 2.0
     uav.altitude_m: 30.0
     uav.reference: sine      # flight plan P_A = (t, sin t)
-    # Random sea (issue 4, the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
-    # velocity, rescaled to a 0.1 m/s amplitude for the kinematic plant (RMS |d| = 0.1 / sqrt(2) m/s).
-    sea.spectrum: jonswap
-    sea.hs_m: 0.5
-    sea.tp_s: 3.0
-    sea.gamma: 3.3
-    sea.direction_rad: 0.5
-    sea.spread_rad: 0.5
-    sea.components: 32
-    sea.seed: 1
-    sea.velocity_amplitude_mps: 0.1
 
 /planner:
   ros__parameters:
@@ -72,3 +73,11 @@
     r0: 2.0
     pi0: 1.0
     terminal_step_fraction: 1.0   # see docs/design-notes.md, "Control"
+
+/camera:
+  ros__parameters:
+    wave_texture_contrast: 1.0   # the camera sees the waves: their slopes shade the water
+
+/detector:
+  ros__parameters:
+    detector.local_sea: true     # unmix each hull against the sea around it

@@ -1,4 +1,4 @@
-# The paper scenario under random waves, ideal sensing (the paper's Fig. 14): paper_ideal.yaml plus /sim's sea.*.
+# The paper scenario under random waves, ideal sensing (the paper's Fig. 14): paper_ideal.yaml plus the sea.*.
 # A ROS 2 params file: each node can also be started by hand with `--ros-args --params-file config/paper_waves_ideal.yaml`.
 /bringup:
   ros__parameters:
@@ -19,6 +19,18 @@
     v_max_mps: 1.5
     w_max_radps: 10.0
     lookahead_m: 0.1         # l of T (Eq. 7); see docs/design-notes.md
+    # Random sea (issue 4, the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
+    # velocity, rescaled to a 0.1 m/s amplitude for the kinematic plant (RMS |d| = 0.1 / sqrt(2) m/s).
+    # Under /**, as in paper_waves.yaml.
+    sea.spectrum: jonswap
+    sea.hs_m: 0.5
+    sea.tp_s: 3.0
+    sea.gamma: 3.3
+    sea.direction_rad: 0.5
+    sea.spread_rad: 0.5
+    sea.components: 32
+    sea.seed: 1
+    sea.velocity_amplitude_mps: 0.1
 
 /sim:
   ros__parameters:
@@ -34,17 +46,6 @@
     uav.r4: 2.0
     uav.altitude_m: 30.0
     uav.reference: sine      # flight plan P_A = (t, sin t)
-    # Random sea (issue 4, the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
-    # velocity, rescaled to a 0.1 m/s amplitude for the kinematic plant (RMS |d| = 0.1 / sqrt(2) m/s).
-    sea.spectrum: jonswap
-    sea.hs_m: 0.5
-    sea.tp_s: 3.0
-    sea.gamma: 3.3
-    sea.direction_rad: 0.5
-    sea.spread_rad: 0.5
-    sea.components: 32
-    sea.seed: 1
-    sea.velocity_amplitude_mps: 0.1
 
 /planner:
   ros__parameters:

@@ -66,7 +66,7 @@ def scenario_config(path: Path, node: str, cls: type, prefix: str = ""):
 
 
 def scenario_sea(path: Path):
-    """The SeaConfig of a scenario params file's /sim sea.* parameters."""
+    """The SeaConfig the sim declares from a scenario params file (its /sim and /** sea.* parameters)."""
     from hawkeye_sim.sea import SeaConfig
 
     return scenario_config(path, "/sim", SeaConfig, "sea.")

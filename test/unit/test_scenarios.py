@@ -17,13 +17,17 @@ CONFIG = Path(__file__).resolve().parents[2] / "config"
 def test_waves_scenario_is_its_calm_twin_plus_the_sea(calm: str, waves: str) -> None:
     a = yaml.safe_load((CONFIG / calm).read_text())
     b = yaml.safe_load((CONFIG / waves).read_text())
-    sim = b["/sim"]["ros__parameters"]
-    for key in [k for k in sim if k.startswith("sea.")]:
-        del sim[key]
+    shared = b["/**"]["ros__parameters"]
+    for key in [k for k in shared if k.startswith("sea.")]:
+        del shared[key]
+    # With the camera in the loop the camera draws the waves and the detector unmixes against the local sea.
+    extra = {"/camera": {"wave_texture_contrast"}, "/detector": {"detector.local_sea"}} if "/camera" in b else {}
+    for section, keys in extra.items():
+        assert set(b.pop(section)["ros__parameters"]) == keys, section
     assert a == b, f"{waves} differs from {calm} in more than the sea"
     cfg = scenario_sea(CONFIG / waves)
     assert cfg.spectrum == "jonswap" and cfg.velocity_amplitude_mps == pytest.approx(0.1)
-    assert not any(key.startswith("sea.") for key in a["/sim"]["ros__parameters"])  # the paper scenario is calm
+    assert scenario_sea(CONFIG / calm).spectrum == "none"  # the paper scenario is calm
 
 
 @pytest.mark.parametrize("name", ["paper.yaml", "paper_ideal.yaml", "paper_waves.yaml", "paper_waves_ideal.yaml"])
@@ -48,3 +52,13 @@ def test_the_planner_knows_the_flight_plan_the_uav_flies(path: Path) -> None:
     if uav.reference == "sine":
         assert (plan.flight_plan_amplitude_m, plan.flight_plan_omega_radps) == (uav.sine_amplitude_m,
                                                                                 uav.sine_omega_radps)
+
+
+@pytest.mark.parametrize("path", sorted(CONFIG.glob("*.yaml")), ids=lambda p: p.name)
+def test_a_camera_that_draws_the_sea_sees_the_sims_sea(path: Path) -> None:
+    from hawkeye_sim.camera_sim import RenderConfig
+    from hawkeye_sim.sea import SeaConfig
+
+    camera = scenario_config(path, "/camera", RenderConfig)
+    if camera.wave_texture_contrast > 0.0 or camera.glint_peak_dn > 0.0:
+        assert scenario_config(path, "/camera", SeaConfig, "sea.") == scenario_sea(path)
