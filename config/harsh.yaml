@@ -86,6 +86,9 @@
     pi0: 0.5
     terminal_step_fraction: 0.02  # the terminal term's gain at most 0.4 1/s near E = 0: the hull lags
     predict_horizon_s: 5.0   # sail on dead reckoning while unseen (under the footbridge), for at most 5 s
+    wave_filter.peak_period_s: 3.0   # act on the low-frequency position: the sea's T_p (hawkeye_control/wave_filter.py)
+    wave_filter.wave_noise: 1.0
+    wave_filter.bias_noise: 0.5
 
 /camera:
   ros__parameters:

@@ -5,7 +5,8 @@ stamped with the frame it answers), then the sliding surface and the adapted gai
 terminal SMC (default) or a baseline (hawkeye_control.baselines), which publishes its surface and fixed gains
 there. A USV reported "not seen" is controlled on its dead-reckoned pose for at most `predict_horizon_s`
 (hawkeye_control.prediction; 0 by default), then commanded to stop with its controller state held (and not
-published) until it is seen again. Sees no ground truth."""
+published) until it is seen again. With `wave_filter.peak_period_s` > 0 it acts on the low-frequency part of the
+position (hawkeye_control.wave_filter). Sees no ground truth."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from hawkeye_common.topics import CONTROLLER_STATE, STATE_QOS
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_control.prediction import LossConfig, PosePredictor
+from hawkeye_control.wave_filter import WaveFilterConfig
 
 
 class ControllerNode(HawkeyeNode):
@@ -30,7 +32,8 @@ class ControllerNode(HawkeyeNode):
         self.cfg = declare_config(self, FsmcConfig)
         self.law = declare_config(self, ControlLawConfig)
         self.core = make_controller(self.cfg, self.law)
-        self.predictor = PosePredictor(declare_config(self, LossConfig))
+        self.predictor = PosePredictor(declare_config(self, LossConfig),
+                                       declare_config(self, WaveFilterConfig, "wave_filter."))
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.out = OutputCache([self.create_publisher(Twist, "cmd_vel", STATE_QOS),
                                 self.create_publisher(TwistStamped, "lockstep/ack", STATE_QOS)])

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require
+from hawkeye_control.wave_filter import WaveFilter, WaveFilterConfig
 
 
 @dataclass(frozen=True)
@@ -39,16 +40,25 @@ def unicycle_step(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray
 
 
 class PosePredictor:
-    """The pose a controller acts on: the estimate when there is one, else the prediction within the horizon."""
+    """The pose a controller acts on: the estimate when there is one (its position wave-filtered when `wave` is
+    enabled, hawkeye_control.wave_filter), else the prediction within the horizon."""
 
-    def __init__(self, cfg: LossConfig) -> None:
+    def __init__(self, cfg: LossConfig, wave: WaveFilterConfig | None = None) -> None:
         self.cfg = cfg
+        self._wave = WaveFilter(wave) if wave is not None and wave.enabled else None
         self._pose: np.ndarray | None = None  # last estimate or prediction
         self._command = (0.0, 0.0)  # (v, w) last commanded
         self._unseen_s = 0.0
 
     def pose(self, estimate: np.ndarray | None, dt: float) -> np.ndarray | None:
         """The pose to control on after dt s since the last call, or None (stop)."""
+        if self._wave is not None:
+            # The command of the step just ended moved the hull along its heading then.
+            yaw = 0.0 if self._pose is None else float(self._pose[2])
+            u = self._command[0] * np.array([math.cos(yaw), math.sin(yaw)])
+            low = self._wave.update(None if estimate is None else np.asarray(estimate[:2], dtype=float), dt, u)
+            if estimate is not None:
+                estimate = np.array([low[0], low[1], float(estimate[2])])
         if estimate is not None:
             self._pose, self._unseen_s = np.asarray(estimate, dtype=float), 0.0
             return self._pose

@@ -225,6 +225,8 @@ def test_sim_with_the_rigid_body_uav_publishes_its_true_attitude(ros_context, ex
 
 @pytest.mark.parametrize("factory,key,value", [
     (ControllerNode, "delta", 0.5),
+    (ControllerNode, "wave_filter.damping", 1.5),
+    (PlannerNode, "crab_time_constant_s", -1.0),
     (SimNode, "pacing", "fast"),
     (SimNode, "uav.model", "quadrotor"),
     (SimNode, "uav.inertia_kgm2", [0.02, 0.02]),

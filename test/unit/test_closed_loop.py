@@ -16,6 +16,7 @@ from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_common.conversions import G_MPS2
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_control.prediction import LossConfig, PosePredictor
+from hawkeye_control.wave_filter import WaveFilterConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
@@ -63,6 +64,7 @@ class Scenario:
     uav: UavConfig = UavConfig()
     fossen: FossenUsvConfig | None = None  # None: the kinematic plant
     loss: LossConfig = LossConfig()  # what a controller does while its USV is unseen
+    wave: WaveFilterConfig = WaveFilterConfig()  # off
 
 
 def _scenario(path: Path) -> Scenario:
@@ -72,7 +74,8 @@ def _scenario(path: Path) -> Scenario:
                     scenario_config(path, "/planner", PlannerConfig), scenario_config(path, "/sim", UsvLimits),
                     scenario_config(path, "/sim", UavConfig, "uav."),
                     scenario_config(path, "/sim", FossenUsvConfig, "fossen.") if fossen else None,
-                    scenario_config(path, "/**/controller", LossConfig))
+                    scenario_config(path, "/**/controller", LossConfig),
+                    scenario_config(path, "/**/controller", WaveFilterConfig, "wave_filter."))
 
 
 def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawConfig | None = None,
@@ -97,7 +100,7 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
     cmd = np.empty((k_end, n, 2))
     sat = np.empty((k_end, n), dtype=bool)
     internals = np.empty((3, k_end, n, 2))
-    predictors = [PosePredictor(scenario.loss) for _ in range(formation.n_usv)]
+    predictors = [PosePredictor(scenario.loss, scenario.wave) for _ in range(formation.n_usv)]
     for k in range(k_end + 1):
         leader[k], poses[k] = uav.position[:2], usv
         if k == k_end:
@@ -213,22 +216,37 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
 
 def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
     """config/harsh.yaml's plants and outer loop in the core, ideal sensing: the rigid-body UAV, and the Otter (Fossen
-    3-DOF, thrusters, autopilot) in an H_s 0.3 m sea and a turning current, on a gentle sine. The formation holds
-    within 0.2 m, under twice the wave-frequency motion no thrust-limited hull can cancel (0.10 m; docs/design-notes.md
-    "Harsh scenario")."""
+    3-DOF, thrusters, autopilot) in an H_s 0.3 m sea and a turning current, on a gentle sine, the controllers acting
+    on wave-filtered positions. The formation holds within 0.15 m, against the 0.10 m of wave-frequency motion no
+    thrust-limited hull can cancel (docs/design-notes.md "Harsh scenario")."""
     path = ROOT / "config" / "harsh.yaml"
     scenario = _scenario(path)
     assert scenario.fossen is not None and scenario.limits.w_max_radps == scenario.fsmc.w_max_radps
     run = _simulate(DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario,
                     attitude_acceleration=scenario.uav.model == "rigid_body")
     errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
-    assert metrics.steady_state_max_error(run.t, errors) <= 0.2
+    assert metrics.steady_state_max_error(run.t, errors) <= 0.15
     assert metrics.steady_state_rms_error(run.t, errors) <= 0.06
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
     # The turn-rate limit binds now and then, but the hulls never turn round: headings stay near the UAV's course.
     course = np.arctan2(*np.gradient(run.leader_xy, STEP_S, axis=0)[:, ::-1].T)
     late = run.t >= 40.0
     assert np.max(np.abs(wrap_angle(run.usv[late][..., 2] - course[late, None]))) <= 0.4
+
+
+def test_in_harsh_the_wave_filter_lowers_the_steady_state_error() -> None:
+    """Acting on the camera's raw positions, the controllers chase the first-order wave motion through a hull that
+    lags it, and add to it; on the wave filter's low-frequency positions they do not."""
+    path = ROOT / "config" / "harsh.yaml"
+    base = _scenario(path)
+    assert base.wave.enabled
+    results = {}
+    for wave in (base.wave, WaveFilterConfig()):
+        run = _simulate(DURATION_S, RandomSea(scenario_sea(path)), scenario=replace(base, wave=wave),
+                        attitude_acceleration=True)
+        errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
+        results[wave.enabled] = metrics.steady_state_max_error(run.t, errors)
+    assert results[True] <= 0.85 * results[False], results
 
 
 def test_harsh_outer_loop_without_crab_compensation_leaves_the_hulls_off_their_slots() -> None:

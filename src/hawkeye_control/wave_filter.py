@@ -1,0 +1,108 @@
+"""Wave filter of one USV's position estimate (pure; no clock, no ROS): a Kalman filter that splits the camera's
+position into its low-frequency part, which the formation controller should act on, and the first-order wave motion,
+which a thrust-limited hull can neither cancel nor should chase (Fossen 2021, Handbook of Marine Craft
+Hydrodynamics and Motion Control, 2nd ed., Sec. 11.3; Balchen et al. 1976).
+
+Per world axis the state is x = [xi, xi_dot, p, b]:
+    xi_ddot = -omega0^2 xi - 2 zeta omega0 xi_dot + w_xi     (wave motion: a linear oscillator at the sea's peak)
+    p_dot   = u + b                                          (low-frequency position, u from the USV's own command)
+    b_dot   = w_b                                            (slowly varying drift: current, wave drift, slip)
+    y       = p + xi + v                                     (the camera's measurement)
+Because p follows the commanded velocity u, its estimate lags the true low-frequency motion far less than a notch
+or low-pass filter would; a notch at the wave peak destabilised the loop (docs/design-notes.md "Harsh scenario").
+The process noise is discretised to first order (Q dt).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hawkeye_common.config import param, require
+
+
+@dataclass(frozen=True)
+class WaveFilterConfig:
+    peak_period_s: float = param(0.0, "peak period T_p of the sea the filter removes (omega0 = 2 pi / T_p); "
+                                 "0 = no wave filter", "s")
+    damping: float = param(0.1, "relative damping zeta of the wave model, 0 < zeta < 1 (its bandwidth)")
+    wave_noise: float = param(1.0, "spectral density of the wave model's driving noise w_xi", "m/s^1.5")
+    bias_noise: float = param(0.5, "spectral density of the drift's random walk w_b", "m/s^1.5")
+    position_noise: float = param(0.01, "spectral density of the unmodelled low-frequency motion", "m/s^0.5")
+    measurement_noise_m: float = param(0.01, "standard deviation of the camera's position error", "m")
+
+    def __post_init__(self) -> None:
+        for key in ("peak_period_s", "damping", "wave_noise", "bias_noise", "position_noise", "measurement_noise_m"):
+            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+        require(self.peak_period_s >= 0.0, "peak_period_s", f"must be >= 0, got {self.peak_period_s}")
+        require(0.0 < self.damping < 1.0, "damping", f"must be in (0, 1), got {self.damping}")
+        for key in ("wave_noise", "bias_noise", "position_noise"):
+            require(getattr(self, key) >= 0.0, key, f"must be >= 0, got {getattr(self, key)}")
+        require(self.measurement_noise_m > 0.0, "measurement_noise_m", f"must be > 0, got {self.measurement_noise_m}")
+
+    @property
+    def enabled(self) -> bool:
+        return self.peak_period_s > 0.0
+
+
+def transition(omega0: float, zeta: float, dt: float) -> np.ndarray:
+    """exp(A dt) (4, 4) of the model above, in closed form (underdamped oscillator; p, b a double integrator)."""
+    wd = omega0 * math.sqrt(1.0 - zeta * zeta)
+    decay = math.exp(-zeta * omega0 * dt)
+    c, s = math.cos(wd * dt), math.sin(wd * dt)
+    k = zeta * omega0 / wd
+    return np.array([[decay * (c + k * s), decay * s / wd, 0.0, 0.0],
+                     [-decay * omega0 * omega0 * s / wd, decay * (c - k * s), 0.0, 0.0],
+                     [0.0, 0.0, 1.0, dt],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+class WaveFilter:
+    """Both world axes of one USV; state (2, 4) and covariance (2, 4, 4). Starts on its first measurement."""
+
+    _H = np.array([1.0, 0.0, 1.0, 0.0])
+
+    def __init__(self, cfg: WaveFilterConfig) -> None:
+        if not cfg.enabled:
+            raise ValueError("WaveFilter needs peak_period_s > 0")
+        self.cfg = cfg
+        self.omega0 = 2.0 * math.pi / cfg.peak_period_s
+        self.x: np.ndarray | None = None
+        self.P = np.zeros((2, 4, 4))
+
+    def _predict(self, dt: float, u_xy: np.ndarray) -> None:
+        c = self.cfg
+        F = transition(self.omega0, c.damping, dt)
+        Q = np.diag([0.0, c.wave_noise ** 2, c.position_noise ** 2, c.bias_noise ** 2]) * dt
+        # The command drives p; its effect on the other states within one step is second order.
+        self.x = self.x @ F.T + np.outer(u_xy, [0.0, 0.0, dt, 0.0])
+        self.P = F @ self.P @ F.T + Q
+
+    def update(self, xy: np.ndarray | None, dt: float, u_xy: np.ndarray) -> np.ndarray | None:
+        """Low-frequency position (2,) in m after the step of dt (s) under the commanded world velocity u_xy (2,) m/s
+        of that step, corrected by the measurement xy (2,) m, or predicted only when xy is None (not seen)."""
+        if self.x is None:
+            if xy is None:
+                return None
+            self.x = np.column_stack([np.zeros(2), np.zeros(2), np.asarray(xy, dtype=float), np.zeros(2)])
+            r2 = self.cfg.measurement_noise_m ** 2
+            self.P = np.tile(np.diag([r2, (self.omega0 ** 2) * r2, r2, 0.0]), (2, 1, 1))
+            return self.x[:, 2].copy()
+        if dt > 0.0:
+            self._predict(dt, np.asarray(u_xy, dtype=float))
+        if xy is not None:
+            H = self._H
+            innovation = np.asarray(xy, dtype=float) - self.x @ H
+            PH = self.P @ H  # (2, 4)
+            S = PH @ H + self.cfg.measurement_noise_m ** 2  # (2,)
+            K = PH / S[:, None]
+            self.x = self.x + K * innovation[:, None]
+            self.P = self.P - K[:, :, None] * PH[:, None, :]
+        return self.x[:, 2].copy()
+
+    @property
+    def wave_motion(self) -> np.ndarray | None:
+        """The estimated first-order wave displacement xi (2,) in m."""
+        return None if self.x is None else self.x[:, 0].copy()
