@@ -2,7 +2,8 @@
 metrics the live evaluator writes, and draw the paper's figures (trajectories Fig. 9/12, formation errors Fig. 10/14,
 pixel tracks Fig. 11, velocity commands Fig. 13) with a one-page Markdown report.
 
-Usage: ``python -m hawkeye_tools.analyze BAG_DIR [--out OUT] [--band BAND_M]``.
+Usage: ``python -m hawkeye_tools.analyze BAG_DIR [--out OUT] [--config PARAMS] [--band BAND_M]``; with the
+scenario's params file the band and the command limits are the run's own (else the paper's).
 """
 
 from __future__ import annotations
@@ -396,17 +397,48 @@ def analyze(bag_dir: Path, out_dir: Path, band_m: float | None = None, slots: np
     return metrics
 
 
+def scenario_settings(path: Path) -> dict[str, Any]:
+    """band_m, v_limits and w_limits of a scenario params file, as the launcher and the evaluator read them."""
+    import dataclasses
+
+    import yaml
+
+    from hawkeye_sim.usv import UsvLimits
+
+    try:
+        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: not a ROS 2 params file")
+
+    def section(key: str) -> dict:
+        return (doc.get(key) or {}).get("ros__parameters", {})
+
+    params = {**section("/**"), **section("/evaluator")}
+    names = {f.name for f in dataclasses.fields(UsvLimits)}
+    limits = UsvLimits(**{k: v for k, v in params.items() if k in names})
+    return {"band_m": float(section("/bringup").get("band_m", DEFAULT_BAND_M)),
+            "v_limits": (limits.v_min_mps, limits.v_max_mps), "w_limits": (-limits.w_max_radps, limits.w_max_radps)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="hawkeye analyze",
                                      description="Metrics, plots and a report from a recorded Hawk-eye bag.")
     parser.add_argument("dir", metavar="DIR", type=Path, help="bag directory (metadata.yaml + .mcap)")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default: DIR/../analysis)")
+    parser.add_argument("--config", type=Path, default=None,
+                        help="the run's scenario params file: its band and command limits (default: the paper's)")
     parser.add_argument("--band", type=float, default=None,
-                        help=f"formation error band of the headline convergence time in m (default {DEFAULT_BAND_M})")
+                        help="formation error band of the headline convergence time in m (default: the scenario's, "
+                        f"else {DEFAULT_BAND_M})")
     args = parser.parse_args(argv)
     out = args.out if args.out is not None else args.dir.resolve().parent / "analysis"
     try:
-        metrics = analyze(args.dir, out, band_m=args.band, progress=sys.stderr.isatty())
+        settings = {} if args.config is None else scenario_settings(args.config)
+        if args.band is not None:
+            settings["band_m"] = args.band
+        metrics = analyze(args.dir, out, progress=sys.stderr.isatty(), **settings)
     except (OSError, ValueError, MessageDefinitionError) as exc:
         print(f"analyze: {exc}", file=sys.stderr)
         return 1

@@ -14,7 +14,7 @@
     hawkeye bag record (-a | TOPIC ...) [-o DIR] [--compression C]          (hawkeye_tools.bag_tools)
     hawkeye bag info DIR
     hawkeye bag play DIR [--rate R] [--clock] [--topics ...]
-    hawkeye analyze DIR [--out OUT] [--band B]                                 (hawkeye_tools.analyze)
+    hawkeye analyze DIR [--out OUT] [--config PARAMS] [--band B]               (hawkeye_tools.analyze)
 
 Like ros2cli, a topic's type is found from the graph. An unknown topic, node, type or parameter gives a one-line
 error and exit 1.

@@ -227,3 +227,20 @@ def test_step_tables_keep_complete_steps_and_fill_gaps_with_nan() -> None:
     np.testing.assert_array_equal(rec.est[1, 1], [1.0, 2.0, 3.0])
     np.testing.assert_array_equal(rec.v, [[0.5, np.nan], [np.nan, np.nan]])
     np.testing.assert_array_equal(rec.w, [[-0.25, np.nan], [np.nan, np.nan]])
+
+
+def test_scenario_settings_are_the_runs_band_and_limits(tmp_path: Path) -> None:
+    from hawkeye_tools.analyze import scenario_settings
+
+    config = Path(__file__).resolve().parents[2] / "config"
+    assert scenario_settings(config / "paper.yaml") == {"band_m": 0.005, "v_limits": (0.0, 1.5),
+                                                        "w_limits": (-10.0, 10.0)}
+    assert scenario_settings(config / "harsh.yaml") == {"band_m": 0.1, "v_limits": (-0.5, 1.5),
+                                                        "w_limits": (-0.3, 0.3)}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    v_max_mps: -1.0\n")
+    with pytest.raises(ValueError, match="v_max_mps"):
+        scenario_settings(bad)
+    bad.write_text("a: [1,\n")
+    with pytest.raises(ValueError, match="bad.yaml"):
+        scenario_settings(bad)
