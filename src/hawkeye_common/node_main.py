@@ -1,11 +1,11 @@
 """The one `main()` every Hawk-eye node uses: init, announce, spin, report, clean exit on Ctrl-C/SIGTERM.
 
 A `HawkeyeNode` counts the messages it publishes per topic. `run()` announces the node once it is built (on
-`hawkeye/node_ready`, latched: its publications with how many subscriptions each has matched, and its
-subscriptions; re-announced when a match count changes) and, when it stops, publishes the final counts on
-/diagnostics and waits until reliable readers have acknowledged everything. The sim can so hold its first step
-until every message will reach every subscriber (the recorder included), and a bag can be checked against what
-was really published (`published_counts`).
+`hawkeye/node_ready`, latched: its publications with how many subscriptions each has matched, and its subscriptions;
+re-announced when a match count changes, until the sim has started) and, when it stops, publishes the final counts
+on /diagnostics and waits until reliable readers have acknowledged everything. The sim can so hold its first step
+until every message will reach every subscriber (the recorder included), and a bag can be checked against what was
+really published (`published_counts`).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+from rclpy.timer import Timer
 
 from hawkeye_common import topics
 from hawkeye_common.config import ConfigError
@@ -65,6 +66,7 @@ class HawkeyeNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._ready_pub = self.create_publisher(DiagnosticStatus, topics.NODE_READY, topics.NODE_READY_QOS)
         self._announced: list[tuple[str, str]] | None = None
+        self._announce_timer: Timer | None = None
 
     def create_publisher(self, msg_type: Any, topic: str, *args: Any, **kwargs: Any) -> Publisher:
         pub = super().create_publisher(msg_type, topic, *args, **kwargs)
@@ -115,9 +117,14 @@ class HawkeyeNode(Node):
     def announce_ready(self) -> None:
         """Say, latched, that this node is built: its publications (counted ones only: rcl's /rosout and rclpy's
         /parameter_events are left out) with their match counts, and its subscriptions. Then say it again
-        whenever a match count changes."""
+        whenever a match count changes, until the sim has started stepping."""
         if self._announced is None:
-            self.create_timer(ANNOUNCE_PERIOD_S, self.announce_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._announce_timer = self.create_timer(ANNOUNCE_PERIOD_S, self.announce_ready,
+                                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
+        elif self.get_parameter("use_sim_time").value and self.get_clock().now().nanoseconds > 0:
+            # Sim time moves only once the sim's start barrier, the one reader of these counts, has passed.
+            self.stop_announcing()
+            return
         pubs = [p for p in self.publishers if p.topic_name in self.published]
         subs = list(self.subscriptions)
         pub_matched = _least(pubs, Publisher.get_subscription_count)
@@ -132,6 +139,12 @@ class HawkeyeNode(Node):
         self._ready_pub.publish(DiagnosticStatus(level=DiagnosticStatus.OK, name=self.fully_qualified_name,
                                                  message="ready", hardware_id="hawkeye",
                                                  values=[KeyValue(key=k, value=v) for k, v in values]))
+
+    def stop_announcing(self) -> None:
+        """No more re-announcements (the latched last one stays)."""
+        if self._announce_timer is not None:
+            self.destroy_timer(self._announce_timer)
+            self._announce_timer = None
 
     def on_exit(self, executor: Executor) -> None:
         """Called after the final report, with the context still up; the recorder drains its queues here."""

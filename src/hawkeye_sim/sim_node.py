@@ -197,6 +197,7 @@ class SimNode(HawkeyeNode):
                                    throttle_duration_sec=2.0)
             return
         self._start_timer.cancel()
+        self.stop_announcing()  # the barrier, the one reader of the announcements, has passed
         self._started = True
         self._t_start = time.monotonic()
         self._publish_step()

@@ -186,15 +186,17 @@ class Graph:
         return any(n != me for n in self.node.get_node_names_and_namespaces())
 
     def settle(self, snapshot: Any, min_s: float = 1.0, max_s: float = DISCOVERY_TIMEOUT_S) -> Any:
-        """`snapshot()` once discovery has settled: after min_s and once another node is seen, as soon as it is
-        unchanged for 0.5 s; at the latest after max_s."""
+        """`snapshot()` once discovery has settled: after min_s and once another node is seen (at most
+        DISCOVERY_CAP_S after the start: an empty graph takes that long to report), as soon as it is unchanged for
+        0.5 s; at the latest max_s after the first other node was seen."""
         start = time.monotonic()
         self.spin_for(min_s)
         # without a daemon every participant is discovered afresh, which can take seconds on a loaded machine
-        while time.monotonic() - start < max_s and not self._sees_other_nodes():
+        while time.monotonic() - start < DISCOVERY_CAP_S and not self._sees_other_nodes():
             self.spin_for(0.1)
-        last, last_change = snapshot(), time.monotonic()
-        while time.monotonic() - start < max_s and time.monotonic() - last_change < 0.5:
+        seen_at = time.monotonic()
+        last, last_change = snapshot(), seen_at
+        while time.monotonic() - seen_at < max_s and time.monotonic() - last_change < 0.5:
             self.spin_for(0.1)
             now = snapshot()
             if now != last:

@@ -72,6 +72,24 @@ def test_a_node_counts_announces_and_reports_what_it_publishes(ros_context, exec
     assert counts == {"/ns/chatter": 3, "/diagnostics": 1, topics.NODE_READY: len(announcements)}
 
 
+def test_a_node_on_sim_time_stops_re_announcing_once_the_sim_steps(ros_context, executor) -> None:
+    from rosgraph_msgs.msg import Clock as ClockMsg
+
+    talker = HawkeyeNode("talker", context=ros_context, parameter_overrides=[Parameter("use_sim_time", value=True)])
+    talker.create_publisher(String, "chatter", 10)
+    clock = rclpy.create_node("clock", context=ros_context)
+    clock_pub = clock.create_publisher(ClockMsg, "/clock", 10)
+    executor.add_node(talker)
+    executor.add_node(clock)
+    talker.announce_ready()
+    assert talker._announce_timer is not None  # re-announcing while sim time stands at 0
+    spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1)
+    talker.announce_ready()  # what the timer calls: sim time still 0, so it keeps on
+    assert talker._announce_timer is not None
+    clock_pub.publish(ClockMsg(clock=rclpy.time.Time(seconds=0, nanoseconds=50_000_000).to_msg()))
+    spin_until(executor, lambda: talker._announce_timer is None)
+
+
 def test_sim_holds_the_first_step_until_waited_nodes_announce_and_the_recorder_subscribes(ros_context,
                                                                                            executor) -> None:
     sim = SimNode(context=ros_context, parameter_overrides=[
