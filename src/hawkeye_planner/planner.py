@@ -80,8 +80,9 @@ class PlanOutput:
 
 class FormationPlanner:
     """State: the held path direction (so t_hat is continuous while the leader is at rest), each USV's last seen
-    hull position and its filtered crab angle. A USV that is not seen is stopped by its controller, so the others
-    keep being repelled from where it was last seen (`hold`)."""
+    hull position and its filtered crab angle. A USV that is not seen is stopped by its controller (after sailing
+    on its dead-reckoned pose for at most `predict_horizon_s`), and the others keep being repelled from where it was
+    last seen (`hold`)."""
 
     def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig) -> None:
         self.cfg, self.formation, self.apf = cfg, formation, apf
