@@ -52,6 +52,16 @@ def _sample_lattice(supersample: int) -> np.ndarray:
     return np.column_stack(((k + 0.5) / n, ((k * best_g) % n + 0.5) / n))
 
 
+def _bounding_box(pixels: np.ndarray, intr: CameraIntrinsics) -> tuple[int, int, int, int] | None:
+    """Pixel box (r0, r1, c0, c1), end-exclusive, around the points `pixels` (N, 2) plus 1 px, clipped to the
+    image; None when it lies outside."""
+    c0 = max(int(math.floor(pixels[:, 0].min())) - 1, 0)
+    c1 = min(int(math.floor(pixels[:, 0].max())) + 2, intr.width_px)
+    r0 = max(int(math.floor(pixels[:, 1].min())) - 1, 0)
+    r1 = min(int(math.floor(pixels[:, 1].max())) + 2, intr.height_px)
+    return None if c0 >= c1 or r0 >= r1 else (r0, r1, c0, c1)
+
+
 @dataclass(frozen=True)
 class HullCoverage:
     """Area fractions in [0, 1] of the pixels [row0, row0 + h) x [col0, col0 + w) covered by one hull."""
@@ -175,12 +185,10 @@ class HawkEyeRenderer:
         pixels, depth = project(hull.corners(*state), cam_pos, R_wc, intr)
         if np.any(depth <= 0.0):
             return None  # a hull crossing behind the camera is not imaged by a real camera either
-        c0 = max(int(math.floor(pixels[:, 0].min())) - 1, 0)
-        c1 = min(int(math.floor(pixels[:, 0].max())) + 2, intr.width_px)
-        r0 = max(int(math.floor(pixels[:, 1].min())) - 1, 0)
-        r1 = min(int(math.floor(pixels[:, 1].max())) + 2, intr.height_px)
-        if c0 >= c1 or r0 >= r1:
+        box = _bounding_box(pixels, intr)
+        if box is None:
             return None
+        r0, r1, c0, c1 = box
         box_corners = np.array([[c0, r0], [c1, r0], [c1, r1], [c0, r1]], dtype=float)
         _, valid = ray_plane_intersection(box_corners, cam_pos, R_wc, intr, 0.0)
         if not np.all(valid):
@@ -372,12 +380,10 @@ class HawkEyeRenderer:
         if np.any(depth <= 0.0):
             r0, r1, c0, c1 = 0, intr.height_px, 0, intr.width_px  # reaching behind the camera: test every pixel
         else:
-            c0 = max(int(math.floor(pixels[:, 0].min())) - 1, 0)
-            c1 = min(int(math.floor(pixels[:, 0].max())) + 2, intr.width_px)
-            r0 = max(int(math.floor(pixels[:, 1].min())) - 1, 0)
-            r1 = min(int(math.floor(pixels[:, 1].max())) + 2, intr.height_px)
-            if c0 >= c1 or r0 >= r1:
+            box = _bounding_box(pixels, intr)
+            if box is None:
                 return None
+            r0, r1, c0, c1 = box
         cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
         corners = pixel_to_ground(np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, intr)
         inside = occluder.covers(corners[:, 0], corners[:, 1], cam_pos).reshape(cu.shape)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,6 +173,27 @@ def tracking_law(state: ArrayLike, ref: ArrayLike, cfg: UavConfig) -> np.ndarray
     return r[:, 4] - cfg.r4 * e[:, 3] - cfg.r3 * e[:, 2] - cfg.r2 * e[:, 1] - cfg.r1 * e[:, 0]
 
 
+def rk4(rate: Callable[[float, np.ndarray], np.ndarray], t: float, dt: float, x: np.ndarray, substeps: int,
+        project: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+    """x advanced from t to t + dt (s) by `substeps` classical Runge-Kutta steps of x_dot = rate(t, x); `project`
+    (anti-wind-up) is applied after each."""
+    if not (math.isfinite(t) and math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"need finite t and dt > 0, got t={t!r}, dt={dt!r}")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
+    h = dt / substeps
+    for k in range(substeps):
+        tk = t + k * h
+        k1 = rate(tk, x)
+        k2 = rate(tk + 0.5 * h, x + 0.5 * h * k1)
+        k3 = rate(tk + 0.5 * h, x + 0.5 * h * k2)
+        k4 = rate(tk + h, x + h * k3)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if project is not None:
+            x = project(x)
+    return x
+
+
 class UavModel:
     """Closed-loop UAV: quadruple integrator per horizontal axis under tracking_law, constant altitude, yaw 0."""
 
@@ -191,20 +213,7 @@ class UavModel:
 
     def step(self, t: float, dt: float, substeps: int = 10) -> None:
         """Advance the closed loop from t to t + dt (s) with `substeps` RK4 steps; the law is evaluated inside."""
-        if not (math.isfinite(t) and math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"need finite t and dt > 0, got t={t!r}, dt={dt!r}")
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
-        h = dt / substeps
-        x = self._x
-        for k in range(substeps):
-            tk = t + k * h
-            k1 = self._rate(tk, x)
-            k2 = self._rate(tk + 0.5 * h, x + 0.5 * h * k1)
-            k3 = self._rate(tk + 0.5 * h, x + 0.5 * h * k2)
-            k4 = self._rate(tk + h, x + h * k3)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        self._x = x
+        self._x = rk4(self._rate, t, dt, self._x, substeps)
 
     @property
     def position(self) -> np.ndarray:
@@ -447,20 +456,7 @@ class RigidBodyUav:
 
     def step(self, t: float, dt: float, substeps: int = 10) -> None:
         """Advance the closed loop from t to t + dt (s) with `substeps` RK4 steps; the controller runs inside."""
-        if not (math.isfinite(t) and math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"need finite t and dt > 0, got t={t!r}, dt={dt!r}")
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
-        h = dt / substeps
-        x = self._x
-        for k in range(substeps):
-            tk = t + k * h
-            k1 = self._rate(tk, x)
-            k2 = self._rate(tk + 0.5 * h, x + 0.5 * h * k1)
-            k3 = self._rate(tk + 0.5 * h, x + 0.5 * h * k2)
-            k4 = self._rate(tk + h, x + h * k3)
-            x = self._project(x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
-        self._x = x
+        self._x = rk4(self._rate, t, dt, self._x, substeps, self._project)
         self._t = t + dt
 
     @property
