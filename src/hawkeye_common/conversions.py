@@ -15,6 +15,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from hawkeye_common.rotations import rotation_zyx as rotation_from_euler  # body -> world, ZYX (shared with the cores)
+
 WORLD_FRAME = "map"
 G_MPS2 = 9.80665
 
@@ -95,15 +97,6 @@ def vector_stamped(stamp_ns: int, xy: np.ndarray, frame_id: str = WORLD_FRAME) -
     msg.header.frame_id = frame_id
     msg.vector.x, msg.vector.y = float(xy[0]), float(xy[1])
     return msg
-
-
-def rotation_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R (3x3) mapping body-frame vectors to the world frame, ZYX convention."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),
-                              math.sin(yaw))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def odometry(stamp_ns: int, child_frame: str, position: np.ndarray, attitude: tuple[float, float, float],

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from hawkeye_common.config import ConfigError, param, require, require_positive
+from hawkeye_common.rotations import rotation_zyx
 
 REFERENCES: tuple[str, ...] = ("sine", "line")
 MODELS: tuple[str, ...] = ("integrator", "rigid_body")
@@ -260,15 +261,6 @@ _FF_STEP_S = 5e-3
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for 3-vectors (np.cross costs ten times as much on arrays this small)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def rotation_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R (3x3) mapping body vectors to the map frame: R_z(yaw) R_y(pitch) R_x(roll)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),
-                              math.sin(yaw))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def euler_rate_matrix(roll: float, pitch: float) -> np.ndarray:

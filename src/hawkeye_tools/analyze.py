@@ -401,24 +401,13 @@ def scenario_settings(path: Path) -> dict[str, Any]:
     """band_m, v_limits and w_limits of a scenario params file, as the launcher and the evaluator read them."""
     import dataclasses
 
-    import yaml
-
     from hawkeye_sim.usv import UsvLimits
+    from hawkeye_tools.bringup import load_scenario
 
-    try:
-        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: {exc}") from None
-    if not isinstance(doc, dict):
-        raise ValueError(f"{path}: not a ROS 2 params file")
-
-    def section(key: str) -> dict:
-        return (doc.get(key) or {}).get("ros__parameters", {})
-
-    params = {**section("/**"), **section("/evaluator")}
+    bringup, shared = load_scenario(Path(path))
     names = {f.name for f in dataclasses.fields(UsvLimits)}
-    limits = UsvLimits(**{k: v for k, v in params.items() if k in names})
-    return {"band_m": float(section("/bringup").get("band_m", DEFAULT_BAND_M)),
+    limits = UsvLimits(**{k: v for k, v in shared.items() if k in names})
+    return {"band_m": float(bringup.get("band_m", DEFAULT_BAND_M)),
             "v_limits": (limits.v_min_mps, limits.v_max_mps), "w_limits": (-limits.w_max_radps, limits.w_max_radps)}
 
 

@@ -238,7 +238,7 @@ def test_scenario_settings_are_the_runs_band_and_limits(tmp_path: Path) -> None:
     assert scenario_settings(config / "harsh.yaml") == {"band_m": 0.1, "v_limits": (-0.5, 1.5),
                                                         "w_limits": (-0.3, 0.3)}
     bad = tmp_path / "bad.yaml"
-    bad.write_text("/**:\n  ros__parameters:\n    v_max_mps: -1.0\n")
+    bad.write_text("/**:\n  ros__parameters:\n    n_usv: 4\n    v_max_mps: -1.0\n")
     with pytest.raises(ValueError, match="v_max_mps"):
         scenario_settings(bad)
     bad.write_text("a: [1,\n")
