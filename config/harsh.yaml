@@ -72,7 +72,7 @@
     flight_plan: sine        # the UAV's flight plan, to aim the approach at the meeting point
     flight_plan_amplitude_m: 2.5
     flight_plan_omega_radps: 0.2
-    crab_time_constant_s: 5.0   # put the hull centre, not the look-ahead point, on the slot while crabbing
+    crab_time_constant_s: 1.0   # put the hull centre, not the look-ahead point, on the slot while crabbing
     feedforward_lead_s: 0.4     # the Otter's surge lag (63 % of a speed step in 0.41 s)
 
 /**/controller:
@@ -86,7 +86,7 @@
     pi0: 0.5
     terminal_step_fraction: 0.02  # the terminal term's gain at most 0.4 1/s near E = 0: the hull lags
     predict_horizon_s: 5.0   # sail on dead reckoning while unseen (under the footbridge), for at most 5 s
-    wave_filter.peak_period_s: 3.0   # act on the low-frequency position: the sea's T_p (hawkeye_control/wave_filter.py)
+    wave_filter.peak_period_s: 3.7   # the period the hulls meet: T_p = 3 s waves overtaking them at 1 m/s
     wave_filter.wave_noise: 1.0
     wave_filter.bias_noise: 0.5
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import time
 from collections.abc import Callable
@@ -11,6 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from hawkeye_common.config import from_params
 from hawkeye_common.dds import default_environment
 
 default_environment()
@@ -60,9 +60,7 @@ def scenario_config(path: Path, node: str, cls: type, prefix: str = ""):
     would declare it: the /** parameters overlaid by the node's own, those named `prefix` + a field of cls."""
     doc = yaml.safe_load(path.read_text())
     params = {**doc.get("/**", {}).get("ros__parameters", {}), **doc.get(node, {}).get("ros__parameters", {})}
-    names = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{key[len(prefix):]: value for key, value in params.items()
-                  if key.startswith(prefix) and key[len(prefix):] in names})
+    return from_params(cls, params, prefix)
 
 
 def scenario_sea(path: Path):

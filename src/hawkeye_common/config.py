@@ -8,7 +8,10 @@ declared ROS parameters with :func:`hawkeye_common.ros_params.declare_config`.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+T = TypeVar("T")
 
 
 class ConfigError(ValueError):
@@ -38,3 +41,11 @@ def require_positive(obj: Any, *keys: str) -> None:
     """Every named float/int attribute of `obj` must be > 0."""
     for key in keys:
         require(getattr(obj, key) > 0, key, f"must be > 0, got {getattr(obj, key)!r}")
+
+
+def from_params(cls: type[T], params: Mapping[str, Any], prefix: str = "") -> T:
+    """`cls` from a flat parameter mapping, as a node declares it: the keys named `prefix` + a field of cls (the
+    others are ignored), the defaults for the rest."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{key[len(prefix):]: value for key, value in params.items()
+                  if key.startswith(prefix) and key[len(prefix):] in names})

@@ -4,7 +4,7 @@ which a thrust-limited hull can neither cancel nor should chase (Fossen 2021, Ha
 Hydrodynamics and Motion Control, 2nd ed., Sec. 11.3; Balchen et al. 1976).
 
 Per world axis the state is x = [xi, xi_dot, p, b]:
-    xi_ddot = -omega0^2 xi - 2 zeta omega0 xi_dot + w_xi     (wave motion: a linear oscillator at the sea's peak)
+    xi_ddot = -omega0^2 xi - 2 zeta omega0 xi_dot + w_xi     (wave motion: an oscillator at the peak as met)
     p_dot   = u + b                                          (low-frequency position, u from the USV's own command)
     b_dot   = w_b                                            (slowly varying drift: current, wave drift, slip)
     y       = p + xi + v                                     (the camera's measurement)
@@ -25,7 +25,8 @@ from hawkeye_common.config import param, require
 
 @dataclass(frozen=True)
 class WaveFilterConfig:
-    peak_period_s: float = param(0.0, "peak period T_p of the sea the filter removes (omega0 = 2 pi / T_p); "
+    peak_period_s: float = param(0.0, "peak period of the wave motion the filter removes (omega0 = 2 pi / period): "
+                                 "the sea's T_p as the moving hull meets it (its encounter period); "
                                  "0 = no wave filter", "s")
     damping: float = param(0.1, "relative damping zeta of the wave model, 0 < zeta < 1 (its bandwidth)")
     wave_noise: float = param(1.0, "spectral density of the wave model's driving noise w_xi", "m/s^1.5")

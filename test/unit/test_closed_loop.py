@@ -29,6 +29,8 @@ from hawkeye_tools import metrics
 ROOT = Path(__file__).resolve().parents[2]
 STEP_S = 0.05
 DURATION_S = 60.0
+HARSH = ROOT / "config" / "harsh.yaml"
+HARSH_DURATION_S = float(yaml.safe_load(HARSH.read_text())["/sim"]["ros__parameters"]["duration_s"])
 BAND_M = 0.005
 # config/paper_ideal.yaml
 LOOKAHEAD_M = 0.1
@@ -217,12 +219,13 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
 def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
     """config/harsh.yaml's plants and outer loop in the core, ideal sensing: the rigid-body UAV, and the Otter (Fossen
     3-DOF, thrusters, autopilot) in an H_s 0.3 m sea and a turning current, on a gentle sine, the controllers acting
-    on wave-filtered positions. The formation holds within 0.15 m, against the 0.10 m of wave-frequency motion no
-    thrust-limited hull can cancel (docs/design-notes.md "Harsh scenario")."""
-    path = ROOT / "config" / "harsh.yaml"
+    on wave-filtered positions, for the scenario's 90 s. The formation holds within 0.15 m: a hull that held the path
+    exactly would ride 0.12-0.18 m of wave-frequency motion in this sea (benchmarks/harsh_floor.py;
+    docs/design-notes.md "Harsh scenario")."""
+    path = HARSH
     scenario = _scenario(path)
     assert scenario.fossen is not None and scenario.limits.w_max_radps == scenario.fsmc.w_max_radps
-    run = _simulate(DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario,
+    run = _simulate(HARSH_DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario,
                     attitude_acceleration=scenario.uav.model == "rigid_body")
     errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
     assert metrics.steady_state_max_error(run.t, errors) <= 0.15
@@ -236,35 +239,36 @@ def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
 
 def test_in_harsh_the_wave_filter_lowers_the_steady_state_error() -> None:
     """Acting on the camera's raw positions, the controllers chase the first-order wave motion through a hull that
-    lags it, and add to it; on the wave filter's low-frequency positions they do not."""
-    path = ROOT / "config" / "harsh.yaml"
+    lags it, and add to it; on the wave filter's low-frequency positions they do not (two seas, 90 s each)."""
+    path = HARSH
     base = _scenario(path)
     assert base.wave.enabled
-    results = {}
-    for wave in (base.wave, WaveFilterConfig()):
-        run = _simulate(DURATION_S, RandomSea(scenario_sea(path)), scenario=replace(base, wave=wave),
-                        attitude_acceleration=True)
-        errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
-        results[wave.enabled] = metrics.steady_state_max_error(run.t, errors)
-    assert results[True] <= 0.85 * results[False], results
+    results = {True: [], False: []}
+    for seed in (1, 2):
+        for wave in (base.wave, WaveFilterConfig()):
+            run = _simulate(HARSH_DURATION_S, RandomSea(replace(scenario_sea(path), seed=seed)),
+                            scenario=replace(base, wave=wave), attitude_acceleration=True)
+            errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
+            results[wave.enabled].append(metrics.steady_state_max_error(run.t, errors))
+    assert np.mean(results[True]) <= 0.85 * np.mean(results[False]), results
 
 
-def test_harsh_outer_loop_without_crab_compensation_leaves_the_hulls_off_their_slots() -> None:
-    """In a steady cross current the hull crabs; the look-ahead point then sits on its reference with the centre
-    l sin(beta) to the side, unless the planner turns the reference by the filtered crab angle."""
-    path = ROOT / "config" / "harsh.yaml"
+def test_harsh_crab_compensation_must_follow_the_crab_angle_round_the_sine() -> None:
+    """In a cross current the hull crabs; the look-ahead point then sits on its reference with the centre
+    l sin(beta) to the side, unless the planner turns the reference by the filtered crab angle. On harsh's sine the
+    path turns by +/-0.46 rad every 31 s and beta with it (0 to 0.09 rad in the 0.11 m/s current): a 5 s filter lags
+    it by 45 degrees and leaves almost all the error, the configured 1 s one follows it."""
+    path = HARSH
     base = _scenario(path)
-    calm_current = RandomSea(replace(scenario_sea(path), spectrum="none", current_variation_mps=0.0))
+    calm_current = RandomSea(replace(scenario_sea(path), spectrum="none"))
     results = {}
-    for tau in (0.0, base.planner.crab_time_constant_s):
-        # On the straight flight plan, so that the crab angle is the only steady cause of error.
-        scenario = replace(base, uav=replace(base.uav, reference="line"),
-                           planner=replace(base.planner, flight_plan="line", crab_time_constant_s=tau))
-        run = _simulate(DURATION_S, calm_current, scenario=scenario)
+    for tau in (0.0, 5.0, base.planner.crab_time_constant_s):
+        scenario = replace(base, planner=replace(base.planner, crab_time_constant_s=tau))
+        run = _simulate(HARSH_DURATION_S, calm_current, scenario=scenario, attitude_acceleration=True)
         errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
-        results[tau] = metrics.steady_state_rms_error(run.t, errors)
-    # beta = atan(0.05 / 1): l sin(beta) = 5 cm without the filter, a few mm with it
-    assert results[0.0] >= 0.03 and results[base.planner.crab_time_constant_s] <= 0.01, results
+        results[tau] = metrics.steady_state_max_error(run.t, errors)
+    assert results[0.0] >= 0.04 and results[5.0] >= 0.04, results
+    assert results[base.planner.crab_time_constant_s] <= 0.5 * min(results[0.0], results[5.0]), results
 
 
 @pytest.mark.parametrize("horizon_s", [0.0, 5.0])
