@@ -8,6 +8,8 @@ import pytest
 import yaml
 
 from conftest import scenario_config, scenario_sea
+from hawkeye_common.config import ConfigError, from_params
+from hawkeye_sim.sea import SeaConfig
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 
@@ -62,3 +64,12 @@ def test_a_camera_that_draws_the_sea_sees_the_sims_sea(path: Path) -> None:
     camera = scenario_config(path, "/camera", RenderConfig)
     if camera.wave_texture_contrast > 0.0 or camera.glint_peak_dn > 0.0:
         assert scenario_config(path, "/camera", SeaConfig, "sea.") == scenario_sea(path)
+
+
+def test_from_params_takes_the_prefixed_fields_and_keeps_the_defaults_of_the_rest() -> None:
+    params = {"sea.hs_m": 0.3, "sea.seed": 4, "sea.unknown": 1.0, "hs_m": 9.0, "uav.r1": 0.5}
+    cfg = from_params(SeaConfig, params, "sea.")
+    assert (cfg.hs_m, cfg.seed, cfg.tp_s) == (0.3, 4, SeaConfig().tp_s)
+    assert from_params(SeaConfig, {"hs_m": 9.0}).hs_m == 9.0
+    with pytest.raises(ConfigError, match="hs_m"):  # the class's own validation names the key
+        from_params(SeaConfig, {"sea.hs_m": -1.0}, "sea.")
