@@ -59,7 +59,6 @@ def test_the_planner_knows_the_flight_plan_the_uav_flies(path: Path) -> None:
 @pytest.mark.parametrize("path", sorted(CONFIG.glob("*.yaml")), ids=lambda p: p.name)
 def test_a_camera_that_draws_the_sea_sees_the_sims_sea(path: Path) -> None:
     from hawkeye_sim.camera_sim import RenderConfig
-    from hawkeye_sim.sea import SeaConfig
 
     camera = scenario_config(path, "/camera", RenderConfig)
     if camera.wave_texture_contrast > 0.0 or camera.glint_peak_dn > 0.0:
