@@ -219,9 +219,9 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
 def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
     """config/harsh.yaml's plants and outer loop in the core, ideal sensing: the rigid-body UAV, and the Otter (Fossen
     3-DOF, thrusters, autopilot) in an H_s 0.3 m sea and a turning current, on a gentle sine, the controllers acting
-    on wave-filtered positions, for the scenario's 90 s. The formation holds within 0.15 m: a hull that held the path
-    exactly would ride 0.12-0.18 m of wave-frequency motion in this sea (benchmarks/harsh_floor.py;
-    docs/design-notes.md "Harsh scenario")."""
+    on wave-filtered positions, for the scenario's 90 s. The formation holds within 0.15 m: the waves alone move a
+    hull that holds the path exactly by 0.08 m, at periods the loop cannot act on, and wave groups by 0.14 m more
+    (benchmarks/harsh_floor.py; docs/design-notes.md "Harsh scenario")."""
     path = HARSH
     scenario = _scenario(path)
     assert scenario.fossen is not None and scenario.limits.w_max_radps == scenario.fsmc.w_max_radps
