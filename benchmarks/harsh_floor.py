@@ -18,7 +18,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from hawkeye_common.config import from_params
 from hawkeye_planner.formation import FormationConfig
@@ -26,6 +25,7 @@ from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.sea import RandomSea, SeaConfig
 from hawkeye_sim.uav import UavConfig, reference_track
 from hawkeye_sim.usv import wrap_angle
+from hawkeye_tools.bringup import node_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP_S = 0.05
@@ -52,10 +52,8 @@ def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots
     xy = np.empty((k_end + 1, n, 2))
     xy[0] = pose[:, :2]
     for k in range(k_end):
-        mid = (k + 0.5) * STEP_S
         w = heading_rate[k] + HEADING_GAIN * wrap_angle(heading[k] - pose[:, 2])
-        force = sea.drift_force(mid, pose[:, :2], pose[:, 2], fossen.length_m, fossen.beam_m)
-        pose = boats.step(pose, np.full(n, speed[k]), w, STEP_S, sea.water_velocity(mid, pose[:, :2]), force)
+        pose = boats.step_in_sea(sea, k * STEP_S, pose, np.full(n, speed[k]), w, STEP_S)
         xy[k + 1] = pose[:, :2]
     return t, xy
 
@@ -73,8 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6, 7, 8])
     parser.add_argument("--hs", type=float, default=None, help="significant wave height in m (default: the config's)")
     args = parser.parse_args(argv)
-    doc = yaml.safe_load(args.config.read_text())
-    sim = {**doc["/**"]["ros__parameters"], **doc["/sim"]["ros__parameters"]}
+    sim = node_parameters(args.config, "/sim")
     if sim.get("usv_dynamics") != "fossen":
         print(f"{args.config}: usv_dynamics is not fossen; this benchmark is for the Fossen plant")
         return 1

@@ -8,10 +8,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-import yaml
 
 from hawkeye_common.config import from_params
 from hawkeye_common.dds import default_environment
+from hawkeye_tools.bringup import node_parameters
 
 default_environment()
 
@@ -58,9 +58,7 @@ def spin_until(executor, condition: Callable[[], bool], timeout_s: float = 20.0,
 def scenario_config(path: Path, node: str, cls: type, prefix: str = ""):
     """`cls` built from a scenario params file as node `node` (its section key, e.g. "/sim" or "/**/controller")
     would declare it: the /** parameters overlaid by the node's own, those named `prefix` + a field of cls."""
-    doc = yaml.safe_load(path.read_text())
-    params = {**doc.get("/**", {}).get("ros__parameters", {}), **doc.get(node, {}).get("ros__parameters", {})}
-    return from_params(cls, params, prefix)
+    return from_params(cls, node_parameters(path, node), prefix)
 
 
 def scenario_sea(path: Path):

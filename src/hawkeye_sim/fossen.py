@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from hawkeye_common.config import param, require, require_positive
+from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.usv import wrap_angle
 
 RHO_KGPM3 = 1025.0
@@ -177,3 +178,12 @@ class FossenUsvs:
                                        for s, a, b, cc, d in zip(state, k1, k2, k3, k4))
         x[:, 2] = wrap_angle(x[:, 2])
         return x
+
+    def step_in_sea(self, sea: RandomSea, t: float, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike,
+                    dt: float) -> np.ndarray:
+        """`step` from t to t + dt (s) in `sea`: its water velocity and drift force taken at mid-step, at the
+        poses (N, 3) the step starts from, and held over it."""
+        pose = np.asarray(pose, dtype=float)
+        mid = t + 0.5 * dt
+        force = sea.drift_force(mid, pose[:, :2], pose[:, 2], self.cfg.length_m, self.cfg.beam_m)
+        return self.step(pose, v_cmd, w_cmd, dt, sea.water_velocity(mid, pose[:, :2]), force)

@@ -268,10 +268,7 @@ class SimNode(HawkeyeNode):
             self.drift = self.sea.velocity_disturbance(t + 0.5 * dt, self.usv[:, :2])
             self.usv = step_drifting_unicycle(self.usv, v, w, dt, self.drift)
         else:
-            f = self.fossen.cfg
-            mid = t + 0.5 * dt
-            drift = self.sea.drift_force(mid, self.usv[:, :2], self.usv[:, 2], f.length_m, f.beam_m)
-            self.usv = self.fossen.step(self.usv, v, w, dt, self.sea.water_velocity(mid, self.usv[:, :2]), drift)
+            self.usv = self.fossen.step_in_sea(self.sea, t, self.usv, v, w, dt)
         self.uav.step(t, dt)
         self.k += 1
         self._publish_step()

@@ -258,11 +258,6 @@ A_C, J_C = slice(12, 14), slice(14, 16)
 _FF_STEP_S = 5e-3
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors (np.cross costs ten times as much on arrays this small)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def euler_rate_matrix(roll: float, pitch: float) -> np.ndarray:
     """E (3x3) with (roll, pitch, yaw)_dot = E omega_body for ZYX angles (singular at pitch = +/-pi/2)."""
     cr, sr, cp, tp = math.cos(roll), math.sin(roll), math.cos(pitch), math.tan(pitch)

@@ -21,6 +21,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,8 +48,8 @@ class Child:
     expected_exit: bool = False
 
 
-def load_scenario(path: Path) -> tuple[dict, dict]:
-    """(bringup settings, shared `/**` parameters) of a scenario params file."""
+def _sections(path: Path) -> Callable[[str], dict]:
+    """The `ros__parameters` of a params file's section by its key ("/**", "/sim", ...; {} if absent)."""
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
@@ -63,6 +64,19 @@ def load_scenario(path: Path) -> tuple[dict, dict]:
             raise ScenarioError(f"{path}: section '{name}' needs a 'ros__parameters' mapping")
         return params
 
+    return section
+
+
+def node_parameters(path: Path, node: str) -> dict:
+    """The parameters the node of section key `node` (e.g. "/sim", "/**/controller") takes from a scenario params
+    file: the `/**` ones overlaid by its own."""
+    section = _sections(path)
+    return {**section("/**"), **section(node)}
+
+
+def load_scenario(path: Path) -> tuple[dict, dict]:
+    """(bringup settings, shared `/**` parameters) of a scenario params file."""
+    section = _sections(path)
     bringup, shared = section("/bringup"), section("/**")
     perception = bringup.get("perception", "camera")
     if perception not in PERCEPTIONS:

@@ -190,9 +190,7 @@ def test_sim_with_fossen_dynamics_and_waves_moves_the_hulls_as_the_core_does(ros
     core, sea = FossenUsvs(FossenUsvConfig(), 2), RandomSea(SeaConfig(spectrum="jonswap"))
     pose = np.array([[0.0, 0.0, 0.0], [0.0, 5.0, math.pi / 2]])
     for k in range(10):  # each step's answer (1 m/s) is applied over that step
-        mid = (k + 0.5) * 0.05
-        drift = sea.drift_force(mid, pose[:, :2], pose[:, 2], core.cfg.length_m, core.cfg.beam_m)
-        pose = core.step(pose, np.ones(2), np.zeros(2), 0.05, sea.water_velocity(mid, pose[:, :2]), drift)
+        pose = core.step_in_sea(sea, k * 0.05, pose, np.ones(2), np.zeros(2), 0.05)
     np.testing.assert_allclose(sim.usv, pose, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sim.fossen.nu, core.nu, rtol=0, atol=1e-12)
     assert 0.0 < sim.usv[0, 0] < 0.45  # from rest the hull lags a 1 m/s command

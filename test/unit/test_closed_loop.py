@@ -134,9 +134,7 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
             drift = np.zeros((n, 2)) if sea is None else sea.velocity_disturbance(mid, usv[:, :2])
             usv = step_drifting_unicycle(usv, v, w, STEP_S, drift)
         else:  # the sim node's Fossen step
-            f = boats.cfg
-            force = sea.drift_force(mid, usv[:, :2], usv[:, 2], f.length_m, f.beam_m)
-            usv = boats.step(usv, v, w, STEP_S, sea.water_velocity(mid, usv[:, :2]), force)
+            usv = boats.step_in_sea(sea, k * STEP_S, usv, v, w, STEP_S)
         uav.step(k * STEP_S, STEP_S, UAV_SUBSTEPS)
     return Run(t, leader, poses, cmd[..., 0], cmd[..., 1], sat, *internals)
 
