@@ -30,9 +30,9 @@
     appearance.hull_rgb: [220, 40, 40, 40, 200, 60, 235, 205, 30, 210, 60, 210]
     appearance.marker_rgb: [255, 255, 255]
     appearance.sea_rgb: [28, 72, 118]
-    # A physical sea, for the sim and the camera alike: the hulls move relative to the waves' orbital velocity
-    # (RMS 0.19 m/s at the surface) and the current, take the second-order drift force, and the camera sees the
-    # waves' slopes.
+    # A physical sea, for the sim and the camera alike: the hulls ride the waves' orbital motion (RMS 0.19 m/s at
+    # the surface; the first-order wave force) and move relative to it and the current, take the second-order
+    # drift force, and the camera sees the waves' slopes.
     sea.spectrum: jonswap
     sea.hs_m: 0.3
     sea.tp_s: 3.0

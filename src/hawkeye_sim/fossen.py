@@ -16,9 +16,14 @@ strip-theory cross-flow drag is replaced by a quadratic sway damping of the same
 Frames: ROS's ENU world (x east, y north, yaw counter-clockwise) and a body frame x forward, y left, so a right
 propeller pushing harder turns the hull to the left (positive r).
 
-The water's velocity (current plus the waves' orbital velocity) enters through nu_r: a hull moved by the sea is
-pushed towards the water's velocity by its damping, which is how a small craft rides the first-order wave motion.
-The water's own acceleration (the Froude-Krylov and added-mass forces of the waves) is neglected. The waves'
+The water's velocity (current plus the waves' orbital velocity) enters through nu_r, so the damping acts on the
+hull's motion relative to the water. The first-order wave force is that on a body small against the wavelength
+(a 2 m hull in the 14 m waves of T_p = 3 s; Faltinsen 1990, Sea Loads on Ships and Offshore Structures, Sec. 3.4,
+the long-wave limit): the Froude-Krylov force rho nabla a_water = m a_water on the water's acceleration at the hull,
+and the added-mass force -X_udot, -Y_vdot times the water's acceleration as the moving hull meets it. With the
+added mass in M acting on the hull's own acceleration, a hull without a force of its own rides the waves' orbital
+motion in full, as small craft do; damping alone would let it lag and take a third to a half. The first-order yaw
+moment (the pressure gradient's variation along the hull, a few per cent at k L = 0.9) is left out. The waves'
 mean and slowly varying second-order drift force (hawkeye_sim.sea.RandomSea.drift_force) enters as a force.
 `/usv_<i>/cmd_vel` stays the interface: the autopilot turns the commanded (v, w) into the two thrusts.
 """
@@ -179,11 +184,25 @@ class FossenUsvs:
         x[:, 2] = wrap_angle(x[:, 2])
         return x
 
+    def wave_force(self, sea: RandomSea, t: float, pose: np.ndarray) -> np.ndarray:
+        """First-order wave force (N, 2) in N, world frame, at time t (s) on hulls at poses (N, 3) moving at their
+        present velocity: m a_water (Froude-Krylov) plus the added mass times the water's acceleration met along
+        the hull's path (module docstring)."""
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        u, v = self.nu[:, 0], self.nu[:, 1]
+        met = sea.orbital_acceleration(t, pose[:, :2], np.column_stack([c * u - s * v, s * u + c * v]))
+        # The added mass differs in surge and sway: -X_udot, -Y_vdot act on the body-frame components.
+        surge, sway = self.M[:2] - self.cfg.mass_kg
+        along, across = surge * (c * met[:, 0] + s * met[:, 1]), sway * (-s * met[:, 0] + c * met[:, 1])
+        added = np.column_stack([c * along - s * across, s * along + c * across])
+        return self.cfg.mass_kg * sea.orbital_acceleration(t, pose[:, :2]) + added
+
     def step_in_sea(self, sea: RandomSea, t: float, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike,
                     dt: float) -> np.ndarray:
-        """`step` from t to t + dt (s) in `sea`: its water velocity and drift force taken at mid-step, at the
-        poses (N, 3) the step starts from, and held over it."""
+        """`step` from t to t + dt (s) in `sea`: its water velocity, first-order wave force and drift force taken
+        at mid-step, at the poses (N, 3) and velocities the step starts from, and held over it."""
         pose = np.asarray(pose, dtype=float)
         mid = t + 0.5 * dt
-        force = sea.drift_force(mid, pose[:, :2], pose[:, 2], self.cfg.length_m, self.cfg.beam_m)
+        force = (sea.drift_force(mid, pose[:, :2], pose[:, 2], self.cfg.length_m, self.cfg.beam_m)
+                 + self.wave_force(sea, mid, pose))
         return self.step(pose, v_cmd, w_cmd, dt, sea.water_velocity(mid, pose[:, :2]), force)

@@ -150,6 +150,19 @@ class RandomSea:
         speed = np.cos(self._phases(t, xy)) * (self.amplitude * self.omega)  # (N, K)
         return speed @ self._unit
 
+    def orbital_acceleration(self, t: float, xy: ArrayLike, velocity_xy: ArrayLike | None = None) -> np.ndarray:
+        """Rate of change (N, 2) in m/s^2 of the horizontal surface orbital velocity at positions xy (N, 2): at those
+        fixed points (the water's own acceleration), or as seen from points moving at velocity_xy (N, 2) m/s, whose
+        every component then changes at its encounter frequency omega - k.velocity. The advective term of the
+        water's own acceleration, second order in the wave height, is left out."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if self.calm:
+            return np.zeros((len(xy), 2))
+        rate = np.broadcast_to(self.omega, (len(xy), len(self.omega)))
+        if velocity_xy is not None:
+            rate = rate - np.asarray(velocity_xy, dtype=float).reshape(-1, 2) @ self._k_vec.T  # (N, K)
+        return (np.sin(self._phases(t, xy)) * (self.amplitude * self.omega) * rate) @ self._unit
+
     def current(self, t: float) -> np.ndarray:
         """Current (2,) in m/s: the mean plus a part of fixed magnitude that turns once per current_period_s."""
         c = self.cfg

@@ -217,8 +217,8 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
 def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
     """config/harsh.yaml's plants and outer loop in the core, ideal sensing: the rigid-body UAV, and the Otter (Fossen
     3-DOF, thrusters, autopilot) in an H_s 0.3 m sea and a turning current, on a gentle sine, the controllers acting
-    on wave-filtered positions, for the scenario's 90 s. The formation holds within 0.15 m: the waves alone move a
-    hull that holds the path exactly by 0.08 m, at periods the loop cannot act on, and wave groups by 0.14 m more
+    on wave-filtered positions, for the scenario's 90 s. The formation holds within 0.25 m: the waves alone move a
+    hull that holds the path exactly by 0.21 m, at periods the loop cannot act on, and wave groups by 0.20 m more
     (benchmarks/harsh_floor.py; docs/design-notes.md "Harsh scenario")."""
     path = HARSH
     scenario = _scenario(path)
@@ -226,8 +226,8 @@ def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
     run = _simulate(HARSH_DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario,
                     attitude_acceleration=scenario.uav.model == "rigid_body")
     errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
-    assert metrics.steady_state_max_error(run.t, errors) <= 0.15
-    assert metrics.steady_state_rms_error(run.t, errors) <= 0.06
+    assert metrics.steady_state_max_error(run.t, errors) <= 0.25
+    assert metrics.steady_state_rms_error(run.t, errors) <= 0.08
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
     # The turn-rate limit binds now and then, but the hulls never turn round: headings stay near the UAV's course.
     course = np.arctan2(*np.gradient(run.leader_xy, STEP_S, axis=0)[:, ::-1].T)

@@ -10,6 +10,7 @@ import pytest
 
 from hawkeye_common.config import ConfigError
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
+from hawkeye_sim.sea import RandomSea, SeaConfig
 
 CFG = FossenUsvConfig()
 
@@ -105,3 +106,30 @@ def _run_force(usvs: FossenUsvs, pose: np.ndarray, force: np.ndarray, seconds: f
     for _ in range(int(round(seconds / 0.05))):
         pose = usvs.step(pose, np.zeros(1), np.zeros(1), 0.05, None, force)
     return pose
+
+
+def test_a_hull_without_sway_force_rides_the_orbital_motion_of_a_beam_sea_in_full() -> None:
+    """A small body in long waves moves with the water (the long-wave limit of its first-order wave force): a hull
+    across a regular wave, propellers idle, sways with the water's orbital velocity. On damping alone it would lag
+    and take under half of it."""
+    sea = RandomSea(SeaConfig(spectrum="jonswap", hs_m=0.3, tp_s=3.0, components=1, spread_rad=0.0,
+                              direction_rad=math.pi / 2, drift_coefficient=0.0))
+    amplitude = float(sea.amplitude[0] * sea.omega[0])
+    for wave_force in (True, False):
+        usvs = FossenUsvs(CFG, 1)
+        pose = np.array([[0.0, 0.0, 0.0]])  # facing +x, the wave travels along +y: pure sway
+        sway, water = [], []
+        for k in range(int(round(30.0 / 0.05))):
+            if wave_force:
+                pose = usvs.step_in_sea(sea, k * 0.05, pose, np.zeros(1), np.zeros(1), 0.05)
+            else:
+                mid = (k + 0.5) * 0.05
+                pose = usvs.step(pose, np.zeros(1), np.zeros(1), 0.05, sea.water_velocity(mid, pose[:, :2]))
+            if k * 0.05 >= 15.0:
+                sway.append(usvs.nu[0, 1])
+                water.append(sea.orbital_velocity((k + 1) * 0.05, pose[:, :2])[0, 1])
+        if wave_force:
+            assert np.max(np.abs(sway)) == pytest.approx(amplitude, rel=0.03)
+            np.testing.assert_allclose(sway, water, atol=0.05 * amplitude)
+        else:  # the linear damping's lag alone: 1 / sqrt(1 + (omega T_v)^2) = 0.43; the quadratic one adds to it
+            assert np.max(np.abs(sway)) < 0.43 * amplitude

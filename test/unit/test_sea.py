@@ -170,3 +170,18 @@ def test_mean_square_slope_is_that_of_the_surface_over_space_and_time() -> None:
     np.testing.assert_allclose(np.mean(slopes ** 2, axis=0), sea.mean_square_slope(), rtol=0.05)
     # Hs 0.5 m, Tp 3 s: an rms slope of about 0.1, mostly along the waves' mean direction.
     assert 0.08 < math.sqrt(sea.mean_square_slope().sum()) < 0.12
+
+
+def test_orbital_acceleration_is_the_rate_of_change_of_the_orbital_velocity_at_fixed_and_moving_points() -> None:
+    sea = RandomSea(SeaConfig(spectrum="jonswap", hs_m=HS, tp_s=TP, direction_rad=0.5, seed=4))
+    xy = np.array([[1.0, -2.0], [7.5, 3.0], [-4.0, 0.5]])
+    velocity = np.array([[1.0, 0.0], [0.0, -1.2], [0.6, 0.6]])
+    h = 1e-5
+    for t in (0.0, 2.7, 40.0):
+        fixed = (sea.orbital_velocity(t + h, xy) - sea.orbital_velocity(t - h, xy)) / (2.0 * h)
+        np.testing.assert_allclose(sea.orbital_acceleration(t, xy), fixed, atol=1e-6)
+        moving = (sea.orbital_velocity(t + h, xy + h * velocity)
+                  - sea.orbital_velocity(t - h, xy - h * velocity)) / (2.0 * h)
+        np.testing.assert_allclose(sea.orbital_acceleration(t, xy, velocity), moving, atol=1e-6)
+    calm = RandomSea(SeaConfig())
+    np.testing.assert_array_equal(calm.orbital_acceleration(1.0, xy, velocity), np.zeros((3, 2)))
