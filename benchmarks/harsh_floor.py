@@ -5,8 +5,9 @@ the UAV's flight plan; the hull's own autopilot, no position feedback) for the s
 scenario's sea and once in its current alone; the difference is what the waves do. Printed per sea seed, over the
 last 20 s (the window of `steady_state_max_error_m`), the largest and the RMS x/y component of two parts of it:
 "waves", what a 4 s moving average removes (the waves as met, periods of 2-5 s), which the formation loop cannot
-act on; and "slow", the 4 s average less the 20 s one (wave groups and their drift force), which the loop can
-partly take away (docs/design-notes.md, "Harsh scenario").
+act on, with its largest parts along and across the path (the hull has thrust along it only); and "slow", the 4 s
+average less the 20 s one (wave groups and their drift force), which the loop can partly take away
+(docs/design-notes.md, "Harsh scenario").
 
     .venv/bin/python benchmarks/harsh_floor.py [--config config/harsh.yaml] [--seeds 1 2 3 4] [--hs 0.2]
 """
@@ -88,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     # The reference: the same hulls in the same current without the waves.
     t, calm = passive_track(RandomSea(replace(sea_cfg, spectrum="none")), fossen, uav, slots, duration + SLOW_S / 2)
     window = (t >= duration - WINDOW_S - 1e-9) & (t <= duration + 1e-9)
+    _, vel = reference_track(t[window], uav.reference, uav.sine_amplitude_m, uav.sine_omega_radps)
+    along_path = (vel / np.hypot(vel[:, 0], vel[:, 1])[:, None])[:, None, :]  # (K, 1, 2)
     peaks = []
     for seed in args.seeds:
         # What the waves move the hulls by: the path and the current cancel.
@@ -96,8 +99,11 @@ def main(argv: list[str] | None = None) -> int:
         wave = (moved - moving_average(moved, WAVE_S))[window]
         slow = (moving_average(moved, WAVE_S) - moving_average(moved, SLOW_S))[window]
         peaks.append(float(np.abs(wave).max()))
-        print(f"  sea seed {seed}: waves max {peaks[-1]:.3f} m, RMS {float(np.sqrt(np.mean(wave ** 2))):.3f} m; "
-              f"slow max {float(np.abs(slow).max()):.3f} m, RMS {float(np.sqrt(np.mean(slow ** 2))):.3f} m")
+        along = np.sum(wave * along_path, axis=-1)
+        across = wave[..., 1] * along_path[..., 0] - wave[..., 0] * along_path[..., 1]
+        print(f"  sea seed {seed}: waves max {peaks[-1]:.3f} m, RMS {float(np.sqrt(np.mean(wave ** 2))):.3f} m "
+              f"(max {float(np.abs(along).max()):.3f} m along the path, {float(np.abs(across).max()):.3f} m "
+              f"across); slow max {float(np.abs(slow).max()):.3f} m, RMS {float(np.sqrt(np.mean(slow ** 2))):.3f} m")
     print(f"  waves over {len(peaks)} seeds: max {min(peaks):.3f} to {max(peaks):.3f} m, mean {np.mean(peaks):.3f} m")
     return 0
 
