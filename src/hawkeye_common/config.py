@@ -8,6 +8,7 @@ declared ROS parameters with :func:`hawkeye_common.ros_params.declare_config`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
@@ -41,6 +42,18 @@ def require_positive(obj: Any, *keys: str) -> None:
     """Every named float/int attribute of `obj` must be > 0."""
     for key in keys:
         require(getattr(obj, key) > 0, key, f"must be > 0, got {getattr(obj, key)!r}")
+
+
+def require_finite(obj: Any, *keys: str) -> None:
+    """Every named float attribute of `obj` must be finite."""
+    for key in keys:
+        require(math.isfinite(getattr(obj, key)), key, f"must be finite, got {getattr(obj, key)!r}")
+
+
+def require_nonnegative(obj: Any, *keys: str) -> None:
+    """Every named float/int attribute of `obj` must be >= 0."""
+    for key in keys:
+        require(getattr(obj, key) >= 0.0, key, f"must be >= 0, got {getattr(obj, key)}")
 
 
 def from_params(cls: type[T], params: Mapping[str, Any], prefix: str = "") -> T:

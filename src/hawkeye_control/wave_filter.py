@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hawkeye_common.config import param, require
+from hawkeye_common.config import param, require, require_finite, require_nonnegative
 
 
 @dataclass(frozen=True)
@@ -35,12 +35,11 @@ class WaveFilterConfig:
     measurement_noise_m: float = param(0.01, "standard deviation of the camera's position error", "m")
 
     def __post_init__(self) -> None:
-        for key in ("peak_period_s", "damping", "wave_noise", "bias_noise", "position_noise", "measurement_noise_m"):
-            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+        require_finite(self, "peak_period_s", "damping", "wave_noise", "bias_noise", "position_noise",
+                       "measurement_noise_m")
         require(self.peak_period_s >= 0.0, "peak_period_s", f"must be >= 0, got {self.peak_period_s}")
         require(0.0 < self.damping < 1.0, "damping", f"must be in (0, 1), got {self.damping}")
-        for key in ("wave_noise", "bias_noise", "position_noise"):
-            require(getattr(self, key) >= 0.0, key, f"must be >= 0, got {getattr(self, key)}")
+        require_nonnegative(self, "wave_noise", "bias_noise", "position_noise")
         require(self.measurement_noise_m > 0.0, "measurement_noise_m", f"must be > 0, got {self.measurement_noise_m}")
 
     @property

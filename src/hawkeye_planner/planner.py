@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.config import param, require, require_nonnegative, require_positive
 from hawkeye_planner.apf import ApfConfig, apf_gradient
 from hawkeye_planner.formation import FormationConfig, slot_positions
 from hawkeye_sim.uav import REFERENCES, reference_track
@@ -59,8 +59,7 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         require_positive(self, "lookahead_m", "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s",
                          "v_max_mps", "crab_max_rad", "flight_plan_omega_radps")
-        for key in ("crab_time_constant_s", "feedforward_lead_s"):
-            require(getattr(self, key) >= 0.0, key, f"must be >= 0, got {getattr(self, key)}")
+        require_nonnegative(self, "crab_time_constant_s", "feedforward_lead_s")
         require(self.flight_plan in (*REFERENCES, "none"), "flight_plan",
                 f"must be one of {(*REFERENCES, 'none')}, got {self.flight_plan!r}")
         require(self.repulsion in ("all_visible", "topology"), "repulsion",

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.config import param, require, require_nonnegative, require_positive
 from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.usv import wrap_angle
 
@@ -72,9 +72,8 @@ class FossenUsvConfig:
                          "top_speed_mps", "sway_time_constant_s", "yaw_time_constant_s", "thrust_ahead_max_n",
                          "thrust_astern_max_n", "propeller_arm_m", "thrust_time_constant_s",
                          "surge_bandwidth_radps", "yaw_rate_bandwidth_radps")
-        for key in ("payload_kg", "sway_added_mass_ratio", "yaw_added_inertia_ratio", "yaw_damping_quadratic",
-                    "sway_drag_coefficient"):
-            require(getattr(self, key) >= 0.0, key, f"must be >= 0, got {getattr(self, key)}")
+        require_nonnegative(self, "payload_kg", "sway_added_mass_ratio", "yaw_added_inertia_ratio",
+                            "yaw_damping_quadratic", "sway_drag_coefficient")
         require(self.substeps >= 1, "substeps", f"must be >= 1, got {self.substeps}")
 
     @property

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.config import param, require, require_finite, require_positive
 
 G_MPS2 = 9.81
 RHO_KGPM3 = 1025.0
@@ -60,9 +60,8 @@ class SeaConfig:
                 f"must be within [0, 1], got {self.drift_coefficient}")
         require(self.current_variation_mps >= 0.0, "current_variation_mps",
                 f"must be >= 0, got {self.current_variation_mps}")
-        for key in ("hs_m", "tp_s", "gamma", "direction_rad", "spread_rad", "velocity_amplitude_mps",
-                    "current_variation_mps", "current_period_s"):
-            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+        require_finite(self, "hs_m", "tp_s", "gamma", "direction_rad", "spread_rad", "velocity_amplitude_mps",
+                       "current_variation_mps", "current_period_s")
 
 
 def jonswap(omega: ArrayLike, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:

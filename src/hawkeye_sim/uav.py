@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hawkeye_common.config import ConfigError, param, require, require_positive
+from hawkeye_common.config import ConfigError, param, require, require_finite, require_positive
 from hawkeye_common.rotations import rotation_zyx
 
 REFERENCES: tuple[str, ...] = ("sine", "line")
@@ -110,8 +110,7 @@ class UavConfig:
     altitude_damping: float = param(1.0, "Damping ratio of the altitude hold", "")
 
     def __post_init__(self) -> None:
-        for key in ("r1", "r2", "r3", "r4", "altitude_m", "g_mps2"):
-            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+        require_finite(self, "r1", "r2", "r3", "r4", "altitude_m", "g_mps2")
         require_positive(self, "r1", "r2", "r3", "r4", "altitude_m", "g_mps2")
         roots = np.roots([1.0, self.r4, self.r3, self.r2, self.r1])
         if not np.all(roots.real < 0.0):
@@ -133,8 +132,7 @@ class UavConfig:
         )
         object.__setattr__(self, "start_xy", tuple(float(v) for v in start))
         require(self.reference in REFERENCES, "reference", f"unknown {self.reference!r}; known: {REFERENCES}")
-        for key in ("sine_amplitude_m", "sine_omega_radps"):
-            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+        require_finite(self, "sine_amplitude_m", "sine_omega_radps")
         require_positive(self, "sine_omega_radps")
         require(self.model in MODELS, "model", f"unknown {self.model!r}; known: {MODELS}")
         for key in ("mass_kg", "arm_m", "rotor_thrust_max_n", "rotor_moment_constant_m", "tilt_max_rad",

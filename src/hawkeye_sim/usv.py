@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.config import param, require, require_finite, require_positive
 
 
 def wrap_angle(theta: ArrayLike) -> np.ndarray:
@@ -69,8 +69,7 @@ class UsvLimits:
     w_max_radps: float = param(10.0, "Maximum yaw rate magnitude", "rad/s")
 
     def __post_init__(self) -> None:
-        for key in ("v_min_mps", "v_max_mps", "w_max_radps"):
-            require(math.isfinite(getattr(self, key)), key, f"must be finite, got {getattr(self, key)!r}")
+        require_finite(self, "v_min_mps", "v_max_mps", "w_max_radps")
         require_positive(self, "v_max_mps", "w_max_radps")
         require(
             self.v_min_mps < self.v_max_mps,

@@ -399,14 +399,12 @@ def analyze(bag_dir: Path, out_dir: Path, band_m: float | None = None, slots: np
 
 def scenario_settings(path: Path) -> dict[str, Any]:
     """band_m, v_limits and w_limits of a scenario params file, as the launcher and the evaluator read them."""
-    import dataclasses
-
+    from hawkeye_common.config import from_params
     from hawkeye_sim.usv import UsvLimits
     from hawkeye_tools.bringup import load_scenario
 
     bringup, shared = load_scenario(Path(path))
-    names = {f.name for f in dataclasses.fields(UsvLimits)}
-    limits = UsvLimits(**{k: v for k, v in shared.items() if k in names})
+    limits = from_params(UsvLimits, shared)
     return {"band_m": float(bringup.get("band_m", DEFAULT_BAND_M)),
             "v_limits": (limits.v_min_mps, limits.v_max_mps), "w_limits": (-limits.w_max_radps, limits.w_max_radps)}
 
