@@ -9,6 +9,11 @@ act on, with its largest parts along and across the path (the hull has thrust al
 average less the 20 s one (wave groups and their drift force), which the loop can partly take away
 (docs/design-notes.md, "Harsh scenario").
 
+Then the same hulls under an ideal wave canceller, a bound on what any law acting through this hull's thrust and
+turn could take away: it knows the true orbital velocity of the water ahead of each hull, which no sensor here
+gives, and turns the hull so that its speed cancels the part across the path (yaw rate within the scenario's limit)
+and takes the part along the path off its speed.
+
     .venv/bin/python benchmarks/harsh_floor.py [--config config/harsh.yaml] [--seeds 1 2 3 4] [--hs 0.2]
 """
 
@@ -25,7 +30,7 @@ from hawkeye_planner.formation import FormationConfig
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.sea import RandomSea, SeaConfig
 from hawkeye_sim.uav import UavConfig, reference_track
-from hawkeye_sim.usv import wrap_angle
+from hawkeye_sim.usv import UsvLimits, saturate, wrap_angle
 from hawkeye_tools.bringup import node_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,12 +39,17 @@ WINDOW_S = 20.0
 WAVE_S = 4.0  # what a moving average over this removes: the waves as met (periods of 2-5 s)
 SLOW_S = 20.0  # between the averages over WAVE_S and this: wave groups and their drift force (periods of 4-20 s)
 HEADING_GAIN = 2.0  # 1/s of the ideal heading hold
+# The ideal canceller: the best of a small search on sea seeds 1-4 (docs/design-notes.md, "Harsh scenario").
+CANCEL_HEADING_GAIN = 5.0  # 1/s
+CANCEL_YAW_LEAD_S = 0.5  # the orbital velocity this far ahead sets the heading offset: the yaw response's lag
+CANCEL_SURGE_LEAD_S = 0.7  # and this far ahead the speed's: the surge autopilot's lag
+CANCEL_SURGE_GAIN = 1.3  # more than 1: the lagging surge response meets the waves attenuated
 
 
-def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots: np.ndarray,
-                  duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots: np.ndarray, duration_s: float,
+                  cancel: UsvLimits | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(t (K,), hull positions (K, N, 2)) of hulls that start on their slots and hold the slot path's heading and
-    speed, in `sea`."""
+    speed, in `sea`; with `cancel` (the commands' limits), under the ideal wave canceller (module docstring)."""
     k_end = int(round(duration_s / STEP_S))
     t = np.arange(k_end + 1) * STEP_S
     _, vel = reference_track(t, uav.reference, uav.sine_amplitude_m, uav.sine_omega_radps)
@@ -52,9 +62,21 @@ def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots
     pose = np.column_stack([slots, np.full(n, heading[0])])
     xy = np.empty((k_end + 1, n, 2))
     xy[0] = pose[:, :2]
+    offset = np.zeros(n)  # the canceller's heading offset, rad
     for k in range(k_end):
-        w = heading_rate[k] + HEADING_GAIN * wrap_angle(heading[k] - pose[:, 2])
-        pose = boats.step_in_sea(sea, k * STEP_S, pose, np.full(n, speed[k]), w, STEP_S)
+        v, w = np.full(n, speed[k]), heading_rate[k] + HEADING_GAIN * wrap_angle(heading[k] - pose[:, 2])
+        if cancel is not None:
+            along = np.array([np.cos(heading[k]), np.sin(heading[k])])
+
+            def water(lead_s: float) -> np.ndarray:
+                return sea.orbital_velocity(k * STEP_S + lead_s, pose[:, :2] + lead_s * speed[k] * along)
+
+            across = water(CANCEL_YAW_LEAD_S) @ np.array([-along[1], along[0]])
+            previous, offset = offset, -np.arcsin(np.clip(across / speed[k], -0.9, 0.9))
+            w = (heading_rate[k] + (offset - previous) / STEP_S
+                 + CANCEL_HEADING_GAIN * wrap_angle(heading[k] + offset - pose[:, 2]))
+            v, w = saturate(v - CANCEL_SURGE_GAIN * water(CANCEL_SURGE_LEAD_S) @ along, w, cancel)
+        pose = boats.step_in_sea(sea, k * STEP_S, pose, v, w, STEP_S)
         xy[k + 1] = pose[:, :2]
     return t, xy
 
@@ -91,20 +113,26 @@ def main(argv: list[str] | None = None) -> int:
     window = (t >= duration - WINDOW_S - 1e-9) & (t <= duration + 1e-9)
     _, vel = reference_track(t[window], uav.reference, uav.sine_amplitude_m, uav.sine_omega_radps)
     along_path = (vel / np.hypot(vel[:, 0], vel[:, 1])[:, None])[:, None, :]  # (K, 1, 2)
-    peaks = []
+    limits = from_params(UsvLimits, sim)
+    peaks = {False: [], True: []}
     for seed in args.seeds:
-        # What the waves move the hulls by: the path and the current cancel.
-        _, xy = passive_track(RandomSea(replace(sea_cfg, seed=seed)), fossen, uav, slots, duration + SLOW_S / 2)
-        moved = xy - calm
-        wave = (moved - moving_average(moved, WAVE_S))[window]
-        slow = (moving_average(moved, WAVE_S) - moving_average(moved, SLOW_S))[window]
-        peaks.append(float(np.abs(wave).max()))
-        along = np.sum(wave * along_path, axis=-1)
-        across = wave[..., 1] * along_path[..., 0] - wave[..., 0] * along_path[..., 1]
-        print(f"  sea seed {seed}: waves max {peaks[-1]:.3f} m, RMS {float(np.sqrt(np.mean(wave ** 2))):.3f} m "
-              f"(max {float(np.abs(along).max()):.3f} m along the path, {float(np.abs(across).max()):.3f} m "
-              f"across); slow max {float(np.abs(slow).max()):.3f} m, RMS {float(np.sqrt(np.mean(slow ** 2))):.3f} m")
-    print(f"  waves over {len(peaks)} seeds: max {min(peaks):.3f} to {max(peaks):.3f} m, mean {np.mean(peaks):.3f} m")
+        sea = RandomSea(replace(sea_cfg, seed=seed))
+        for cancel in (False, True):
+            # What the waves move the hulls by: the path and the current cancel.
+            _, xy = passive_track(sea, fossen, uav, slots, duration + SLOW_S / 2, limits if cancel else None)
+            moved = xy - calm
+            wave = (moved - moving_average(moved, WAVE_S))[window]
+            slow = (moving_average(moved, WAVE_S) - moving_average(moved, SLOW_S))[window]
+            peaks[cancel].append(float(np.abs(wave).max()))
+            along = np.sum(wave * along_path, axis=-1)
+            across = wave[..., 1] * along_path[..., 0] - wave[..., 0] * along_path[..., 1]
+            print(f"  sea seed {seed}{', ideal canceller' if cancel else ''}: waves max {peaks[cancel][-1]:.3f} m, "
+                  f"RMS {float(np.sqrt(np.mean(wave ** 2))):.3f} m (max {float(np.abs(along).max()):.3f} m along "
+                  f"the path, {float(np.abs(across).max()):.3f} m across); slow max {float(np.abs(slow).max()):.3f} "
+                  f"m, RMS {float(np.sqrt(np.mean(slow ** 2))):.3f} m")
+    for cancel, name in ((False, "waves"), (True, "waves under the ideal canceller")):
+        print(f"  {name} over {len(args.seeds)} seeds: max {min(peaks[cancel]):.3f} to {max(peaks[cancel]):.3f} m, "
+              f"mean {np.mean(peaks[cancel]):.3f} m")
     return 0
 
 

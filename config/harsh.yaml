@@ -89,6 +89,9 @@
     wave_filter.peak_period_s: 3.7   # the period the hulls meet: T_p = 3 s waves overtaking them at 1 m/s
     wave_filter.wave_noise: 1.0
     wave_filter.bias_noise: 0.5
+    wave_filter.command_lag_s: 0.4        # the Otter's surge lag, so the filter tells its answer from the waves
+    wave_filter.surge_compensation: 0.8   # take 80 % of the waves' motion along the heading off the speed command
+    wave_filter.compensation_lead_s: 0.5  # predicted this far ahead: about the hull's lag
 
 /camera:
   ros__parameters:

@@ -6,7 +6,8 @@ terminal SMC (default) or a baseline (hawkeye_control.baselines), which publishe
 there. A USV reported "not seen" is controlled on its dead-reckoned pose for at most `predict_horizon_s`
 (hawkeye_control.prediction; 0 by default), then commanded to stop with its controller state held (and not
 published) until it is seen again. With `wave_filter.peak_period_s` > 0 it acts on the low-frequency part of the
-position (hawkeye_control.wave_filter). Sees no ground truth."""
+position, and `wave_filter.surge_compensation` takes part of the waves' motion along the heading off the speed
+command (hawkeye_control.wave_filter). Sees no ground truth."""
 
 from __future__ import annotations
 
@@ -69,8 +70,10 @@ class ControllerNode(HawkeyeNode):
             if not seen:
                 self.get_logger().warn("own USV not seen: on its predicted pose", throttle_duration_sec=2.0)
             out = self.core.step(dt, pose, ref.point, ref.velocity, ref.intercept)
-            ack.twist.linear.x, ack.twist.angular.z = out.v, out.w
-            self.predictor.commanded(out.v, out.w)
+            v = self.predictor.compensated_speed(out.v, self.cfg.v_min_mps, self.cfg.v_max_mps,
+                                                 saturated=out.saturated)
+            ack.twist.linear.x, ack.twist.angular.z = v, out.w
+            self.predictor.commanded(v, out.w)
         self.out.set([ack.twist, ack])
         if out is not None:
             for key, value in (("S", out.S), ("R", out.R), ("Pi", out.Pi)):

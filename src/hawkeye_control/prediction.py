@@ -70,6 +70,19 @@ class PosePredictor:
         self._pose = unicycle_step(self._pose, self._command[0], self._command[1], dt)
         return self._pose
 
+    def compensated_speed(self, v: float, v_min: float, v_max: float, *, saturated: bool) -> float:
+        """The speed command v (m/s) less the wave filter's surge compensation (hawkeye_control.wave_filter), within
+        [v_min, v_max]. v itself without the compensation, while the USV is unseen, and while the control law is
+        `saturated`: then it approaches at full speed, where the waves' motion does not matter and a compensation
+        clipped at v_max would only slow it."""
+        wave = self._wave
+        if (wave is None or wave.cfg.surge_compensation == 0.0 or saturated or self._pose is None
+                or self._unseen_s > 0.0):
+            return v
+        yaw = float(self._pose[2])
+        along = float(np.array([math.cos(yaw), math.sin(yaw)]) @ wave.wave_velocity(wave.cfg.compensation_lead_s))
+        return min(max(v - wave.cfg.surge_compensation * along, v_min), v_max)
+
     def commanded(self, v: float, w: float) -> None:
         """The command sent for the pose just returned: the motion the next prediction follows."""
         self._command = (float(v), float(w))

@@ -124,8 +124,10 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
             # As the planner node: an unseen USV's feed-forward lacks the APF terms (its row is NaN).
             vel = plan.velocity[i] if np.all(np.isfinite(plan.velocity[i])) else plan.slot_velocity[i]
             out = ctl.step(STEP_S, pose, plan.point[i], vel, intercepts[i])
-            predictors[i].commanded(out.v, out.w)
-            cmd[k, i] = out.v, out.w
+            v_cmd = predictors[i].compensated_speed(out.v, scenario.fsmc.v_min_mps, scenario.fsmc.v_max_mps,
+                                                    saturated=out.saturated)
+            predictors[i].commanded(v_cmd, out.w)
+            cmd[k, i] = v_cmd, out.w
             sat[k, i] = out.saturated
             internals[:, k, i] = out.S, out.R, out.Pi
         v, w = saturate(cmd[k, :, 0], cmd[k, :, 1], limits)
@@ -214,25 +216,55 @@ def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
     assert errors["fsmc"] < errors["smc"] and errors["fsmc"] < errors["p"], errors
 
 
-def test_harsh_dynamics_hold_the_formation_in_waves_and_current() -> None:
+def _harsh_run(scenario: Scenario) -> Run:
+    return _simulate(HARSH_DURATION_S, RandomSea(scenario_sea(HARSH)), scenario=scenario,
+                     attitude_acceleration=scenario.uav.model == "rigid_body")
+
+
+@pytest.fixture(scope="module")
+def harsh_run() -> Run:
+    return _harsh_run(_scenario(HARSH))
+
+
+def test_harsh_dynamics_hold_the_formation_in_waves_and_current(harsh_run: Run) -> None:
     """config/harsh.yaml's plants and outer loop in the core, ideal sensing: the rigid-body UAV, and the Otter (Fossen
     3-DOF, thrusters, autopilot) in an H_s 0.3 m sea and a turning current, on a gentle sine, the controllers acting
-    on wave-filtered positions, for the scenario's 90 s. The formation holds within 0.25 m: the waves alone move a
-    hull that holds the path exactly by 0.21 m, at periods the loop cannot act on, and wave groups by 0.20 m more
-    (benchmarks/harsh_floor.py; docs/design-notes.md "Harsh scenario")."""
-    path = HARSH
-    scenario = _scenario(path)
+    on wave-filtered positions, for the scenario's 90 s. The formation holds within 0.23 m: the waves alone move a
+    hull that holds the path exactly by 0.21 m, 0.17 m of it across the path, where it has no thrust, and wave
+    groups by 0.20 m more (benchmarks/harsh_floor.py; docs/design-notes.md "Harsh scenario")."""
+    scenario = _scenario(HARSH)
     assert scenario.fossen is not None and scenario.limits.w_max_radps == scenario.fsmc.w_max_radps
-    run = _simulate(HARSH_DURATION_S, RandomSea(scenario_sea(path)), scenario=scenario,
-                    attitude_acceleration=scenario.uav.model == "rigid_body")
+    run = harsh_run
     errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
-    assert metrics.steady_state_max_error(run.t, errors) <= 0.25
-    assert metrics.steady_state_rms_error(run.t, errors) <= 0.08
+    assert metrics.steady_state_max_error(run.t, errors) <= 0.23
+    assert metrics.steady_state_rms_error(run.t, errors) <= 0.07
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
     # The turn-rate limit binds now and then, but the hulls never turn round: headings stay near the UAV's course.
     course = np.arctan2(*np.gradient(run.leader_xy, STEP_S, axis=0)[:, ::-1].T)
     late = run.t >= 40.0
     assert np.max(np.abs(wrap_angle(run.usv[late][..., 2] - course[late, None]))) <= 0.4
+
+
+def _along_heading_wave_rms(run: Run) -> float:
+    """RMS (m) over the last 20 s of the formation error along each hull's heading, less its 4 s moving average:
+    the part at the waves' periods."""
+    e = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
+    yaw = run.usv[..., 2]
+    along = np.cos(yaw) * e[..., 0] + np.sin(yaw) * e[..., 1]
+    n = int(round(4.0 / STEP_S))
+    average = np.apply_along_axis(lambda a: np.convolve(a, np.ones(n) / n, mode="same"), 0, along)
+    late = (run.t >= run.t[-1] - 20.0) & (run.t <= run.t[-1] - n * STEP_S / 2)  # where the average is whole
+    return float(np.sqrt(np.mean((along - average)[late] ** 2)))
+
+
+def test_in_harsh_the_surge_compensation_takes_wave_motion_along_the_heading_away(harsh_run: Run) -> None:
+    """Along its heading the Otter has thrust: harsh's surge compensation (0.8 of the wave filter's predicted wave
+    velocity off the speed command) takes at least a fifth of the error at the waves' periods away there (measured:
+    0.048 to 0.033 m RMS, a third)."""
+    base = _scenario(HARSH)
+    assert base.wave.surge_compensation > 0.0
+    without = _harsh_run(replace(base, wave=replace(base.wave, surge_compensation=0.0)))
+    assert _along_heading_wave_rms(harsh_run) <= 0.8 * _along_heading_wave_rms(without)
 
 
 def test_in_harsh_the_wave_filter_lowers_the_steady_state_error() -> None:
