@@ -49,9 +49,9 @@ class WaveFilterConfig:
     def __post_init__(self) -> None:
         require_finite(self, "peak_period_s", "damping", "wave_noise", "bias_noise", "position_noise",
                        "measurement_noise_m", "command_lag_s", "surge_compensation", "compensation_lead_s")
-        require(self.peak_period_s >= 0.0, "peak_period_s", f"must be >= 0, got {self.peak_period_s}")
         require(0.0 < self.damping < 1.0, "damping", f"must be in (0, 1), got {self.damping}")
-        require_nonnegative(self, "wave_noise", "bias_noise", "position_noise", "command_lag_s", "compensation_lead_s")
+        require_nonnegative(self, "peak_period_s", "wave_noise", "bias_noise", "position_noise", "command_lag_s",
+                            "compensation_lead_s")
         require(0.0 <= self.surge_compensation <= 1.0, "surge_compensation",
                 f"must be in [0, 1], got {self.surge_compensation}")
         require(self.measurement_noise_m > 0.0, "measurement_noise_m", f"must be > 0, got {self.measurement_noise_m}")

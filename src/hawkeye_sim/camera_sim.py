@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hawkeye_common.config import param, require
+from hawkeye_common.config import param, require, require_nonnegative
 from hawkeye_perception.appearance import HullAppearance
 from hawkeye_perception.camera_model import CameraIntrinsics
 from hawkeye_perception.scene import CameraConfig
@@ -61,19 +61,17 @@ class RenderConfig:
     def __post_init__(self) -> None:
         require(self.n_usv >= 1, "n_usv", "must be >= 1")
         require(self.supersample >= 1, "supersample", "must be >= 1")
-        require(self.gimbal_jitter_rad >= 0.0, "gimbal_jitter_rad", f"must be >= 0, got {self.gimbal_jitter_rad}")
+        require_nonnegative(self, "gimbal_jitter_rad", "noise_std_dn", "glint_peak_dn", "occluder_height_m")
         require(len(self.light_gain_rgb) == 3 and all(g >= 0.0 for g in self.light_gain_rgb), "light_gain_rgb",
                 f"needs 3 gains >= 0, got {list(self.light_gain_rgb)}")
         require(0.0 <= self.light_variation < 1.0, "light_variation", f"must be in [0, 1), got {self.light_variation}")
         require(self.light_period_s > 0.0, "light_period_s", f"must be > 0, got {self.light_period_s}")
-        require(self.noise_std_dn >= 0.0, "noise_std_dn", f"must be >= 0, got {self.noise_std_dn}")
         require(0.0 <= self.exposure_s <= 0.5, "exposure_s", f"must be in [0, 0.5] s, got {self.exposure_s}")
         require(0.0 <= self.wave_texture_contrast <= 1.0, "wave_texture_contrast",
                 f"must be in [0, 1], got {self.wave_texture_contrast}")
         require(math.isfinite(self.sun_azimuth_rad), "sun_azimuth_rad", f"must be finite, got {self.sun_azimuth_rad}")
         require(0.0 < self.sun_elevation_rad <= 0.5 * math.pi, "sun_elevation_rad",
                 f"must be in (0, pi/2], got {self.sun_elevation_rad}")
-        require(self.glint_peak_dn >= 0.0, "glint_peak_dn", f"must be >= 0, got {self.glint_peak_dn}")
         require(self.glint_roughness > 0.0, "glint_roughness", f"must be > 0, got {self.glint_roughness}")
         require(self.surface_grid_m > 0.0, "surface_grid_m", f"must be > 0, got {self.surface_grid_m}")
         require(isinstance(self.surface_step_px, int) and self.surface_step_px >= 1, "surface_step_px",
@@ -81,7 +79,6 @@ class RenderConfig:
         poly = self.occluder_polygon_m
         require(len(poly) == 0 or (len(poly) >= 6 and len(poly) % 2 == 0), "occluder_polygon_m",
                 f"needs at least 3 (x, y) vertices, got {len(poly)} numbers")
-        require(self.occluder_height_m >= 0.0, "occluder_height_m", f"must be >= 0, got {self.occluder_height_m}")
         require(len(self.occluder_rgb) == 3 and all(0 <= c <= 255 for c in self.occluder_rgb), "occluder_rgb",
                 f"needs 3 integers in [0, 255], got {list(self.occluder_rgb)}")
         if poly:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hawkeye_common.config import param, require, require_finite, require_positive
+from hawkeye_common.config import param, require, require_finite, require_nonnegative, require_positive
 
 G_MPS2 = 9.81
 RHO_KGPM3 = 1025.0
@@ -50,16 +50,12 @@ class SeaConfig:
         require(self.spectrum in SPECTRA, "spectrum", f"must be one of {SPECTRA}, got {self.spectrum!r}")
         require_positive(self, "hs_m", "tp_s", "current_period_s")
         require(self.gamma >= 1.0, "gamma", f"must be >= 1, got {self.gamma}")
-        require(self.spread_rad >= 0.0, "spread_rad", f"must be >= 0, got {self.spread_rad}")
         require(self.components >= 1, "components", f"must be >= 1, got {self.components}")
-        require(self.velocity_amplitude_mps >= 0.0, "velocity_amplitude_mps",
-                f"must be >= 0, got {self.velocity_amplitude_mps}")
         require(len(self.current_mps) == 2 and all(map(math.isfinite, self.current_mps)), "current_mps",
                 f"needs two finite numbers [x, y], got {list(self.current_mps)}")
         require(0.0 <= self.drift_coefficient <= 1.0, "drift_coefficient",
                 f"must be within [0, 1], got {self.drift_coefficient}")
-        require(self.current_variation_mps >= 0.0, "current_variation_mps",
-                f"must be >= 0, got {self.current_variation_mps}")
+        require_nonnegative(self, "spread_rad", "velocity_amplitude_mps", "current_variation_mps")
         require_finite(self, "hs_m", "tp_s", "gamma", "direction_rad", "spread_rad", "velocity_amplitude_mps",
                        "current_variation_mps", "current_period_s")
 
