@@ -47,9 +47,10 @@ CANCEL_SURGE_GAIN = 1.3  # more than 1: the lagging surge response meets the wav
 
 
 def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots: np.ndarray, duration_s: float,
-                  cancel: UsvLimits | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(t (K,), hull positions (K, N, 2)) of hulls that start on their slots and hold the slot path's heading and
-    speed, in `sea`; with `cancel` (the commands' limits), under the ideal wave canceller (module docstring)."""
+                  cancel: UsvLimits | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t (K+1,), hull positions (K+1, N, 2), yaw-rate commands (K, N) in rad/s) of hulls that start on their slots
+    and hold the slot path's heading and speed, in `sea`; with `cancel` (the commands' limits), under the ideal wave
+    canceller (module docstring)."""
     k_end = int(round(duration_s / STEP_S))
     t = np.arange(k_end + 1) * STEP_S
     _, vel = reference_track(t, uav.reference, uav.sine_amplitude_m, uav.sine_omega_radps)
@@ -62,6 +63,7 @@ def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots
     pose = np.column_stack([slots, np.full(n, heading[0])])
     xy = np.empty((k_end + 1, n, 2))
     xy[0] = pose[:, :2]
+    yaw_rate = np.empty((k_end, n))
     offset = np.zeros(n)  # the canceller's heading offset, rad
     for k in range(k_end):
         v, w = np.full(n, speed[k]), heading_rate[k] + HEADING_GAIN * wrap_angle(heading[k] - pose[:, 2])
@@ -77,8 +79,8 @@ def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots
                  + CANCEL_HEADING_GAIN * wrap_angle(heading[k] + offset - pose[:, 2]))
             v, w = saturate(v - CANCEL_SURGE_GAIN * water(CANCEL_SURGE_LEAD_S) @ along, w, cancel)
         pose = boats.step_in_sea(sea, k * STEP_S, pose, v, w, STEP_S)
-        xy[k + 1] = pose[:, :2]
-    return t, xy
+        xy[k + 1], yaw_rate[k] = pose[:, :2], w
+    return t, xy, yaw_rate
 
 
 def moving_average(x: np.ndarray, span_s: float) -> np.ndarray:
@@ -109,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
           f"less the {WAVE_S:.0f} s average, slow: that less the {SLOW_S:.0f} s average")
     # Run on for half the longer average, so that both are whole over the judged window.
     # The reference: the same hulls in the same current without the waves.
-    t, calm = passive_track(RandomSea(replace(sea_cfg, spectrum="none")), fossen, uav, slots, duration + SLOW_S / 2)
+    t, calm, _ = passive_track(RandomSea(replace(sea_cfg, spectrum="none")), fossen, uav, slots,
+                               duration + SLOW_S / 2)
     window = (t >= duration - WINDOW_S - 1e-9) & (t <= duration + 1e-9)
     _, vel = reference_track(t[window], uav.reference, uav.sine_amplitude_m, uav.sine_omega_radps)
     along_path = (vel / np.hypot(vel[:, 0], vel[:, 1])[:, None])[:, None, :]  # (K, 1, 2)
@@ -119,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
         sea = RandomSea(replace(sea_cfg, seed=seed))
         for cancel in (False, True):
             # What the waves move the hulls by: the path and the current cancel.
-            _, xy = passive_track(sea, fossen, uav, slots, duration + SLOW_S / 2, limits if cancel else None)
+            _, xy, yaw_rate = passive_track(sea, fossen, uav, slots, duration + SLOW_S / 2,
+                                            limits if cancel else None)
             moved = xy - calm
             wave = (moved - moving_average(moved, WAVE_S))[window]
             slow = (moving_average(moved, WAVE_S) - moving_average(moved, SLOW_S))[window]
@@ -130,6 +134,12 @@ def main(argv: list[str] | None = None) -> int:
                   f"RMS {float(np.sqrt(np.mean(wave ** 2))):.3f} m (max {float(np.abs(along).max()):.3f} m along "
                   f"the path, {float(np.abs(across).max()):.3f} m across); slow max {float(np.abs(slow).max()):.3f} "
                   f"m, RMS {float(np.sqrt(np.mean(slow ** 2))):.3f} m")
+            if cancel:
+                # What the canceller leaves of the turn rate for a formation loop, which needs it too.
+                w = yaw_rate[window[:-1]]
+                at_limit = float(np.mean(np.abs(w) >= limits.w_max_radps - 1e-9))
+                print(f"    its yaw rate: RMS {float(np.sqrt(np.mean(w ** 2))):.3f} rad/s, at the limit "
+                      f"{limits.w_max_radps} rad/s {100.0 * at_limit:.0f} % of the time")
     for cancel, name in ((False, "waves"), (True, "waves under the ideal canceller")):
         print(f"  {name} over {len(args.seeds)} seeds: max {min(peaks[cancel]):.3f} to {max(peaks[cancel]):.3f} m, "
               f"mean {np.mean(peaks[cancel]):.3f} m")
