@@ -10,6 +10,7 @@ really published (`published_counts`).
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 import time
@@ -45,6 +46,9 @@ PUBLISHED_SUFFIX = ": published messages"  # DiagnosticStatus.name = "<node fqn>
 # (subscriptions) on that topic have matched, the least if it has several.
 PUB, SUB, PUB_MATCHED, SUB_MATCHED = "pub:", "sub:", "pub_matched:", "sub_matched:"
 ANNOUNCE_PERIOD_S = 0.1  # how often match counts are checked for a change
+# On this signal a node prints every thread's Python stack to stderr and goes on: the launcher sends it to a node
+# that has not stopped within its SIGINT grace, to show where it is stuck (faulthandler works inside C calls too).
+STACK_DUMP_SIGNAL = signal.SIGUSR1
 
 
 def fully_qualified_name(name: str, namespace: str) -> str:
@@ -217,6 +221,7 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
     default_environment()
     stop = _StopRequest()
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
     # rclpy's own handlers would shut the context down at the first signal, before the final report.
     rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
     node: HawkeyeNode | None = None
@@ -245,6 +250,7 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        faulthandler.unregister(STACK_DUMP_SIGNAL)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return code

@@ -5,8 +5,8 @@
 Each node is started as `python -m <module> --ros-args --params-file <scenario> -r __node:=<name> ...`. The
 scenario file is an ordinary ROS 2 params file; its `/bringup` section (ignored by the nodes) says which perception
 to run (`camera` or `ideal`) and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
-SIGTERM and SIGKILL for a node that does not exit. Exit status: 0 on a complete run, 1 if a node failed, 2 on a
-bad scenario file, 130 when interrupted.
+SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. Exit status: 0 on a
+complete run, 1 if a node failed, 2 on a bad scenario file, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -28,11 +28,13 @@ from pathlib import Path
 import yaml
 
 from hawkeye_common.dds import default_environment
+from hawkeye_common.node_main import STACK_DUMP_SIGNAL
 from hawkeye_tools.bag_tools import BagInfo, read_info
 
 ROOT = Path(__file__).resolve().parents[2]
 PERCEPTIONS = ("camera", "ideal")
 EVALUATOR_TIMEOUT_S = 30.0
+STACK_DUMP_WAIT_S = 0.5  # for a stuck node's stack to reach the log before it is sent SIGTERM
 
 
 class ScenarioError(ValueError):
@@ -190,18 +192,27 @@ class Launcher:
             running = [c for c in children if c.proc is not None and c.proc.poll() is None]
             if not running:
                 break
+            names = ", ".join(c.name for c in running)
+            if sig == signal.SIGTERM:
+                print(f"[bringup] {names} still running {grace_s:g} s after SIGINT; where each is stuck:", flush=True)
+                Launcher._signal(running, STACK_DUMP_SIGNAL)
+                time.sleep(STACK_DUMP_WAIT_S)
             if sig != signal.SIGINT:
-                print(f"[bringup] {', '.join(c.name for c in running)} still running: sending "
-                      f"{signal.Signals(sig).name}", flush=True)
+                print(f"[bringup] {names} still running: sending {signal.Signals(sig).name}", flush=True)
             for c in running:
                 c.expected_exit = True
-                try:
-                    c.proc.send_signal(sig)
-                except ProcessLookupError:
-                    pass
+            Launcher._signal(running, sig)
             deadline = time.monotonic() + wait
             while time.monotonic() < deadline and any(c.proc.poll() is None for c in running):
                 time.sleep(0.05)
+
+    @staticmethod
+    def _signal(children: list[Child], sig: int) -> None:
+        for c in children:
+            try:
+                c.proc.send_signal(sig)
+            except ProcessLookupError:
+                pass
 
 
 def recording_summary(info: BagInfo) -> dict:

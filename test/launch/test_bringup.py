@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -95,3 +96,30 @@ def test_ctrl_c_stops_every_node(tmp_path):
     # Every node's command line names this run's overrides file, which lives in tmp_path.
     left = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True)
     assert left.stdout == "", f"nodes still running: {left.stdout}"
+
+
+def test_a_node_stuck_after_sigint_has_its_stack_logged_then_is_terminated(capsys):
+    from hawkeye_common.node_main import STACK_DUMP_SIGNAL
+    from hawkeye_tools.bringup import Child, Launcher
+
+    # Stands in for a node stuck in its shutdown: it ignores SIGINT and dumps its stack on the launcher's signal.
+    stuck = ("import faulthandler, signal, time\n"
+             "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+             f"faulthandler.register({int(STACK_DUMP_SIGNAL)})\n"
+             "print('ready', flush=True)\n"
+             "def wait_in_shutdown():\n"
+             "    time.sleep(60)\n"
+             "wait_in_shutdown()\n")
+    child = Child("stuck", [sys.executable, "-c", stuck])
+    launcher = Launcher([child])
+    launcher.start(dict(os.environ))
+    try:
+        while "ready" not in capsys.readouterr().out:
+            assert child.proc.poll() is None, "the stand-in exited early"
+        launcher.stop(grace_s=0.5)
+    finally:
+        child.proc.kill()
+    out = capsys.readouterr().out
+    assert child.proc.wait(timeout=5) == -15  # SIGTERM ended it
+    assert "[bringup] stuck still running 0.5 s after SIGINT; where each is stuck:" in out
+    assert "in wait_in_shutdown" in out and out.index("in wait_in_shutdown") < out.index("sending SIGTERM")

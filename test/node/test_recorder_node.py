@@ -209,19 +209,29 @@ def test_process_bad_parameter_exits_2() -> None:
     assert "[recorder] configuration error: parameter 'compression'" in err
 
 
-def test_process_sigterm_closes_bag(tmp_path: Path) -> None:
+def test_process_dumps_its_stack_on_request_and_sigterm_closes_bag(tmp_path: Path) -> None:
+    from hawkeye_common.node_main import STACK_DUMP_SIGNAL
+
     bag_dir = tmp_path / "proc_bag"
     proc = _recorder_process(f"output:={bag_dir}")
     try:
         assert proc.stderr is not None
         deadline = time.monotonic() + DEADLINE_S
-        seen = ""
-        while "recording all topics" not in seen:
-            ready, _, _ = select.select([proc.stderr], [], [], max(0.0, deadline - time.monotonic()))
-            line = proc.stderr.readline() if ready else ""
-            if not line:
-                raise AssertionError(f"recorder did not start; output so far: {seen!r}")
-            seen += line
+
+        def read_until(text: str, what: str) -> None:
+            seen = ""
+            while text not in seen:
+                ready, _, _ = select.select([proc.stderr], [], [], max(0.0, deadline - time.monotonic()))
+                line = proc.stderr.readline() if ready else ""
+                if not line:
+                    raise AssertionError(f"{what}; output so far: {seen!r}")
+                seen += line
+
+        read_until("recording all topics", "recorder did not start")
+        # What the launcher sends a node that does not stop on SIGINT: the stack of its spin loop, and it goes on.
+        proc.send_signal(STACK_DUMP_SIGNAL)
+        read_until('node_main.py", line', "no stack dump")
+        assert proc.poll() is None
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=DEADLINE_S)
     finally:
