@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import yaml
@@ -114,8 +115,10 @@ def test_a_node_stuck_after_sigint_has_its_stack_logged_then_is_terminated(capsy
     launcher = Launcher([child])
     launcher.start(dict(os.environ))
     try:
+        deadline = time.monotonic() + 30.0
         while "ready" not in capsys.readouterr().out:
             assert child.proc.poll() is None, "the stand-in exited early"
+            assert time.monotonic() < deadline, "the stand-in did not start"
         launcher.stop(grace_s=0.5)
     finally:
         child.proc.kill()
