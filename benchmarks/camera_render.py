@@ -20,9 +20,9 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from hawkeye_perception.appearance import DEFAULT_SEA_RGB, default_hulls  # noqa: E402
+from hawkeye_common.appearance import DEFAULT_SEA_RGB, default_hulls  # noqa: E402
 from hawkeye_perception.detector import ColourDetector, DetectorConfig  # noqa: E402
-from hawkeye_perception.scene import CameraConfig  # noqa: E402
+from hawkeye_common.scene import CameraConfig  # noqa: E402
 from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig  # noqa: E402
 from hawkeye_sim.sea import RandomSea, SeaConfig  # noqa: E402
 

@@ -26,12 +26,13 @@ from pathlib import Path
 import numpy as np
 
 from hawkeye_common.config import from_params
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.kinematics import wrap_angle
+from hawkeye_common.scenario import node_parameters
+from hawkeye_common.usv import UsvLimits, saturate
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.sea import RandomSea, SeaConfig
-from hawkeye_sim.uav import UavConfig, reference_track
-from hawkeye_sim.usv import UsvLimits, saturate, wrap_angle
-from hawkeye_tools.bringup import node_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP_S = 0.05
@@ -46,14 +47,14 @@ CANCEL_SURGE_LEAD_S = 0.7  # and this far ahead the speed's: the surge autopilot
 CANCEL_SURGE_GAIN = 1.3  # more than 1: the lagging surge response meets the waves attenuated
 
 
-def passive_track(sea: RandomSea, fossen: FossenUsvConfig, uav: UavConfig, slots: np.ndarray, duration_s: float,
+def passive_track(sea: RandomSea, fossen: FossenUsvConfig, plan: FlightPlanConfig, slots: np.ndarray, duration_s: float,
                   cancel: UsvLimits | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t (K+1,), hull positions (K+1, N, 2), yaw-rate commands (K, N) in rad/s) of hulls that start on their slots
     and hold the slot path's heading and speed, in `sea`; with `cancel` (the commands' limits), under the ideal wave
     canceller (module docstring)."""
     k_end = int(round(duration_s / STEP_S))
     t = np.arange(k_end + 1) * STEP_S
-    _, vel = reference_track(t, uav.reference, uav.sine_amplitude_m, uav.sine_omega_radps)
+    _, vel = plan.track(t)
     heading = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
     speed = np.hypot(vel[:, 0], vel[:, 1])
     heading_rate = np.gradient(heading, STEP_S)
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     sea_cfg = from_params(SeaConfig, sim, "sea.")
     if args.hs is not None:
         sea_cfg = replace(sea_cfg, hs_m=args.hs)
-    fossen, uav = from_params(FossenUsvConfig, sim, "fossen."), from_params(UavConfig, sim, "uav.")
+    fossen, plan = from_params(FossenUsvConfig, sim, "fossen."), from_params(FlightPlanConfig, sim, "flight_plan.")
     slots = from_params(FormationConfig, sim, "formation.").slots
     duration = float(sim["duration_s"])
     print(f"{args.config.name}: H_s {sea_cfg.hs_m} m, T_p {sea_cfg.tp_s} s; how far the waves move hulls that hold "
@@ -111,10 +112,10 @@ def main(argv: list[str] | None = None) -> int:
           f"less the {WAVE_S:.0f} s average, slow: that less the {SLOW_S:.0f} s average")
     # Run on for half the longer average, so that both are whole over the judged window.
     # The reference: the same hulls in the same current without the waves.
-    t, calm, _ = passive_track(RandomSea(replace(sea_cfg, spectrum="none")), fossen, uav, slots,
+    t, calm, _ = passive_track(RandomSea(replace(sea_cfg, spectrum="none")), fossen, plan, slots,
                                duration + SLOW_S / 2)
     window = (t >= duration - WINDOW_S - 1e-9) & (t <= duration + 1e-9)
-    _, vel = reference_track(t[window], uav.reference, uav.sine_amplitude_m, uav.sine_omega_radps)
+    _, vel = plan.track(t[window])
     along_path = (vel / np.hypot(vel[:, 0], vel[:, 1])[:, None])[:, None, :]  # (K, 1, 2)
     limits = from_params(UsvLimits, sim)
     peaks = {False: [], True: []}
@@ -122,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         sea = RandomSea(replace(sea_cfg, seed=seed))
         for cancel in (False, True):
             # What the waves move the hulls by: the path and the current cancel.
-            _, xy, yaw_rate = passive_track(sea, fossen, uav, slots, duration + SLOW_S / 2,
+            _, xy, yaw_rate = passive_track(sea, fossen, plan, slots, duration + SLOW_S / 2,
                                             limits if cancel else None)
             moved = xy - calm
             wave = (moved - moving_average(moved, WAVE_S))[window]

@@ -35,7 +35,7 @@ def camera_frames(content: str, count: int = 40) -> list[np.ndarray]:
     if content == "noise":
         rng = np.random.default_rng(0)
         return [rng.integers(0, 255, (512, 512, 3), dtype=np.uint8) for _ in range(count)]
-    from hawkeye_perception.scene import AppearanceConfig, CameraConfig
+    from hawkeye_common.scene import AppearanceConfig, CameraConfig
     from hawkeye_sim.renderer import HawkEyeRenderer
 
     cam, look = CameraConfig(), AppearanceConfig()

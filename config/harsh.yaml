@@ -11,6 +11,11 @@
   ros__parameters:
     use_sim_time: true
     n_usv: 4
+    # The UAV's flight plan P_A = (t, A sin(omega t)), for the sim and the planner: gentler than the paper's
+    # (t, sin t), whose 1 m turn radius is below the Otter's ~3.3 m: 1 / (A omega^2) = 8 m, 0.1 rad/s at 1 m/s.
+    flight_plan.kind: sine
+    flight_plan.amplitude_m: 2.5
+    flight_plan.omega_radps: 0.2
     formation.slots_m: [-5.0, -5.0, -10.0, 10.0, -10.0, -10.0, -5.0, 5.0]
     formation.adjacency: [0, 1, 1, 0, 0,
                           0, 0, 1, 1, 0,
@@ -58,9 +63,6 @@
     uav.r3: 3.0
     uav.r4: 2.0
     uav.altitude_m: 30.0
-    uav.reference: sine      # P_A = (t, A sin(omega t)), gentler than the paper's (t, sin t), whose 1 m turn
-    uav.sine_amplitude_m: 2.5  # radius is below the Otter's ~3.3 m: 1 / (A omega^2) = 8 m, 0.1 rad/s at 1 m/s
-    uav.sine_omega_radps: 0.2
     uav.model: rigid_body    # the quadrotor of Eq. (8) (PX4 X500 parameters), under its cascaded controller
     usv_dynamics: fossen     # fossen.* keep the Otter's parameters (hawkeye_sim/fossen.py)
 
@@ -69,9 +71,6 @@
     apf.a: 0.5
     apf.b: 5.0
     apf.c: 0.15
-    flight_plan: sine        # the UAV's flight plan, to aim the approach at the meeting point
-    flight_plan_amplitude_m: 2.5
-    flight_plan_omega_radps: 0.2
     crab_time_constant_s: 1.0   # put the hull centre, not the look-ahead point, on the slot while crabbing
     feedforward_lead_s: 0.4     # the Otter's surge lag (63 % of a speed step in 0.41 s)
 

@@ -9,6 +9,9 @@
   ros__parameters:
     use_sim_time: true
     n_usv: 4
+    flight_plan.kind: sine   # the UAV's flight plan P_A = (t, sin t), for the sim and the planner
+    flight_plan.amplitude_m: 1.0
+    flight_plan.omega_radps: 1.0
     formation.slots_m: [-5.0, -5.0, -10.0, 10.0, -10.0, -10.0, -5.0, 5.0]
     formation.adjacency: [0, 1, 1, 0, 0,
                           0, 0, 1, 1, 0,
@@ -42,14 +45,12 @@
     uav.r3: 3.0
     uav.r4: 2.0
     uav.altitude_m: 30.0
-    uav.reference: sine      # flight plan P_A = (t, sin t)
 
 /planner:
   ros__parameters:
     apf.a: 0.5
     apf.b: 5.0
     apf.c: 0.15
-    flight_plan: sine        # the UAV's flight plan, to aim the approach at the meeting point
 
 /**/controller:
   ros__parameters:

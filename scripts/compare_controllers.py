@@ -9,4 +9,4 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _venv import exec_in_venv  # noqa: E402
 
 if __name__ == "__main__":
-    exec_in_venv(["-m", "hawkeye_tools.compare", *sys.argv[1:]])
+    exec_in_venv(["-m", "hawkeye_eval.compare", *sys.argv[1:]])

@@ -11,7 +11,7 @@ import pytest
 
 from hawkeye_common.config import from_params
 from hawkeye_common.dds import default_environment
-from hawkeye_tools.bringup import node_parameters
+from hawkeye_common.scenario import node_parameters
 
 default_environment()
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.usv import UsvLimits
 from hawkeye_control.fsmc import FsmcConfig, FsmcOutput, FuzzySlidingModeController, PointController
 
 LAWS = ("fsmc", "smc", "p")
@@ -38,8 +39,8 @@ class ControlLawConfig:
 class PlainSmc(PointController):
     """Plain SMC with fixed gains; state: the integral of E (frozen while saturated, as in the FSMC)."""
 
-    def __init__(self, cfg: FsmcConfig, law: ControlLawConfig) -> None:
-        super().__init__(cfg)
+    def __init__(self, law: ControlLawConfig, limits: UsvLimits, lookahead_m: float) -> None:
+        super().__init__(limits, lookahead_m)
         self.law = law
         self.integral = np.zeros(2)
 
@@ -59,8 +60,8 @@ class PlainSmc(PointController):
 class ProportionalLaw(PointController):
     """u = v_ref - k_p E; no state."""
 
-    def __init__(self, cfg: FsmcConfig, law: ControlLawConfig) -> None:
-        super().__init__(cfg)
+    def __init__(self, law: ControlLawConfig, limits: UsvLimits, lookahead_m: float) -> None:
+        super().__init__(limits, lookahead_m)
         self.law = law
 
     def step(self, dt: float, pose: np.ndarray, ref_point: np.ndarray, ref_velocity: np.ndarray,
@@ -70,10 +71,11 @@ class ProportionalLaw(PointController):
         return FsmcOutput(v, w, E, E, np.zeros(2), np.full(2, self.law.p_gain), saturated)
 
 
-def make_controller(cfg: FsmcConfig, law: ControlLawConfig) -> FuzzySlidingModeController | PlainSmc | ProportionalLaw:
+def make_controller(cfg: FsmcConfig, law: ControlLawConfig, limits: UsvLimits,
+                    lookahead_m: float) -> FuzzySlidingModeController | PlainSmc | ProportionalLaw:
     """The controller of `law.law`; all three take step(dt, pose, ref_point, ref_velocity, intercept)."""
     if law.law == "smc":
-        return PlainSmc(cfg, law)
+        return PlainSmc(law, limits, lookahead_m)
     if law.law == "p":
-        return ProportionalLaw(cfg, law)
-    return FuzzySlidingModeController(cfg)
+        return ProportionalLaw(law, limits, lookahead_m)
+    return FuzzySlidingModeController(cfg, limits, lookahead_m)

@@ -21,6 +21,7 @@ from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_common.topics import CONTROLLER_STATE, STATE_QOS
+from hawkeye_common.usv import ControlPointConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_control.prediction import LossConfig, PosePredictor
@@ -32,7 +33,8 @@ class ControllerNode(HawkeyeNode):
         super().__init__("controller", **kwargs)
         self.cfg = declare_config(self, FsmcConfig)
         self.law = declare_config(self, ControlLawConfig)
-        self.core = make_controller(self.cfg, self.law)
+        self.limits = declare_config(self, UsvLimits)
+        self.core = make_controller(self.cfg, self.law, self.limits, declare_config(self, ControlPointConfig).lookahead_m)
         self.predictor = PosePredictor(declare_config(self, LossConfig),
                                        declare_config(self, WaveFilterConfig, "wave_filter."))
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
@@ -70,7 +72,7 @@ class ControllerNode(HawkeyeNode):
             if not seen:
                 self.get_logger().warn("own USV not seen: on its predicted pose", throttle_duration_sec=2.0)
             out = self.core.step(dt, pose, ref.point, ref.velocity, ref.intercept)
-            v = self.predictor.compensated_speed(out.v, self.cfg.v_min_mps, self.cfg.v_max_mps,
+            v = self.predictor.compensated_speed(out.v, self.limits.v_min_mps, self.limits.v_max_mps,
                                                  saturated=out.saturated)
             ack.twist.linear.x, ack.twist.angular.z = v, out.w
             self.predictor.commanded(v, out.w)

@@ -3,8 +3,8 @@
 Per axis of the world frame: sliding surface S = E + integral(lambda1 sgn^(1+1/delta)(E) + lambda2
 sgn^(1-1/delta)(E)) (Eq. 26), fuzzy reaching term R (w1 - w3) with triangular memberships over S in [-1, 1]
 (Eq. 30-31), adaptive gains R_dot = (w1 - w3) S / alpha and Pi_dot = S^2 / Omega, and the world-velocity command of
-Eq. 35 mapped to (v, w) through T^-1 (Eq. 7). E is the error of the USV's control point, `lookahead_m` ahead of
-the hull centre, against the planner's reference for that point.
+Eq. 35 mapped to (v, w) through T^-1 (Eq. 7) within the USV's limits (hawkeye_common.usv). E is the error of the
+USV's control point, `lookahead_m` ahead of the hull centre, against the planner's reference for that point.
 
 Sampling: the terminal term's gain grows without bound as E -> 0, so with the 50 ms step it would overshoot and
 chatter (mean |dw| 1.7 rad/s per step in the formation); it is limited to `terminal_step_fraction` |E| / dt.
@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.usv import ControlPointConfig, UsvLimits, control_point
 
 
 def sgn_pow(x: np.ndarray, sigma: float) -> np.ndarray:
@@ -45,21 +46,14 @@ class FsmcConfig:
     s_deadzone_m: float = param(0.0, "no adaptation while |S| is below this (noise dead zone)", "m")
     terminal_step_fraction: float = param(1.0, "the terminal term lambda2 sgn^(1-1/delta)(E) asks for at most this "
                                           "fraction of |E| per step (|E| / dt); 0 = unlimited", "")
-    lookahead_m: float = param(0.1, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
-                               "has l = 1 m; smaller settles the heading faster)", "m")
-    v_min_mps: float = param(0.0, "lower limit of the linear velocity command (< 0 lets the USV back up)", "m/s")
-    v_max_mps: float = param(1.5, "upper limit of the linear velocity command", "m/s")
-    w_max_radps: float = param(10.0, "limit of |angular velocity command|", "rad/s")
 
     def __post_init__(self) -> None:
-        require_positive(self, "lambda1", "lambda2", "alpha", "omega", "r0", "pi0", "r_max", "pi_max",
-                         "lookahead_m", "v_max_mps", "w_max_radps")
+        require_positive(self, "lambda1", "lambda2", "alpha", "omega", "r0", "pi0", "r_max", "pi_max")
         require(self.delta > 1.0, "delta", f"must be > 1, got {self.delta}")
         require(0.0 <= self.r_min <= self.r0 <= self.r_max, "r0", "need 0 <= r_min <= r0 <= r_max")
         require(0.0 <= self.pi_min <= self.pi0 <= self.pi_max, "pi0", "need 0 <= pi_min <= pi0 <= pi_max")
         require(self.s_deadzone_m >= 0.0, "s_deadzone_m", "must be >= 0")
         require(self.terminal_step_fraction >= 0.0, "terminal_step_fraction", "must be >= 0")
-        require(self.v_min_mps < self.v_max_mps, "v_min_mps", "need v_min_mps < v_max_mps")
 
 
 @dataclass(frozen=True)
@@ -77,22 +71,22 @@ class FsmcOutput:
 
 class PointController:
     """What every control law here shares: the control point `lookahead_m` ahead of the hull, and the mapping of its
-    world-velocity demand u to (v, w) through T^-1 (Eq. 7) with the limits of FsmcConfig."""
+    world-velocity demand u to (v, w) through T^-1 (Eq. 7) within the USV's limits."""
 
-    def __init__(self, cfg: FsmcConfig) -> None:
-        self.cfg = cfg
+    def __init__(self, limits: UsvLimits = UsvLimits(),
+                 lookahead_m: float = ControlPointConfig().lookahead_m) -> None:
+        self.limits, self.lookahead_m = limits, lookahead_m
 
     def control_point(self, pose: np.ndarray) -> np.ndarray:
         """World position of the point `lookahead_m` ahead of the hull centre."""
-        l = self.cfg.lookahead_m
-        return pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
+        return control_point(pose, self.lookahead_m)
 
     def command(self, u: np.ndarray, pose: np.ndarray, intercept: np.ndarray | None) -> tuple[float, float, bool]:
         """(v, w, saturated) realising the world velocity u (m/s) of the control point as far as the limits allow.
 
         While u asks for more than v_max the USV heads for `intercept` at v_max (the time-optimal approach) or, with
         none, keeps u's direction: clipping v and w separately would turn the hull away from it."""
-        c = self.cfg
+        c = self.limits
         saturated = False
         if float(u @ u) > c.v_max_mps ** 2:
             to_go = None if intercept is None else intercept - self.control_point(pose)
@@ -103,7 +97,7 @@ class PointController:
             saturated = True
         cos_t, sin_t = np.cos(pose[2]), np.sin(pose[2])
         v = cos_t * u[0] + sin_t * u[1]  # T^-1 (Eq. 7) for the point l ahead
-        w = (-sin_t * u[0] + cos_t * u[1]) / c.lookahead_m
+        w = (-sin_t * u[0] + cos_t * u[1]) / self.lookahead_m
         v_sat = min(max(v, c.v_min_mps), c.v_max_mps)
         w_sat = min(max(w, -c.w_max_radps), c.w_max_radps)
         return v_sat, w_sat, saturated or v_sat != v or w_sat != w
@@ -112,8 +106,10 @@ class PointController:
 class FuzzySlidingModeController(PointController):
     """State: the sliding-surface integral and the adapted gains R, Pi (diagonal, per world axis)."""
 
-    def __init__(self, cfg: FsmcConfig) -> None:
-        super().__init__(cfg)
+    def __init__(self, cfg: FsmcConfig, limits: UsvLimits = UsvLimits(),
+                 lookahead_m: float = ControlPointConfig().lookahead_m) -> None:
+        super().__init__(limits, lookahead_m)
+        self.cfg = cfg
         self.reset()
 
     def reset(self) -> None:

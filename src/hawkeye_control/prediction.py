@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require
+from hawkeye_common.kinematics import step_unicycle
 from hawkeye_control.wave_filter import WaveFilter, WaveFilterConfig
 
 
@@ -27,16 +28,6 @@ class LossConfig:
     def __post_init__(self) -> None:
         require(math.isfinite(self.predict_horizon_s) and self.predict_horizon_s >= 0.0, "predict_horizon_s",
                 f"must be finite and >= 0, got {self.predict_horizon_s!r}")
-
-
-def unicycle_step(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
-    """[x, y, yaw] after moving at (v m/s, w rad/s) for dt s on the exact arc (chord along the mid-step heading)."""
-    x, y, yaw = (float(c) for c in pose)
-    half = 0.5 * w * dt
-    chord = v * dt * (math.sin(half) / half if half != 0.0 else 1.0)
-    heading = yaw + half
-    return np.array([x + chord * math.cos(heading), y + chord * math.sin(heading),
-                     math.atan2(math.sin(yaw + 2.0 * half), math.cos(yaw + 2.0 * half))])
 
 
 class PosePredictor:
@@ -67,7 +58,8 @@ class PosePredictor:
         if self._pose is None or horizon == 0.0 or self._unseen_s > horizon + 1e-9:  # 1e-9: sums of steps
             self._pose, self._command = None, (0.0, 0.0)
             return None
-        self._pose = unicycle_step(self._pose, self._command[0], self._command[1], dt)
+        self._pose = step_unicycle(self._pose[None, :], np.array([self._command[0]]),
+                                   np.array([self._command[1]]), dt)[0]
         return self._pose
 
     def compensated_speed(self, v: float, v_min: float, v_max: float, *, saturated: bool) -> float:

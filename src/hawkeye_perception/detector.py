@@ -19,7 +19,7 @@ Per USV i, with sea colour s, body colour b_i and bow-marker colour m_i (all rgb
    its ground area, which is exact for any camera rotation (back-projecting the image centroid is biased by
    perspective when the camera is tilted). The heading points from it to the marker's world centroid.
 
-Pixel conventions are those of :mod:`hawkeye_perception.camera_model`. A USV that is not seen, is only seen
+Pixel conventions are those of :mod:`hawkeye_common.camera_model`. A USV that is not seen, is only seen
 beyond the gate, is cut by the image border (``reject_truncated``), shows less than ``min_area_ratio`` of its area
 (partly hidden) or shows no marker is reported as None.
 """
@@ -34,8 +34,8 @@ import cv2
 import numpy as np
 
 from hawkeye_common.config import param, require, require_positive
-from hawkeye_perception.camera_model import CameraIntrinsics, project, ray_plane_intersection
-from hawkeye_perception.appearance import HullAppearance
+from hawkeye_common.camera_model import CameraIntrinsics, project, ray_plane_intersection
+from hawkeye_common.appearance import HullAppearance
 
 _KERNEL_3X3 = np.ones((3, 3), dtype=np.uint8)
 # Smallest ratio of the body's principal second moments for its long axis to be trusted; a 0.7 L x B body

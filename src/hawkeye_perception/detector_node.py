@@ -17,9 +17,9 @@ from hawkeye_common.config import param, require
 from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
-from hawkeye_perception.camera_model import CameraIntrinsics
+from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_perception.detector import ColourDetector, DetectorConfig
-from hawkeye_perception.scene import AppearanceConfig, CameraConfig
+from hawkeye_common.scene import AppearanceConfig, CameraConfig
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ from hawkeye_common import topics
 from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.usv import ControlPointConfig, UsvLimits
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
@@ -27,7 +29,9 @@ class PlannerNode(HawkeyeNode):
         self.formation = declare_config(self, FormationConfig, "formation.")
         self.apf = declare_config(self, ApfConfig, "apf.")
         self.cfg = declare_config(self, PlannerConfig)
-        self.core = FormationPlanner(self.cfg, self.formation, self.apf)
+        self.core = FormationPlanner(self.cfg, self.formation, self.apf,
+                                     declare_config(self, FlightPlanConfig, "flight_plan."),
+                                     declare_config(self, UsvLimits), declare_config(self, ControlPointConfig))
         self._prev_stamp: int | None = None
         n = self.formation.n_usv
         self.out = OutputCache([self.create_publisher(MultiDOFJointTrajectory, topics.reference(i + 1),

@@ -26,29 +26,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require, require_nonnegative, require_positive
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.kinematics import wrap_angle
+from hawkeye_common.usv import ControlPointConfig, UsvLimits, control_point
 from hawkeye_planner.apf import ApfConfig, apf_gradient
 from hawkeye_planner.formation import FormationConfig, slot_positions
-from hawkeye_sim.uav import REFERENCES, reference_track
-from hawkeye_sim.usv import wrap_angle
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    lookahead_m: float = param(0.1, "distance l of the controlled point ahead of the hull centre (T of Eq. 7 "
-                               "has l = 1 m; smaller settles the heading faster)", "m")
     min_path_speed_mps: float = param(0.05, "below this slot speed the path direction t_hat is held", "m/s")
     initial_direction_rad: float = param(0.0, "path direction t_hat assumed before the leader moves", "rad")
     repulsion: str = param("all_visible", "which USVs repel each other: 'all_visible' (every USV the camera "
                            "sees) or 'topology' (only communication neighbours)")
-    flight_plan: str = param("sine", "the UAV's flight plan used to predict the slots for the approach: "
-                             f"one of {REFERENCES}, or 'none' to chase the slots' present positions")
-    flight_plan_amplitude_m: float = param(1.0, "A of a sine flight plan (t, A sin(omega t)): the sim's "
-                                           "uav.sine_amplitude_m", "m")
-    flight_plan_omega_radps: float = param(1.0, "omega of a sine flight plan: the sim's uav.sine_omega_radps",
-                                           "rad/s")
+    use_flight_plan: bool = param(True, "aim each approach at the point where the USV can first meet its slot "
+                                  "as the UAV's flight plan (flight_plan.*) moves it; false: chase the slots' "
+                                  "present positions")
     intercept_horizon_s: float = param(120.0, "how far ahead along the flight plan a meeting point is searched", "s")
     intercept_step_s: float = param(0.05, "time step of that search (the point is interpolated between steps)", "s")
-    v_max_mps: float = param(1.5, "USV speed limit assumed for the approach", "m/s")
     crab_time_constant_s: float = param(0.0, "time constant of the low-pass filter of each USV's crab angle (its "
                                         "heading estimate less the slot path's direction); 0 = no crab "
                                         "compensation, the point's reference lies along the path", "s")
@@ -57,11 +52,8 @@ class PlannerConfig:
                                       "(v + lead a): it makes up for the lag of a USV's own speed control", "s")
 
     def __post_init__(self) -> None:
-        require_positive(self, "lookahead_m", "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s",
-                         "v_max_mps", "crab_max_rad", "flight_plan_omega_radps")
+        require_positive(self, "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s", "crab_max_rad")
         require_nonnegative(self, "crab_time_constant_s", "feedforward_lead_s")
-        require(self.flight_plan in (*REFERENCES, "none"), "flight_plan",
-                f"must be one of {(*REFERENCES, 'none')}, got {self.flight_plan!r}")
         require(self.repulsion in ("all_visible", "topology"), "repulsion",
                 f"must be 'all_visible' or 'topology', got {self.repulsion!r}")
 
@@ -83,8 +75,11 @@ class FormationPlanner:
     on its dead-reckoned pose for at most `predict_horizon_s`), and the others keep being repelled from where it was
     last seen (`hold`)."""
 
-    def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig) -> None:
-        self.cfg, self.formation, self.apf = cfg, formation, apf
+    def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig,
+                 plan: FlightPlanConfig = FlightPlanConfig(), limits: UsvLimits = UsvLimits(),
+                 point: ControlPointConfig = ControlPointConfig()) -> None:
+        self.cfg, self.formation, self.apf, self.flight_plan = cfg, formation, apf, plan
+        self.v_max_mps, self.lookahead_m = limits.v_max_mps, point.lookahead_m
         adj = formation.adjacency_matrix[1:, 1:].astype(bool)
         self._mask = None if cfg.repulsion == "all_visible" else (adj | adj.T)
         self._theta = cfg.initial_direction_rad
@@ -102,7 +97,7 @@ class FormationPlanner:
             theta_dot = float(leader_vel[0] * leader_acc[1] - leader_vel[1] * leader_acc[0]) / speed2
         else:
             theta_dot = 0.0
-        l = self.cfg.lookahead_m
+        l = self.lookahead_m
         valid = np.all(np.isfinite(usv_poses), axis=1)
         tau = self.cfg.crab_time_constant_s
         if tau > 0.0 and dt > 0.0:
@@ -116,7 +111,7 @@ class FormationPlanner:
         point_vel = leader_vel + self.cfg.feedforward_lead_s * leader_acc + l * theta_dot * n_hat
         hulls = np.where(valid[:, None], usv_poses[:, :2], np.nan)
         yaw = np.where(valid, usv_poses[:, 2], 0.0)
-        control_points = hulls + l * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
+        control_points = control_point(np.column_stack([hulls, yaw]), l)
         self._last_seen[valid] = hulls[valid]
         grad = apf_gradient(control_points, point, hulls, valid, self.apf, self._mask, held=self._last_seen)
         n = len(slots)
@@ -127,21 +122,19 @@ class FormationPlanner:
         predicted from the flight plan; NaN rows for unseen USVs, beyond the horizon or without a flight plan."""
         n = len(usv_poses)
         out = np.full((n, 2), np.nan)
-        if self.cfg.flight_plan == "none":
+        if not self.cfg.use_flight_plan:
             return out
         tau = np.arange(0.0, self.cfg.intercept_horizon_s, self.cfg.intercept_step_s)
-        plan, plan_vel = reference_track(t + tau, self.cfg.flight_plan, self.cfg.flight_plan_amplitude_m,
-                                         self.cfg.flight_plan_omega_radps)
+        plan, plan_vel = self.flight_plan.track(t + tau)
         plan = plan + (leader_xy - plan[0])  # the UAV's present tracking offset, carried forward
         heading = np.arctan2(plan_vel[:, 1], plan_vel[:, 0])
-        ahead = self.cfg.lookahead_m * np.stack([np.cos(heading), np.sin(heading)], axis=1)
-        l = self.cfg.lookahead_m
+        ahead = self.lookahead_m * np.stack([np.cos(heading), np.sin(heading)], axis=1)
         for i, pose in enumerate(usv_poses):
             if not np.all(np.isfinite(pose)):
                 continue
-            cp = pose[:2] + l * np.array([np.cos(pose[2]), np.sin(pose[2])])
+            cp = control_point(pose, self.lookahead_m)
             target = plan + self.formation.slots[i] + ahead
-            gap = np.linalg.norm(target - cp, axis=1) - self.cfg.v_max_mps * tau  # reachable when <= 0
+            gap = np.linalg.norm(target - cp, axis=1) - self.v_max_mps * tau  # reachable when <= 0
             hit = np.flatnonzero(gap <= 0.0)
             if hit.size == 0:
                 continue

@@ -14,7 +14,7 @@ from hawkeye_common import topics
 from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
-from hawkeye_perception.scene import AppearanceConfig, CameraConfig
+from hawkeye_common.scene import AppearanceConfig, CameraConfig
 from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig
 from hawkeye_sim.sea import RandomSea, SeaConfig
 

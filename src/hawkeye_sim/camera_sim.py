@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require, require_nonnegative
-from hawkeye_perception.appearance import HullAppearance
-from hawkeye_perception.camera_model import CameraIntrinsics
-from hawkeye_perception.scene import CameraConfig
+from hawkeye_common.appearance import HullAppearance
+from hawkeye_common.camera_model import CameraIntrinsics
+from hawkeye_common.scene import CameraConfig
 from hawkeye_sim.renderer import Exposure, HawkEyeRenderer, Occluder, expose, gimbal_residual
 from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.sea_surface import SeaSurface

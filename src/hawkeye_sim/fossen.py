@@ -37,11 +37,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from hawkeye_common.config import param, require, require_nonnegative, require_positive
-from hawkeye_sim.sea import RandomSea
-from hawkeye_sim.usv import wrap_angle
-
-RHO_KGPM3 = 1025.0
-G_MPS2 = 9.81
+from hawkeye_common.constants import G_MPS2
+from hawkeye_common.kinematics import wrap_angle
+from hawkeye_sim.sea import RHO_KGPM3, RandomSea
 
 
 @dataclass(frozen=True)

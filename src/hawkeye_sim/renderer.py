@@ -7,7 +7,7 @@ fraction of the pixel's area covered by region k (hull body or bow marker), esti
 `supersample x supersample` sub-pixel samples per pixel, each back-projected onto the water plane through
 pixel_to_ground (so tilted cameras are exact too) and tested against the hull rectangle. The samples form a
 rank-1 lattice rather than a square grid, shifted per pixel; see `_sample_lattice`. Where hulls overlap, the
-later hull wins sample by sample. Pixel conventions are those of :mod:`hawkeye_perception.camera_model`.
+later hull wins sample by sample. Pixel conventions are those of :mod:`hawkeye_common.camera_model`.
 
 `render_radiance` adds what the camera model of issue 4 needs, each optional: a per-pixel sea radiance (wave texture
 and sun glint, see :mod:`hawkeye_sim.sea_surface`) in place of the flat sea colour; motion blur, each sub-pixel
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from hawkeye_perception.appearance import DEFAULT_SEA_RGB, HullAppearance, check_rgb
-from hawkeye_perception.camera_model import CameraIntrinsics, ray_plane_intersection, pixel_to_ground, project
+from hawkeye_common.appearance import DEFAULT_SEA_RGB, HullAppearance, check_rgb
+from hawkeye_common.camera_model import CameraIntrinsics, ray_plane_intersection, pixel_to_ground, project
 
 _SHIFT_SEED = 20240611
 _TIME_SEED = 20261212

@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from hawkeye_common.config import param, require, require_finite, require_nonnegative, require_positive
+from hawkeye_common.constants import G_MPS2
 
-G_MPS2 = 9.81
-RHO_KGPM3 = 1025.0
+RHO_KGPM3 = 1025.0  # sea water
 SPECTRA = ("none", "jonswap", "pierson_moskowitz")
 # Frequencies of the discretised spectrum, as multiples of the peak frequency: below 0.5 and above 3 the JONSWAP
 # spectrum (gamma 3.3) holds 1 % of its energy.

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
-from hawkeye_perception.camera_model import CameraIntrinsics
+from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_sim.sea import RandomSea
 
 

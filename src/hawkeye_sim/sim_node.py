@@ -43,10 +43,13 @@ from hawkeye_common.node_main import (
     run,
 )
 from hawkeye_common.ros_params import declare_config
-from hawkeye_sim.uav import UavConfig, make_uav
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.usv import UsvLimits, saturate
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
+from hawkeye_sim.plant import make_uav
 from hawkeye_sim.sea import RandomSea, SeaConfig
-from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle
+from hawkeye_sim.uav import UavConfig
+from hawkeye_sim.usv import step_drifting_unicycle
 
 PACINGS = ("lockstep", "realtime")
 DYNAMICS = ("kinematic", "fossen")
@@ -104,7 +107,7 @@ class SimNode(HawkeyeNode):
         self.fossen = (FossenUsvs(declare_config(self, FossenUsvConfig, "fossen."), self.cfg.n_usv)
                        if self.cfg.usv_dynamics == "fossen" else None)
         n = self.cfg.n_usv
-        self.uav = make_uav(self.uav_cfg)  # uav.model: Eq. (9) integrators or the Eq. (8) rigid body
+        self.uav = make_uav(self.uav_cfg, declare_config(self, FlightPlanConfig, "flight_plan."))
         self.usv = np.asarray(self.cfg.usv_initial_poses, float).reshape(n, 3)
         self.k = 0
         self.commands = np.zeros((n, 2))  # (v, w) applied over the current step

@@ -1,1 +1,1 @@
-"""Launcher, evaluator, metrics, rosbag2/MCAP recording."""
+"""ROS tooling: the launcher and its in-process mode, the `hawkeye` command, the recorder and the bag verbs."""

@@ -30,7 +30,8 @@ from mcap.stream_reader import StreamReader
 from hawkeye_common.dds import default_environment
 from hawkeye_common.node_main import published_counts
 from hawkeye_common.topics import DIAGNOSTICS
-from hawkeye_tools.bag import MessageDefinitionError, mcap_file, message_class
+from hawkeye_bag.layout import mcap_file
+from hawkeye_bag.messages import MessageDefinitionError, message_class
 
 
 class BagError(Exception):

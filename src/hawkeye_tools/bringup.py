@@ -21,24 +21,19 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
 from hawkeye_common.dds import default_environment
+from hawkeye_common.scenario import ScenarioError, load_scenario
 from hawkeye_common.node_main import STACK_DUMP_SIGNAL
 from hawkeye_tools.bag_tools import BagInfo, read_info
 
 ROOT = Path(__file__).resolve().parents[2]
-PERCEPTIONS = ("camera", "ideal")
 EVALUATOR_TIMEOUT_S = 30.0
 STACK_DUMP_WAIT_S = 0.5  # for a stuck node's stack to reach the log before it is sent SIGTERM
-
-
-class ScenarioError(ValueError):
-    pass
 
 
 @dataclass
@@ -48,45 +43,6 @@ class Child:
     proc: subprocess.Popen | None = None
     reader: threading.Thread | None = None
     expected_exit: bool = False
-
-
-def _sections(path: Path) -> Callable[[str], dict]:
-    """The `ros__parameters` of a params file's section by its key ("/**", "/sim", ...; {} if absent)."""
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: not a ROS 2 params file (top level must map node names to sections)")
-
-    def section(name: str) -> dict:
-        sec = data.get(name, {}) or {}
-        params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else None
-        if not isinstance(params, dict):
-            raise ScenarioError(f"{path}: section '{name}' needs a 'ros__parameters' mapping")
-        return params
-
-    return section
-
-
-def node_parameters(path: Path, node: str) -> dict:
-    """The parameters the node of section key `node` (e.g. "/sim", "/**/controller") takes from a scenario params
-    file: the `/**` ones overlaid by its own."""
-    section = _sections(path)
-    return {**section("/**"), **section(node)}
-
-
-def load_scenario(path: Path) -> tuple[dict, dict]:
-    """(bringup settings, shared `/**` parameters) of a scenario params file."""
-    section = _sections(path)
-    bringup, shared = section("/bringup"), section("/**")
-    perception = bringup.get("perception", "camera")
-    if perception not in PERCEPTIONS:
-        raise ScenarioError(f"{path}: /bringup perception must be one of {PERCEPTIONS}, got {perception!r}")
-    n = shared.get("n_usv")
-    if not isinstance(n, int) or n < 1:
-        raise ScenarioError(f"{path}: /** n_usv must be a positive integer, got {n!r}")
-    return bringup, shared
 
 
 def _die_with_parent() -> None:
@@ -143,7 +99,7 @@ def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, override
 
     # Observers first, so that they are subscribed before the sim's first step.
     children = [node("recorder", "hawkeye_tools.recorder_node")] if record else []
-    children += [node("evaluator", "hawkeye_tools.evaluator_node"), node("sim", "hawkeye_sim.sim_node")]
+    children += [node("evaluator", "hawkeye_eval.evaluator_node"), node("sim", "hawkeye_sim.sim_node")]
     if bringup.get("perception", "camera") == "camera":
         children += [node("camera", "hawkeye_sim.camera_node"), node("detector", "hawkeye_perception.detector_node")]
     else:

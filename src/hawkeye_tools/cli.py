@@ -14,7 +14,7 @@
     hawkeye bag record (-a | TOPIC ...) [-o DIR] [--compression C]          (hawkeye_tools.bag_tools)
     hawkeye bag info DIR
     hawkeye bag play DIR [--rate R] [--clock] [--topics ...]
-    hawkeye analyze DIR [--out OUT] [--config PARAMS] [--band B]               (hawkeye_tools.analyze)
+    hawkeye analyze DIR [--out OUT] [--config PARAMS] [--band B]               (hawkeye_eval.analyze)
 
 Like ros2cli, a topic's type is found from the graph. An unknown topic, node, type or parameter gives a one-line
 error and exit 1.
@@ -34,7 +34,7 @@ from typing import Any
 import yaml
 
 from hawkeye_common.dds import default_environment
-from hawkeye_tools.bag import MessageDefinitionError, message_class
+from hawkeye_bag.messages import MessageDefinitionError, message_class
 
 ARRAY_SUMMARY_LEN = 16  # longer arrays are printed as a one-line summary, like ros2 topic echo
 DISCOVERY_TIMEOUT_S = 3.0  # how long a named topic or node may take to show up once discovery is under way
@@ -631,7 +631,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 # Verbs that work on files, not on the graph: handed over whole, before any ROS context exists.
-OFFLINE_VERBS = {"bag": "hawkeye_tools.bag_tools", "analyze": "hawkeye_tools.analyze"}
+OFFLINE_VERBS = {"bag": "hawkeye_tools.bag_tools", "analyze": "hawkeye_eval.analyze"}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -36,7 +36,8 @@ from hawkeye_common.topics import DIAGNOSTICS, NODE_READY
 from hawkeye_common.config import ConfigError, param, require, require_positive
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
-from hawkeye_tools.bag import BagWriter, MessageDefinitionError, message_class, offered_qos_yaml
+from hawkeye_bag.messages import MessageDefinitionError, message_class
+from hawkeye_bag.writer import BagWriter, offered_qos_yaml
 
 NODE_NAME = "recorder"
 COMPRESSIONS = ("none", "lz4", "zstd")

@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Image
 
-from hawkeye_tools.bag import BagWriter
+from hawkeye_bag.writer import BagWriter
 from hawkeye_tools.bag_tools import format_info, read_info
 from hawkeye_tools.recorder_node import RecorderNode
 

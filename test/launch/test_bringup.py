@@ -49,7 +49,7 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert "recorded = published on all" in proc.stdout
     assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
     # The bag alone gives the same metrics as the live evaluator (issue 3: hawkeye analyze).
-    from hawkeye_tools.analyze import analyze
+    from hawkeye_eval.analyze import analyze
 
     offline = analyze(bag, tmp_path / "analysis")
     for key in SUMMARY_KEYS - {"wall_time_s", "real_time_factor", "bag"}:

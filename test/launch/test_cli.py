@@ -224,7 +224,7 @@ def test_unknown_node_topic_type_and_field_errors(chatter):
 
 
 def test_offline_verbs_need_no_graph(tmp_path):
-    from hawkeye_tools.bag import BagWriter
+    from hawkeye_bag.writer import BagWriter
 
     with BagWriter(tmp_path / "b") as bag:
         bag.add_topic("/x", "geometry_msgs/msg/Twist")

@@ -19,7 +19,7 @@ from hawkeye_common import topics
 from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
 from hawkeye_perception.detector_node import DetectorNode, intrinsics_from_camera_info
 from hawkeye_sim.camera_node import CameraNode
-from hawkeye_tools.evaluator_node import EvaluatorNode
+from hawkeye_eval.evaluator_node import EvaluatorNode
 
 TRUTH = np.array([[-20.0, -2.5, 0.0], [-12.3, 7.52, 0.4], [-20.0, -7.5, -0.3], [-18.77, 2.5, 3.0]])
 
@@ -180,8 +180,8 @@ def test_camera_and_detector_with_the_harsh_camera_options(ros_context, executor
     the detector node with the harsh-scene options finds the hulls in it."""
     import math
 
-    from hawkeye_perception.appearance import default_hulls
-    from hawkeye_perception.scene import CameraConfig
+    from hawkeye_common.appearance import default_hulls
+    from hawkeye_common.scene import CameraConfig
     from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig
     from hawkeye_sim.sea import RandomSea, SeaConfig
 

@@ -197,12 +197,14 @@ def test_sim_with_fossen_dynamics_and_waves_moves_the_hulls_as_the_core_does(ros
 
 
 def test_sim_with_the_rigid_body_uav_publishes_its_true_attitude(ros_context, executor):
-    from hawkeye_sim.uav import RigidBodyUav, UavConfig
+    from hawkeye_common.flight_plan import FlightPlanConfig
+    from hawkeye_sim.uav import UavConfig
+    from hawkeye_sim.uav_rigid_body import RigidBodyUav
 
     sim, got = _run_sim_at_1_mps(ros_context, executor, Parameter("uav.model", value="rigid_body"),
                                  Parameter("uav.start_xy", value=[-8.0, 6.0]))
     assert sim.finished.result() == 0 and sim.k == 10
-    core = RigidBodyUav(UavConfig(model="rigid_body", start_xy=[-8.0, 6.0]))
+    core = RigidBodyUav(UavConfig(model="rigid_body", start_xy=[-8.0, 6.0]), FlightPlanConfig())
     for k in range(10):
         core.step(k * 0.05, 0.05)
     np.testing.assert_allclose(sim.uav.full_state, core.full_state, rtol=0, atol=1e-12)

@@ -17,10 +17,10 @@ from rclpy.serialization import serialize_message
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.topics import CONTROLLER_STATE
-from hawkeye_perception.scene import CameraConfig
-from hawkeye_tools.analyze import PLOTS, analyze, main, read_run
-from hawkeye_tools.bag import BagWriter
-from hawkeye_tools.evaluate import RunRecord, summarize
+from hawkeye_common.scene import CameraConfig
+from hawkeye_eval.analyze import PLOTS, analyze, main, read_run
+from hawkeye_bag.writer import BagWriter
+from hawkeye_eval.evaluate import RunRecord, summarize
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
@@ -207,7 +207,7 @@ def test_main_writes_analysis_next_to_bag(synthetic: tuple[Path, dict[str, np.nd
 
 
 def test_step_tables_keep_complete_steps_and_fill_gaps_with_nan() -> None:
-    from hawkeye_tools.evaluate import StepTables
+    from hawkeye_eval.evaluate import StepTables
 
     tables = StepTables(2)
     for stamp in (0, 10, 20, 30):
@@ -230,7 +230,7 @@ def test_step_tables_keep_complete_steps_and_fill_gaps_with_nan() -> None:
 
 
 def test_scenario_settings_are_the_runs_band_and_limits(tmp_path: Path) -> None:
-    from hawkeye_tools.analyze import scenario_settings
+    from hawkeye_eval.analyze import scenario_settings
 
     config = Path(__file__).resolve().parents[2] / "config"
     assert scenario_settings(config / "paper.yaml") == {"band_m": 0.005, "v_limits": (0.0, 1.5),

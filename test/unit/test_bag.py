@@ -12,7 +12,8 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Image
 
-from hawkeye_tools.bag import BagWriter, MessageDefinitionError, message_definition, offered_qos_yaml
+from hawkeye_bag.messages import MessageDefinitionError, message_definition
+from hawkeye_bag.writer import BagWriter, offered_qos_yaml
 
 SEP = "=" * 80
 SHARE = Path(sys.prefix) / "share"

@@ -10,10 +10,13 @@ import pytest
 import yaml
 
 from hawkeye_common.config import ConfigError
+from hawkeye_common.usv import UsvLimits
 from hawkeye_control.baselines import ControlLawConfig, PlainSmc, ProportionalLaw, make_controller
 from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController
 
-CFG = FsmcConfig(lookahead_m=0.5)
+CFG = FsmcConfig()
+LIMITS = UsvLimits()
+L = 0.5  # m, the control point
 
 
 def _world_velocity(out, theta: float, l: float) -> np.ndarray:
@@ -24,7 +27,7 @@ def _world_velocity(out, theta: float, l: float) -> np.ndarray:
 
 def test_plain_smc_is_the_linear_surface_with_a_sign() -> None:
     law = ControlLawConfig(law="smc", smc_lambda=2.0, smc_gain_mps=0.3)
-    ctl = PlainSmc(CFG, law)
+    ctl = PlainSmc(law, LIMITS, L)
     pose, ref_v = np.array([1.0, 2.0, 0.4]), np.array([0.6, 0.1])
     ref_p = ctl.control_point(pose) - np.array([0.05, -0.02])  # E = (0.05, -0.02)
     out = ctl.step(0.1, pose, ref_p, ref_v)
@@ -34,13 +37,13 @@ def test_plain_smc_is_the_linear_surface_with_a_sign() -> None:
     np.testing.assert_allclose(ctl.integral, 0.1 * np.array([0.05, -0.02]))
     again = ctl.step(0.1, pose, ref_p, ref_v)
     np.testing.assert_allclose(again.S, np.array([0.05, -0.02]) * (1.0 + 2.0 * 0.1))
-    layered = PlainSmc(CFG, ControlLawConfig(law="smc", smc_boundary_m=0.1)).step(0.0, pose, ref_p, ref_v)
+    layered = PlainSmc(ControlLawConfig(law="smc", smc_boundary_m=0.1), LIMITS, L).step(0.0, pose, ref_p, ref_v)
     np.testing.assert_allclose(_world_velocity(layered, 0.4, 0.5),
                                ref_v - np.array([0.05, -0.02]) - 0.3 * np.array([0.5, -0.2]), atol=1e-12)
 
 
 def test_proportional_law_is_feed_forward_minus_gain_times_error() -> None:
-    ctl = ProportionalLaw(CFG, ControlLawConfig(law="p", p_gain=1.5))
+    ctl = ProportionalLaw(ControlLawConfig(law="p", p_gain=1.5), LIMITS, L)
     pose, ref_v = np.array([0.0, 0.0, 0.8]), np.array([0.3, 0.2])
     ref_p = ctl.control_point(pose) + np.array([0.1, 0.2])  # E = (-0.1, -0.2)
     out = ctl.step(0.05, pose, ref_p, ref_v)
@@ -49,9 +52,9 @@ def test_proportional_law_is_feed_forward_minus_gain_times_error() -> None:
 
 
 def test_make_controller_and_config_validation() -> None:
-    assert type(make_controller(CFG, ControlLawConfig())) is FuzzySlidingModeController
-    assert type(make_controller(CFG, ControlLawConfig(law="smc"))) is PlainSmc
-    assert type(make_controller(CFG, ControlLawConfig(law="p"))) is ProportionalLaw
+    assert type(make_controller(CFG, ControlLawConfig(), LIMITS, L)) is FuzzySlidingModeController
+    assert type(make_controller(CFG, ControlLawConfig(law="smc"), LIMITS, L)) is PlainSmc
+    assert type(make_controller(CFG, ControlLawConfig(law="p"), LIMITS, L)) is ProportionalLaw
     for values, key in (({"law": "pid"}, "law"), ({"smc_gain_mps": 0.0}, "smc_gain_mps"),
                         ({"smc_boundary_m": -1.0}, "smc_boundary_m"), ({"p_gain": -2.0}, "p_gain")):
         with pytest.raises(ConfigError) as err:
@@ -60,7 +63,7 @@ def test_make_controller_and_config_validation() -> None:
 
 
 def test_comparison_sets_the_law_of_every_controller_and_nothing_else(tmp_path: Path) -> None:
-    from hawkeye_tools.compare import table, with_law
+    from hawkeye_eval.compare import table, with_law
 
     scenario = Path(__file__).resolve().parents[2] / "config" / "paper_waves_ideal.yaml"
     copy = yaml.safe_load(with_law(scenario, "smc", tmp_path).read_text())

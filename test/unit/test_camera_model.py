@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hawkeye_perception.camera_model import (
+from hawkeye_common.camera_model import (
     CameraIntrinsics,
     camera_rotation,
     ground_footprint,

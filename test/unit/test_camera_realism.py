@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
-from hawkeye_perception.appearance import DEFAULT_SEA_RGB, default_hulls
+from hawkeye_common.appearance import DEFAULT_SEA_RGB, default_hulls
 from hawkeye_perception.detector import ColourDetector, DetectorConfig
-from hawkeye_perception.scene import CameraConfig
+from hawkeye_common.scene import CameraConfig
 from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig
 from hawkeye_sim.renderer import HawkEyeRenderer
 from hawkeye_sim.sea import RandomSea, SeaConfig

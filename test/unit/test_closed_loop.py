@@ -1,6 +1,6 @@
 """Core-only closed loop of the scenarios (no ROS graph): UAV plant, unicycle (or Fossen) USVs, formation planner and
 one fuzzy sliding-mode controller per USV, stepped in the sim node's order with ideal (ground-truth) sensing, judged
-by hawkeye_tools.metrics as design.md "How results are judged" defines."""
+by hawkeye_eval.metrics as design.md "How results are judged" defines."""
 
 from __future__ import annotations
 
@@ -13,7 +13,10 @@ import yaml
 
 from conftest import scenario_config, scenario_sea
 from hawkeye_control.baselines import ControlLawConfig, make_controller
-from hawkeye_common.conversions import G_MPS2
+from hawkeye_common.constants import G_MPS2
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.kinematics import wrap_angle
+from hawkeye_common.usv import ControlPointConfig, UsvLimits, saturate
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_control.prediction import LossConfig, PosePredictor
 from hawkeye_control.wave_filter import WaveFilterConfig
@@ -21,10 +24,11 @@ from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
-from hawkeye_sim.uav import UavConfig, make_uav
+from hawkeye_sim.plant import make_uav
 from hawkeye_sim.sea import RandomSea
-from hawkeye_sim.usv import UsvLimits, saturate, step_drifting_unicycle, wrap_angle
-from hawkeye_tools import metrics
+from hawkeye_sim.uav import UavConfig
+from hawkeye_sim.usv import step_drifting_unicycle
+from hawkeye_eval import metrics
 
 ROOT = Path(__file__).resolve().parents[2]
 STEP_S = 0.05
@@ -37,8 +41,7 @@ LOOKAHEAD_M = 0.1
 # The sim node integrates the UAV with 10 RK4 substeps per step; 2 keep this test fast and move the UAV state by
 # less than 3e-8 (m, m/s, ...) over the 60 s run, far below every tolerance here (test_uav covers the integrator).
 UAV_SUBSTEPS = 2
-PAPER_FSMC = FsmcConfig(lookahead_m=LOOKAHEAD_M, lambda1=1.0, lambda2=3.0, delta=3.0, alpha=10.0, omega=50000.0,
-                        r0=2.0, pi0=1.0, v_min_mps=0.0, v_max_mps=1.5, w_max_radps=10.0)
+PAPER_FSMC = FsmcConfig(lambda1=1.0, lambda2=3.0, delta=3.0, alpha=10.0, omega=50000.0, r0=2.0, pi0=1.0)
 INITIAL_POSES = np.array([[-20.0, -2.5, 0.0], [-20.0, 7.5, 0.0], [-20.0, -7.5, 0.0], [-20.0, 2.5, 0.0]])
 
 
@@ -61,8 +64,10 @@ class Run:
 @dataclass(frozen=True)
 class Scenario:
     fsmc: FsmcConfig = PAPER_FSMC
-    planner: PlannerConfig = PlannerConfig(lookahead_m=LOOKAHEAD_M)
+    planner: PlannerConfig = PlannerConfig()
     limits: UsvLimits = UsvLimits()
+    point: ControlPointConfig = ControlPointConfig(LOOKAHEAD_M)
+    plan: FlightPlanConfig = FlightPlanConfig()
     uav: UavConfig = UavConfig()
     fossen: FossenUsvConfig | None = None  # None: the kinematic plant
     loss: LossConfig = LossConfig()  # what a controller does while its USV is unseen
@@ -74,6 +79,8 @@ def _scenario(path: Path) -> Scenario:
     fossen = yaml.safe_load(path.read_text())["/sim"]["ros__parameters"].get("usv_dynamics") == "fossen"
     return Scenario(scenario_config(path, "/**/controller", FsmcConfig),
                     scenario_config(path, "/planner", PlannerConfig), scenario_config(path, "/sim", UsvLimits),
+                    scenario_config(path, "/planner", ControlPointConfig),
+                    scenario_config(path, "/sim", FlightPlanConfig, "flight_plan."),
                     scenario_config(path, "/sim", UavConfig, "uav."),
                     scenario_config(path, "/sim", FossenUsvConfig, "fossen.") if fossen else None,
                     scenario_config(path, "/**/controller", LossConfig),
@@ -88,10 +95,12 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
     unseen = (t0, t1, USVs): the camera does not see those USVs (0-based) for t0 <= t < t1; planner and
     controllers then get NaN for them, as from the detector, and the controllers act on `scenario.loss`."""
     formation = FormationConfig()
-    planner = FormationPlanner(scenario.planner, formation, ApfConfig())
-    controllers = [make_controller(scenario.fsmc, law or ControlLawConfig()) for _ in range(formation.n_usv)]
+    planner = FormationPlanner(scenario.planner, formation, ApfConfig(), scenario.plan, scenario.limits,
+                               scenario.point)
+    controllers = [make_controller(scenario.fsmc, law or ControlLawConfig(), scenario.limits,
+                                   scenario.point.lookahead_m) for _ in range(formation.n_usv)]
     limits = scenario.limits
-    uav = make_uav(scenario.uav)
+    uav = make_uav(scenario.uav, scenario.plan)
     boats = None if scenario.fossen is None else FossenUsvs(scenario.fossen, formation.n_usv)
     usv = INITIAL_POSES.copy()
     k_end = int(round(duration_s / STEP_S))
@@ -124,7 +133,7 @@ def _simulate(duration_s: float, sea: RandomSea | None = None, law: ControlLawCo
             # As the planner node: an unseen USV's feed-forward lacks the APF terms (its row is NaN).
             vel = plan.velocity[i] if np.all(np.isfinite(plan.velocity[i])) else plan.slot_velocity[i]
             out = ctl.step(STEP_S, pose, plan.point[i], vel, intercepts[i])
-            v_cmd = predictors[i].compensated_speed(out.v, scenario.fsmc.v_min_mps, scenario.fsmc.v_max_mps,
+            v_cmd = predictors[i].compensated_speed(out.v, limits.v_min_mps, limits.v_max_mps,
                                                     saturated=out.saturated)
             predictors[i].commanded(v_cmd, out.w)
             cmd[k, i] = v_cmd, out.w
@@ -233,7 +242,7 @@ def test_harsh_dynamics_hold_the_formation_in_waves_and_current(harsh_run: Run) 
     hull that holds the path exactly by 0.21 m, 0.17 m of it across the path, where it has no thrust, and wave
     groups by 0.20 m more (benchmarks/harsh_floor.py; docs/design-notes.md "Harsh scenario")."""
     scenario = _scenario(HARSH)
-    assert scenario.fossen is not None and scenario.limits.w_max_radps == scenario.fsmc.w_max_radps
+    assert scenario.fossen is not None
     run = harsh_run
     errors = metrics.formation_errors(run.leader_xy, run.usv[..., :2], FormationConfig().slots)
     assert metrics.steady_state_max_error(run.t, errors) <= 0.23

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
-from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation
+from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation
 from hawkeye_perception.detector import ColourDetector, Detection, DetectorConfig
-from hawkeye_perception.appearance import DEFAULT_SEA_RGB, HullAppearance, default_hulls
+from hawkeye_common.appearance import DEFAULT_SEA_RGB, HullAppearance, default_hulls
 from hawkeye_sim.renderer import HawkEyeRenderer
 
 INTR = CameraIntrinsics.from_perspective_angle(512, 512, 100.0)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
+from hawkeye_common.usv import UsvLimits
 from hawkeye_control.fsmc import FsmcConfig, FuzzySlidingModeController, sgn_pow
 
 
@@ -58,11 +59,6 @@ def test_sgn_pow_keeps_sign_and_is_finite_near_zero() -> None:
         ({"lambda2": -1.0}, "lambda2"),
         ({"alpha": 0.0}, "alpha"),
         ({"omega": -5.0}, "omega"),
-        ({"lookahead_m": 0.0}, "lookahead_m"),
-        ({"w_max_radps": 0.0}, "w_max_radps"),
-        ({"v_max_mps": 0.0}, "v_max_mps"),
-        ({"v_min_mps": 1.5}, "v_min_mps"),  # equal to v_max
-        ({"v_min_mps": 2.0}, "v_min_mps"),
         ({"s_deadzone_m": -0.01}, "s_deadzone_m"),
     ],
 )
@@ -82,7 +78,7 @@ def test_config_defaults_are_valid() -> None:
 def test_control_point_is_lookahead_ahead_along_heading() -> None:
     rng = np.random.default_rng(11)
     for l in (0.3, 1.0, 2.5):
-        ctl = FuzzySlidingModeController(FsmcConfig(lookahead_m=l))
+        ctl = FuzzySlidingModeController(FsmcConfig(), lookahead_m=l)
         for _ in range(20):
             pose = np.array([*rng.uniform(-50, 50, 2), rng.uniform(-math.pi, math.pi)])
             cp = ctl.control_point(pose)
@@ -92,8 +88,8 @@ def test_control_point_is_lookahead_ahead_along_heading() -> None:
 
 
 def test_error_is_taken_at_the_control_point() -> None:
-    cfg = FsmcConfig(lookahead_m=0.7)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig()
+    ctl = FuzzySlidingModeController(cfg, lookahead_m=0.7)
     pose = np.array([2.0, -1.0, 2.0])
     ref = np.array([1.5, 0.2])
     out = ctl.step(0.05, pose, ref, np.zeros(2))
@@ -105,8 +101,8 @@ def test_error_is_taken_at_the_control_point() -> None:
 @pytest.mark.parametrize("theta", [0.0, 0.9, -2.4, math.pi])
 @pytest.mark.parametrize("speed", [0.0, 0.4, 1.2])
 def test_at_reference_command_is_feedforward(theta: float, speed: float) -> None:
-    cfg = FsmcConfig(lookahead_m=0.3)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig()
+    ctl = FuzzySlidingModeController(cfg, lookahead_m=0.3)
     pose = np.array([4.0, -3.0, theta])
     ref_point = np.array([4.0 + 0.3 * math.cos(theta), -3.0 + 0.3 * math.sin(theta)])
     u_ff = speed * np.array([math.cos(theta), math.sin(theta)])
@@ -119,8 +115,8 @@ def test_at_reference_command_is_feedforward(theta: float, speed: float) -> None
 
 
 def test_unsaturated_command_realises_eq35_through_t() -> None:
-    cfg = FsmcConfig(lookahead_m=0.5, lambda1=1.0, lambda2=3.0, r0=2.0, pi0=1.0)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig(lambda1=1.0, lambda2=3.0, r0=2.0, pi0=1.0)
+    ctl = FuzzySlidingModeController(cfg, lookahead_m=0.5)
     theta = 0.6
     pose = np.array([1.0, 2.0, theta])
     e = np.array([0.01, -0.02])
@@ -136,8 +132,8 @@ def test_unsaturated_command_realises_eq35_through_t() -> None:
 
 @pytest.mark.parametrize("theta", [0.0, 0.8, -1.1])
 def test_speed_limit_keeps_demanded_direction(theta: float) -> None:
-    cfg = FsmcConfig(lookahead_m=1.0)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig()
+    ctl = FuzzySlidingModeController(cfg, lookahead_m=1.0)
     pose = np.array([0.0, 0.0, theta])
     # Reference 12 m ahead and 3 m to the left of the heading: demand points forward-left, |u| >> v_max.
     c, s = math.cos(theta), math.sin(theta)
@@ -147,8 +143,8 @@ def test_speed_limit_keeps_demanded_direction(theta: float) -> None:
     demand = u_ff - _f_e(e, cfg) - cfg.r0 * np.clip(e, -1, 1) - cfg.pi0 * e
     out = ctl.step(0.05, pose, ref_point, u_ff)
     assert out.saturated
-    u_out = _t_matrix(theta, cfg.lookahead_m) @ [out.v, out.w]  # world velocity of the control point
-    assert math.hypot(*u_out) == pytest.approx(cfg.v_max_mps, rel=1e-12)
+    u_out = _t_matrix(theta, ctl.lookahead_m) @ [out.v, out.w]  # world velocity of the control point
+    assert math.hypot(*u_out) == pytest.approx(ctl.limits.v_max_mps, rel=1e-12)
     np.testing.assert_allclose(u_out / np.linalg.norm(u_out), demand / np.linalg.norm(demand), rtol=0, atol=1e-12)
 
 
@@ -157,14 +153,14 @@ def test_reference_behind_gives_zero_speed_not_reverse() -> None:
     ctl = FuzzySlidingModeController(cfg)
     pose = np.array([0.0, 0.0, 0.0])
     out = ctl.step(0.05, pose, np.array([-5.0, 0.0]), np.zeros(2))
-    assert out.v == cfg.v_min_mps == 0.0
+    assert out.v == ctl.limits.v_min_mps == 0.0
     assert out.saturated
 
 
 def test_reference_just_behind_backs_up_when_reverse_is_allowed() -> None:
     # A hull that may back up (v_min < 0) corrects a small overshoot astern instead of turning round.
-    cfg = FsmcConfig(v_min_mps=-0.5, lookahead_m=1.0)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig()
+    ctl = FuzzySlidingModeController(cfg, UsvLimits(v_min_mps=-0.5), lookahead_m=1.0)
     pose = np.array([0.0, 0.0, 0.0])
     out = ctl.step(0.05, pose, np.array([0.9, 0.0]), np.zeros(2))  # control point 0.1 m ahead of its reference
     assert -0.5 <= out.v < 0.0
@@ -173,17 +169,17 @@ def test_reference_just_behind_backs_up_when_reverse_is_allowed() -> None:
 
 def test_limits_hold_for_random_inputs() -> None:
     rng = np.random.default_rng(2024)
-    cfg = FsmcConfig(w_max_radps=0.8, v_max_mps=1.5, lookahead_m=0.3)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig()
+    ctl = FuzzySlidingModeController(cfg, UsvLimits(w_max_radps=0.8, v_max_mps=1.5), lookahead_m=0.3)
     hit_w = hit_v0 = 0
     for _ in range(2000):
         pose = np.array([*rng.normal(scale=3.0, size=2), rng.uniform(-math.pi, math.pi)])
         ref = rng.normal(scale=3.0, size=2)
         vel = rng.normal(scale=1.0, size=2)
         out = ctl.step(0.05, pose, ref, vel)
-        assert cfg.v_min_mps <= out.v <= cfg.v_max_mps
-        assert abs(out.w) <= cfg.w_max_radps
-        hit_w += abs(out.w) == cfg.w_max_radps
+        assert ctl.limits.v_min_mps <= out.v <= ctl.limits.v_max_mps
+        assert abs(out.w) <= ctl.limits.w_max_radps
+        hit_w += abs(out.w) == ctl.limits.w_max_radps
         hit_v0 += out.v == 0.0
     assert hit_w > 0 and hit_v0 > 0  # both clips were exercised
 
@@ -204,8 +200,8 @@ def test_saturated_step_freezes_integral_and_gains() -> None:
 
 
 def test_unsaturated_step_advances_integral_and_gains() -> None:
-    cfg = FsmcConfig(omega=20.0, lookahead_m=0.3)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig(omega=20.0)
+    ctl = FuzzySlidingModeController(cfg, lookahead_m=0.3)
     dt = 0.05
     pose = np.array([1.0, 1.0, 0.0])
     e = np.array([0.05, -0.03])
@@ -232,8 +228,8 @@ def test_zero_dt_does_not_advance_state() -> None:
 
 
 def test_deadzone_blocks_adaptation_not_integral() -> None:
-    cfg = FsmcConfig(s_deadzone_m=0.1, v_max_mps=10.0, w_max_radps=100.0)  # limits far: no saturation
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig(s_deadzone_m=0.1)
+    ctl = FuzzySlidingModeController(cfg, UsvLimits(v_max_mps=10.0, w_max_radps=100.0))  # limits far: no saturation
     pose = np.array([0.0, 0.0, 0.0])
     e = np.array([0.05, 0.2])  # x inside the dead zone, y outside
     out = ctl.step(0.05, pose, ctl.control_point(pose) - e, np.array([1.0, 0.0]))
@@ -245,8 +241,8 @@ def test_deadzone_blocks_adaptation_not_integral() -> None:
 
 def test_adapted_gains_stay_within_bounds() -> None:
     # Huge limits so that no step saturates and the adaptation runs every step with a growing |S|.
-    cfg = FsmcConfig(v_max_mps=1e9, w_max_radps=1e9, omega=5.0, alpha=0.5, r_max=3.0, pi_max=2.0)
-    ctl = FuzzySlidingModeController(cfg)
+    cfg = FsmcConfig(omega=5.0, alpha=0.5, r_max=3.0, pi_max=2.0)
+    ctl = FuzzySlidingModeController(cfg, UsvLimits(v_max_mps=1e9, w_max_radps=1e9))
     pose = np.array([0.0, 0.0, 0.0])
     e = np.array([-4.0, 2.5])  # reference ahead: v stays positive
     s_max = 0.0
@@ -286,4 +282,4 @@ def test_terminal_term_never_asks_for_more_than_the_error_within_one_step() -> N
             terminal = np.sign(e) * np.minimum(np.abs(terminal), fraction * np.abs(e) / dt)
         f_e = 1.0 * np.sign(e) * np.abs(e) ** (4.0 / 3.0) + terminal
         u = np.array([0.5, 0.0]) - f_e - 0.1 * e - 0.05 * e  # S = E at the first step
-        np.testing.assert_allclose([out.v, out.w * cfg.lookahead_m], u, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose([out.v, out.w * ctl.lookahead_m], u, rtol=1e-12, atol=1e-15)

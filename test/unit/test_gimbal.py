@@ -10,12 +10,14 @@ import numpy as np
 import pytest
 
 from hawkeye_common import conversions as cv
-from hawkeye_perception.appearance import DEFAULT_SEA_RGB, default_hulls
-from hawkeye_perception.camera_model import pixel_to_ground, project
+from hawkeye_common.appearance import DEFAULT_SEA_RGB, default_hulls
+from hawkeye_common.camera_model import pixel_to_ground, project
 from hawkeye_perception.detector import ColourDetector
-from hawkeye_perception.scene import CameraConfig
+from hawkeye_common.scene import CameraConfig
 from hawkeye_sim.renderer import HawkEyeRenderer
-from hawkeye_sim.uav import RigidBodyUav, UavConfig
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_sim.uav import UavConfig
+from hawkeye_sim.uav_rigid_body import RigidBodyUav
 
 HULLS = default_hulls(4)
 # Camera axes in the body frame for a nadir mount (x_c = x_b, y_c = -y_b, z_c = -z_b), as camera_model documents.
@@ -25,7 +27,7 @@ BODY_CAMERA = np.diag([1.0, -1.0, -1.0])
 def _flown_attitude() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The rigid-body UAV 2.2 s into the paper's flight plan from 10 m off it (roll 0.099 rad, pitch 0.059 rad):
     position (3,), attitude (3,), velocity (3,), angular velocity (3,)."""
-    uav = RigidBodyUav(UavConfig(model="rigid_body", start_xy=[-8.0, 6.0]))
+    uav = RigidBodyUav(UavConfig(model="rigid_body", start_xy=[-8.0, 6.0]), FlightPlanConfig())
     for k in range(44):
         uav.step(k * 0.05, 0.05)
     return uav.position, uav.attitude, uav.velocity, uav.angular_velocity

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hawkeye_tools import metrics
+from hawkeye_eval import metrics
 
 DT = 1e-3
 
@@ -194,7 +194,7 @@ def test_wrap_angle_range_is_half_open() -> None:
 
 
 def test_steady_state_rms_effort_and_chattering_against_hand_values() -> None:
-    from hawkeye_tools.metrics import chattering, control_effort, steady_state_rms_error
+    from hawkeye_eval.metrics import chattering, control_effort, steady_state_rms_error
 
     t = np.arange(0.0, 30.0, 1.0)  # 30 samples; the last 20 s window holds t >= 9
     e = np.zeros((30, 1, 2))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
+from hawkeye_common.usv import ControlPointConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
@@ -18,7 +19,7 @@ PAPER_NEIGHBOUR_PAIRS = {(0, 1), (0, 2), (1, 3), (2, 3)}
 
 
 def _planner(l: float = 1.0, **kwargs) -> FormationPlanner:
-    return FormationPlanner(PlannerConfig(lookahead_m=l, **kwargs), FormationConfig(), ApfConfig())
+    return FormationPlanner(PlannerConfig(**kwargs), FormationConfig(), ApfConfig(), point=ControlPointConfig(l))
 
 
 def _far_poses(leader: np.ndarray) -> np.ndarray:
@@ -55,7 +56,7 @@ def test_config_validation() -> None:
         with pytest.raises(ConfigError) as info:
             PlannerConfig(**{key: -1.0})
         assert info.value.key == key
-    for key in ("lookahead_m", "min_path_speed_mps", "crab_max_rad"):
+    for key in ("min_path_speed_mps", "crab_max_rad"):
         with pytest.raises(ConfigError) as info:
             PlannerConfig(**{key: 0.0})
         assert info.value.key == key
@@ -216,10 +217,7 @@ def test_intercept_is_the_earliest_reachable_point_of_the_predicted_slot_path(t:
 
 def test_intercepts_off_without_a_flight_plan() -> None:
     poses = np.array([[-20.0, -2.5, 0.0]] * 4)
-    assert np.all(np.isnan(_planner(0.3, flight_plan="none").intercepts(0.0, np.zeros(2), poses)))
-    with pytest.raises(ConfigError) as info:
-        PlannerConfig(flight_plan="circle")
-    assert info.value.key == "flight_plan"
+    assert np.all(np.isnan(_planner(0.3, use_flight_plan=False).intercepts(0.0, np.zeros(2), poses)))
 
 
 def test_a_usv_lost_from_view_keeps_repelling_from_where_it_was_last_seen() -> None:

@@ -2,25 +2,12 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
-from hawkeye_control.prediction import LossConfig, PosePredictor, unicycle_step
-
-
-def test_unicycle_step_is_the_exact_arc() -> None:
-    np.testing.assert_allclose(unicycle_step(np.array([1.0, 2.0, 0.5]), 1.5, 0.0, 2.0),
-                               [1.0 + 3.0 * math.cos(0.5), 2.0 + 3.0 * math.sin(0.5), 0.5])
-    # A quarter circle of radius v / w = 2 m from heading 0 ends 2 m ahead and 2 m to the left, heading pi/2.
-    np.testing.assert_allclose(unicycle_step(np.zeros(3), 1.0, 0.5, math.pi), [2.0, 2.0, math.pi / 2], atol=1e-12)
-    # Many small steps make the same arc.
-    pose = np.zeros(3)
-    for _ in range(100):
-        pose = unicycle_step(pose, 1.0, 0.5, math.pi / 100)
-    np.testing.assert_allclose(pose, [2.0, 2.0, math.pi / 2], atol=1e-12)
+from hawkeye_control.prediction import LossConfig, PosePredictor
 
 
 def test_predicts_within_the_horizon_then_stops() -> None:

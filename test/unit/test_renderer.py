@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation, project
-from hawkeye_perception.appearance import HullAppearance, default_hulls
+from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation, project
+from hawkeye_common.appearance import HullAppearance, default_hulls
 from hawkeye_sim.renderer import HawkEyeRenderer, HullCoverage
 
 INTR = CameraIntrinsics.from_perspective_angle(512, 512, 100.0)

@@ -34,26 +34,29 @@ def test_waves_scenario_is_its_calm_twin_plus_the_sea(calm: str, waves: str) -> 
 
 @pytest.mark.parametrize("name", ["paper.yaml", "paper_ideal.yaml", "paper_waves.yaml", "paper_waves_ideal.yaml"])
 def test_paper_scenarios_fly_the_integrator_uav_and_take_the_rigid_body_from_one_key(name: str) -> None:
-    from hawkeye_sim.uav import RigidBodyUav, UavConfig, UavModel, make_uav
+    from hawkeye_common.flight_plan import FlightPlanConfig
+    from hawkeye_sim.plant import make_uav
+    from hawkeye_sim.uav import UavConfig
+    from hawkeye_sim.uav_integrator import UavModel
+    from hawkeye_sim.uav_rigid_body import RigidBodyUav
 
     sim = yaml.safe_load((CONFIG / name).read_text())["/sim"]["ros__parameters"]
     uav = {key[len("uav."):]: value for key, value in sim.items() if key.startswith("uav.")}
     assert uav and "model" not in uav  # the paper's Eq. (9) UAV by default
-    assert isinstance(make_uav(UavConfig(**uav)), UavModel)
-    assert isinstance(make_uav(UavConfig(**uav, model="rigid_body")), RigidBodyUav)
+    plan = FlightPlanConfig()
+    assert isinstance(make_uav(UavConfig(**uav), plan), UavModel)
+    assert isinstance(make_uav(UavConfig(**uav, model="rigid_body"), plan), RigidBodyUav)
 
 
 @pytest.mark.parametrize("path", sorted(CONFIG.glob("*.yaml")), ids=lambda p: p.name)
-def test_the_planner_knows_the_flight_plan_the_uav_flies(path: Path) -> None:
-    from hawkeye_planner.planner import PlannerConfig
-    from hawkeye_sim.uav import UavConfig
-
-    uav = scenario_config(path, "/sim", UavConfig, "uav.")
-    plan = scenario_config(path, "/planner", PlannerConfig)
-    assert plan.flight_plan == uav.reference
-    if uav.reference == "sine":
-        assert (plan.flight_plan_amplitude_m, plan.flight_plan_omega_radps) == (uav.sine_amplitude_m,
-                                                                                uav.sine_omega_radps)
+def test_every_node_flies_the_one_flight_plan_of_the_shared_section(path: Path) -> None:
+    """The sim's UAV tracks `flight_plan.*` and the planner predicts the slots from it: a node section of its own
+    would give them different plans."""
+    data = yaml.safe_load(path.read_text())
+    assert any(key.startswith("flight_plan.") for key in data["/**"]["ros__parameters"])
+    for name, section in data.items():
+        if name != "/**":
+            assert not [k for k in section["ros__parameters"] if k.startswith("flight_plan.")], name
 
 
 @pytest.mark.parametrize("path", sorted(CONFIG.glob("*.yaml")), ids=lambda p: p.name)

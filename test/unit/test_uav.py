@@ -1,4 +1,4 @@
-"""Unit tests for hawkeye_sim.uav (Eq. 9 quadruple integrator under the r1..r4 tracking law)."""
+"""Unit tests for the Eq. 9 quadruple integrator under the r1..r4 tracking law (hawkeye_sim.uav, .uav_integrator)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,13 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
-from hawkeye_sim.uav import UavConfig, UavModel, reference, tracking_law
+from hawkeye_common.constants import G_MPS2
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_sim.uav import UavConfig, tracking_law
+from hawkeye_sim.uav_integrator import UavModel
 
 CFG = UavConfig()
+PLAN = FlightPlanConfig()
 
 
 def _error_propagator(cfg: UavConfig, t: float) -> np.ndarray:
@@ -29,33 +33,6 @@ def _run(model: UavModel, t_end: float, dt: float, substeps: int = 5) -> tuple[n
     return np.array(ts), np.array(states)
 
 
-def test_reference_columns_are_successive_derivatives() -> None:
-    h = 1e-4
-    for t in (0.0, 0.7, 2.5, 11.0):
-        r0, rp, rm = reference(t), reference(t + h), reference(t - h)
-        np.testing.assert_allclose((rp[:, :4] - rm[:, :4]) / (2 * h), r0[:, 1:], atol=1e-7)
-        np.testing.assert_allclose(r0[:, 0], [t, np.sin(t)], rtol=1e-15)
-
-
-def test_scaled_sine_reference_columns_are_successive_derivatives_and_track_matches() -> None:
-    from hawkeye_sim.uav import reference_track
-
-    h, a, w = 1e-4, 2.5, 0.2
-    for t in (0.0, 3.1, 17.0):
-        r0, rp, rm = (reference(s, "sine", a, w) for s in (t, t + h, t - h))
-        np.testing.assert_allclose((rp[:, :4] - rm[:, :4]) / (2 * h), r0[:, 1:], atol=1e-9)
-        np.testing.assert_allclose(r0[:, 0], [t, a * np.sin(w * t)], rtol=1e-15)
-    times = np.array([0.0, 3.1, 17.0])
-    pos, vel = reference_track(times, "sine", a, w)
-    np.testing.assert_allclose(pos, [reference(t, "sine", a, w)[:, 0] for t in times], rtol=0, atol=1e-15)
-    np.testing.assert_allclose(vel, [reference(t, "sine", a, w)[:, 1] for t in times], rtol=0, atol=1e-15)
-    cfg = UavConfig(sine_amplitude_m=a, sine_omega_radps=w)
-    np.testing.assert_array_equal(cfg.ground_track(3.1), reference(3.1, "sine", a, w))
-    with pytest.raises(ConfigError) as info:
-        UavConfig(sine_omega_radps=0.0)
-    assert info.value.key == "sine_omega_radps"
-
-
 def test_tracking_law_formula() -> None:
     rng = np.random.default_rng(4)
     x, r = rng.normal(size=(2, 4)), rng.normal(size=(2, 5))
@@ -66,12 +43,12 @@ def test_tracking_law_formula() -> None:
 
 
 def test_closed_loop_error_matches_analytic_solution() -> None:
-    model = UavModel(CFG)
+    model = UavModel(CFG, PLAN)
     ts, states = _run(model, 20.0, 0.1)
-    e0 = states[0] - reference(0.0)[:, :4]
+    e0 = states[0] - PLAN.at(0.0)[:, :4]
     np.testing.assert_allclose(e0, [[0.0, -1.0, 0.0, 0.0], [0.0, -1.0, 0.0, 1.0]])  # starts at rest at (0, 0)
     for k in (10, 50, 100, 200):
-        err = states[k] - reference(ts[k])[:, :4]
+        err = states[k] - PLAN.at(ts[k])[:, :4]
         expected = (_error_propagator(CFG, ts[k]) @ e0.T).T
         np.testing.assert_allclose(err, expected, rtol=0, atol=1e-7)
 
@@ -79,18 +56,18 @@ def test_closed_loop_error_matches_analytic_solution() -> None:
 def test_tracks_sine_reference_after_transient() -> None:
     # With the paper's gains the slowest pole pair is -0.102 +/- 0.168j, so the lag from rest (peak 3.2 m near
     # 6 s) needs about 86 s to settle within 1e-3 m; check 90-100 s.
-    model = UavModel(CFG)
+    model = UavModel(CFG, PLAN)
     ts, states = _run(model, 100.0, 0.2, substeps=4)
     late = ts >= 90.0
-    pos_err = np.array([s[:, 0] - reference(t)[:, 0] for t, s in zip(ts[late], states[late])])
+    pos_err = np.array([s[:, 0] - PLAN.at(t)[:, 0] for t, s in zip(ts[late], states[late])])
     assert np.max(np.abs(pos_err)) < 1e-3
-    early = np.array([s[:, 0] - reference(t)[:, 0] for t, s in zip(ts, states)])
+    early = np.array([s[:, 0] - PLAN.at(t)[:, 0] for t, s in zip(ts, states)])
     assert np.max(np.abs(early)) > 1.0  # the transient is real, so the late check means something
 
 
 def test_state_accessors_altitude_and_attitude_signs() -> None:
     cfg = UavConfig(start_xy=[-30.0, -30.0], altitude_m=25.0)
-    model = UavModel(cfg)
+    model = UavModel(cfg, PLAN)
     np.testing.assert_allclose(model.position, [-30.0, -30.0, 25.0])
     np.testing.assert_allclose(model.attitude, [0.0, 0.0, 0.0])
     np.testing.assert_allclose(model.velocity, [0.0, 0.0, 0.0])
@@ -100,7 +77,7 @@ def test_state_accessors_altitude_and_attitude_signs() -> None:
     x = model.state
     # Starting 30 m south-west of the reference, the UAV first accelerates toward +x and +y.
     assert x[0, 2] > 0 and x[1, 2] > 0
-    g = cfg.g_mps2
+    g = G_MPS2
     np.testing.assert_allclose(model.acceleration, [x[0, 2], x[1, 2], 0.0])
     roll, pitch, yaw = model.attitude
     assert pitch > 0  # REP-103: nose down accelerates +x
@@ -110,7 +87,7 @@ def test_state_accessors_altitude_and_attitude_signs() -> None:
 
 
 def test_angular_velocity_is_attitude_rate() -> None:
-    model = UavModel(CFG)
+    model = UavModel(CFG, PLAN)
     model.step(0.0, 2.0, substeps=200)
     dt = 1e-3
     att_prev = model.attitude
@@ -131,7 +108,6 @@ def test_angular_velocity_is_attitude_rate() -> None:
         ({"r3": -1.0}, "r3"),
         ({"altitude_m": 0.0}, "altitude_m"),
         ({"start_xy": [1.0]}, "start_xy"),
-        ({"reference": "circle"}, "reference"),
     ],
 )
 def test_config_validation(kwargs: dict, key: str) -> None:
@@ -148,21 +124,10 @@ def test_non_hurwitz_gains_really_are_unstable() -> None:
 
 
 def test_step_argument_errors() -> None:
-    model = UavModel(CFG)
+    model = UavModel(CFG, PLAN)
     with pytest.raises(ValueError, match="dt"):
         model.step(0.0, 0.0)
     with pytest.raises(ValueError, match="substeps"):
         model.step(0.0, 0.1, substeps=0)
     with pytest.raises(ValueError, match="state"):
         tracking_law(np.zeros((2, 3)), np.zeros((2, 5)), CFG)
-
-
-def test_line_reference_is_the_sine_without_its_sideways_wave() -> None:
-    from hawkeye_sim.uav import reference, reference_track
-
-    for t in (0.0, 1.7, 12.0):
-        np.testing.assert_array_equal(reference(t, "line"), [[t, 1.0, 0.0, 0.0, 0.0], [0.0] * 5])
-        np.testing.assert_array_equal(reference(t, "line")[0], reference(t, "sine")[0])
-    pos, vel = reference_track(np.array([0.0, 2.5]), "line")
-    np.testing.assert_array_equal(pos, [[0.0, 0.0], [2.5, 0.0]])
-    np.testing.assert_array_equal(vel, [[1.0, 0.0], [1.0, 0.0]])

@@ -1,4 +1,4 @@
-"""Unit tests for the rigid-body UAV of Eq. (8) (hawkeye_sim.uav.RigidBodyUav and its pure parts), against analytic
+"""Unit tests for the rigid-body UAV of Eq. (8) (hawkeye_sim.uav_rigid_body.RigidBodyUav and its pure parts), against analytic
 solutions, finite differences and the Eq. (9) chain of integrators."""
 
 from __future__ import annotations
@@ -11,23 +11,18 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
-from hawkeye_sim.uav import (
-    RigidBodyUav,
-    UavConfig,
-    UavModel,
-    allocation_matrix,
-    attitude_for_force,
-    body_rate_matrix,
-    euler_rate_matrix,
-    make_uav,
-    mix,
-    reference,
-    rigid_body_rates,
-    rotation_zyx,
-)
+from hawkeye_common.constants import G_MPS2
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.rotations import rotation_zyx
+from hawkeye_sim.plant import make_uav
+from hawkeye_sim.uav import UavConfig, allocation_matrix
+from hawkeye_sim.uav_controller import attitude_for_force, mix
+from hawkeye_sim.uav_integrator import UavModel
+from hawkeye_sim.uav_rigid_body import RigidBodyUav, body_rate_matrix, euler_rate_matrix, rigid_body_rates
 
 CFG = UavConfig(model="rigid_body")
-M, G = CFG.mass_kg, CFG.g_mps2
+PLAN = FlightPlanConfig()
+M, G = CFG.mass_kg, G_MPS2
 HOVER = np.array([1.0, -2.0, 30.0] + [0.0] * 9)
 
 
@@ -52,7 +47,7 @@ def _integrate(x0: np.ndarray, inputs: Callable[[float, np.ndarray], tuple[float
 def _fly(cfg: UavConfig, t_end: float, dt: float, substeps: int) -> tuple[np.ndarray, list[RigidBodyUav], np.ndarray]:
     """Closed-loop run of RigidBodyUav and UavModel side by side: times, the rigid body's samples of
     (position (3), attitude (3), a_c (2)) and the integrator model's positions (K, 3)."""
-    rb, im = RigidBodyUav(cfg), UavModel(cfg)
+    rb, im = RigidBodyUav(cfg, PLAN), UavModel(cfg, PLAN)
     ts, rows, ideal = [], [], []
     for k in range(round(t_end / dt)):
         rb.step(k * dt, dt, substeps)
@@ -184,7 +179,7 @@ def test_attitude_for_force_inverts_the_thrust_direction() -> None:
 
 def test_closed_loop_tracks_the_sine_like_the_integrator_model() -> None:
     ts, rows, ideal = _fly(CFG, 100.0, 0.1, 10)
-    ref = np.array([reference(t)[:, 0] for t in ts])
+    ref = np.array([PLAN.at(t)[:, 0] for t in ts])
     # The inverse-dynamics attitude loop with feed-forward realises the integrator model: same path within 1 um.
     np.testing.assert_allclose(rows[:, 0:2], ideal[:, 0:2], rtol=0, atol=1e-6)
     late = ts >= 90.0
@@ -212,14 +207,14 @@ def test_limits_hold_without_wind_up() -> None:
     assert np.all(rows[:, 8:12] >= 0.0) and np.all(rows[:, 8:12] <= 5.6 + 1e-12)
     assert np.any(rows[:, 8:12] >= 5.6 - 1e-9)  # the rotor limit was reached
     assert np.max(np.abs(rows[:, 2] - 30.0)) < 0.05
-    ref = np.array([reference(t)[:, 0] for t in ts])
+    ref = np.array([PLAN.at(t)[:, 0] for t in ts])
     assert np.max(np.abs(rows[ts >= 110.0, 0:2] - ref[ts >= 110.0])) < 0.01
 
 
 def test_interface_matches_uav_model() -> None:
     cfg = UavConfig(model="rigid_body", start_xy=[-3.0, 2.0], altitude_m=25.0)
-    rb = make_uav(cfg)
-    assert isinstance(rb, RigidBodyUav) and isinstance(make_uav(UavConfig()), UavModel)
+    rb = make_uav(cfg, PLAN)
+    assert isinstance(rb, RigidBodyUav) and isinstance(make_uav(UavConfig(), PLAN), UavModel)
     np.testing.assert_allclose(rb.position, [-3.0, 2.0, 25.0])
     np.testing.assert_allclose(rb.attitude, 0.0)
     np.testing.assert_allclose(rb.velocity, 0.0)
@@ -272,7 +267,7 @@ def test_config_validation(kwargs: dict, key: str) -> None:
 
 
 def test_step_argument_errors() -> None:
-    rb = RigidBodyUav(CFG)
+    rb = RigidBodyUav(CFG, PLAN)
     with pytest.raises(ValueError, match="dt"):
         rb.step(0.0, -0.1)
     with pytest.raises(ValueError, match="substeps"):

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import ConfigError, param, require, require_positive
-from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation
-from hawkeye_perception.appearance import DEFAULT_HULL_COLOURS, DEFAULT_SEA_RGB, HullAppearance
+from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation
+from hawkeye_common.appearance import DEFAULT_HULL_COLOURS, DEFAULT_SEA_RGB, HullAppearance
 
 
 @dataclass(frozen=True)

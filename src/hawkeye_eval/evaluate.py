@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hawkeye_tools import metrics as m
+from hawkeye_eval import metrics as m
 
 BANDS_M = (0.005, 0.01, 0.02, 0.05)
 

@@ -2,7 +2,7 @@
 metrics the live evaluator writes, and draw the paper's figures (trajectories Fig. 9/12, formation errors Fig. 10/14,
 pixel tracks Fig. 11, velocity commands Fig. 13) with a one-page Markdown report.
 
-Usage: ``python -m hawkeye_tools.analyze BAG_DIR [--out OUT] [--config PARAMS] [--band BAND_M]``; with the
+Usage: ``python -m hawkeye_eval.analyze BAG_DIR [--out OUT] [--config PARAMS] [--band BAND_M]``; with the
 scenario's params file the band and the command limits are the run's own (else the paper's).
 """
 
@@ -22,12 +22,13 @@ from rclpy.serialization import deserialize_message
 
 from hawkeye_common import conversions as cv
 from hawkeye_common.topics import CONTROLLER_STATE
-from hawkeye_perception.camera_model import CameraIntrinsics, camera_rotation, project
-from hawkeye_perception.scene import CameraConfig
+from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation, project
+from hawkeye_common.scene import CameraConfig
 from hawkeye_planner.formation import FormationConfig
-from hawkeye_tools import metrics as m
-from hawkeye_tools.bag import MessageDefinitionError, mcap_file, message_class
-from hawkeye_tools.evaluate import RunRecord, StepTables, run_summary, table_row, table_rows
+from hawkeye_eval import metrics as m
+from hawkeye_bag.layout import mcap_file
+from hawkeye_bag.messages import MessageDefinitionError, message_class
+from hawkeye_eval.evaluate import RunRecord, StepTables, run_summary, table_row, table_rows
 
 RUN_COMPLETE = "sim: run complete"
 DEFAULT_BAND_M = 0.005
@@ -400,8 +401,8 @@ def analyze(bag_dir: Path, out_dir: Path, band_m: float | None = None, slots: np
 def scenario_settings(path: Path) -> dict[str, Any]:
     """band_m, v_limits and w_limits of a scenario params file, as the launcher and the evaluator read them."""
     from hawkeye_common.config import from_params
-    from hawkeye_sim.usv import UsvLimits
-    from hawkeye_tools.bringup import load_scenario
+    from hawkeye_common.scenario import load_scenario
+    from hawkeye_common.usv import UsvLimits
 
     bringup, shared = load_scenario(Path(path))
     limits = from_params(UsvLimits, shared)

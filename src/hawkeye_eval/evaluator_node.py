@@ -24,8 +24,8 @@ from hawkeye_common.config import param, require, require_positive
 from hawkeye_common.node_main import EXIT_FAILURE, EXIT_OK, HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_planner.formation import FormationConfig
-from hawkeye_sim.usv import UsvLimits
-from hawkeye_tools.evaluate import StepTables, run_summary
+from hawkeye_common.usv import UsvLimits
+from hawkeye_eval.evaluate import StepTables, run_summary
 
 
 @dataclass(frozen=True)

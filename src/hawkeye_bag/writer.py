@@ -6,12 +6,8 @@ one ``cdr`` channel per topic) and ``metadata.yaml`` in rosbag2's version-9 form
 
 from __future__ import annotations
 
-import importlib
-import os
-import re
-import sys
 import threading
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -19,140 +15,13 @@ from typing import Any
 import yaml
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
+from hawkeye_bag.messages import message_definition, split_type_name
+
 ROSBAG2_METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
-DEFINITION_SEPARATOR = "=" * 80
-LIBRARY = f"hawkeye_tools.bag; {LIBRARY_IDENTIFIER}"
-
-# .msg builtin types (ROS 2 interface spec); anything else on a field line names another message.
-_BUILTIN_TYPES = frozenset(
-    {
-        "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-        "int32", "uint32", "int64", "uint64", "string", "wstring",
-    }
-)
-# A field type: base name, optional string bound "<=N", optional array suffix "[]", "[N]" or "[<=N]".
-_FIELD_TYPE = re.compile(
-    r"^(?P<base>[A-Za-z][A-Za-z0-9_]*(?:/[A-Za-z][A-Za-z0-9_]*){0,2})(?:<=\d+)?(?:\[(?:<=)?\d*\])?$"
-)
-_TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/(?:msg/)?([A-Za-z][A-Za-z0-9_]*)$")
+LIBRARY = f"hawkeye_bag; {LIBRARY_IDENTIFIER}"
 
 _COMPRESSION = {"none": CompressionType.NONE, "lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD}
-
-
-class MessageDefinitionError(LookupError):
-    """A message type's .msg file cannot be found or its name is malformed."""
-
-
-def split_type_name(type_name: str) -> tuple[str, str]:
-    """("pkg", "Type") from "pkg/msg/Type" or "pkg/Type"; raises MessageDefinitionError on anything else."""
-    m = _TYPE_NAME.match(type_name)
-    if m is None:
-        raise MessageDefinitionError(f"message type '{type_name}' is not of the form pkg/msg/Type or pkg/Type")
-    return m.group(1), m.group(2)
-
-
-def message_class(type_name: str) -> type:
-    """The Python class of message type "pkg/msg/Type" (or "pkg/Type"); MessageDefinitionError if not installed."""
-    pkg, name = split_type_name(type_name)
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError):
-        raise MessageDefinitionError(f"message type '{type_name}' is not installed") from None
-
-
-def mcap_file(bag: Path | str) -> Path:
-    """The MCAP file of a bag: `bag` itself if it is a .mcap file, else the one its metadata.yaml names, else the
-    only *.mcap in the directory. FileNotFoundError otherwise (a split bag is not supported)."""
-    bag = Path(bag)
-    if bag.is_file() and bag.suffix == ".mcap":
-        return bag
-    if not bag.is_dir():
-        raise FileNotFoundError(f"no .mcap file in '{bag}': no such bag directory")
-    meta = bag / "metadata.yaml"
-    if meta.is_file():
-        info = (yaml.safe_load(meta.read_text(encoding="utf-8")) or {}).get("rosbag2_bagfile_information", {})
-        files = info.get("relative_file_paths") or []
-        if len(files) > 1:
-            raise FileNotFoundError(f"bag '{bag}' is split into {len(files)} files; only one is supported")
-        if files and (bag / files[0]).is_file():
-            return bag / files[0]
-    found = sorted(bag.glob("*.mcap"))
-    if len(found) != 1:
-        raise FileNotFoundError(f"no .mcap file in '{bag}'" if not found else
-                                f"bag directory '{bag}' holds {len(found)} .mcap files, expected one")
-    return found[0]
-
-
-def _default_share_dirs() -> list[Path]:
-    """<sys.prefix>/share first, then <prefix>/share for every AMENT_PREFIX_PATH entry."""
-    dirs = [Path(sys.prefix) / "share"]
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if prefix and (Path(prefix) / "share") not in dirs:
-            dirs.append(Path(prefix) / "share")
-    return dirs
-
-
-def _msg_dependencies(text: str, package: str) -> list[str]:
-    """Sorted, unique "pkg/Type" names of the non-builtin field types in a .msg text of `package`."""
-    deps: set[str] = set()
-    for line in text.splitlines():
-        words = line.split()
-        if not words or words[0].startswith("#"):
-            continue
-        m = _FIELD_TYPE.match(words[0])
-        if m is None:
-            continue
-        base = m.group("base")
-        if base in _BUILTIN_TYPES:
-            continue
-        parts = base.split("/")
-        if len(parts) == 1:
-            # "Header" is the one bare name that means another package's type.
-            deps.add("std_msgs/Header" if base == "Header" else f"{package}/{base}")
-        else:
-            deps.add(f"{parts[0]}/{parts[-1]}")
-    return sorted(deps)
-
-
-def _read_msg(package: str, name: str, share_dirs: Sequence[Path], root: str) -> str:
-    for share in share_dirs:
-        path = Path(share) / package / "msg" / f"{name}.msg"
-        if path.is_file():
-            return path.read_text(encoding="utf-8")
-    where = ", ".join(str(Path(s) / package / "msg") for s in share_dirs)
-    context = "" if root == f"{package}/{name}" else f" (needed by {root})"
-    raise MessageDefinitionError(f"no .msg file for message type '{package}/msg/{name}'{context}; looked in {where}")
-
-
-def message_definition(type_name: str, share_dirs: Sequence[Path] | None = None) -> str:
-    """The complete ``ros2msg`` definition of `type_name` as rosbag2 concatenates it.
-
-    The type's own .msg text comes first; then, depth first in sorted order and each once, every message it
-    depends on as a line of 80 '=', a line ``MSG: pkg/Type`` and that type's .msg text. Texts are kept verbatim
-    (so, as in rosbag2, a blank line precedes each separator); only trailing whitespace at the very end is removed.
-    `share_dirs` defaults to <sys.prefix>/share then the AMENT_PREFIX_PATH shares.
-    """
-    package, name = split_type_name(type_name)
-    dirs = list(share_dirs) if share_dirs is not None else _default_share_dirs()
-    root = f"{package}/{name}"
-    seen = {root}
-
-    def expand(pkg: str, typ: str, depth: int) -> str:
-        if depth > 64:
-            raise MessageDefinitionError(f"message type '{type_name}' nests deeper than 64 levels")
-        text = _read_msg(pkg, typ, dirs, root)
-        out = [text]
-        for dep in _msg_dependencies(text, pkg):
-            if dep in seen:
-                continue
-            seen.add(dep)
-            dep_pkg, dep_name = dep.split("/")
-            out.append(f"\n{DEFINITION_SEPARATOR}\nMSG: {dep}\n")
-            out.append(expand(dep_pkg, dep_name, depth + 1))
-        return "".join(out)
-
-    return expand(package, name, 0).rstrip()
 
 
 def offered_qos_yaml(profiles: Iterable[Mapping[str, Any]]) -> str:

@@ -1,4 +1,5 @@
-"""Unit tests for hawkeye_sim.usv (unicycle of Eq. 6-7 and command limits)."""
+"""Unit tests for hawkeye_common.kinematics (the unicycle of Eq. 6-7, angle wrapping) and the command limits of
+hawkeye_common.usv."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
-from hawkeye_sim.usv import UsvLimits, saturate, step_unicycle, wrap_angle
+from hawkeye_common.kinematics import step_unicycle, wrap_angle
+from hawkeye_common.usv import UsvLimits, saturate
 
 
 def _rk4_unicycle(state: np.ndarray, v: np.ndarray, w: np.ndarray, dt: float, n: int) -> np.ndarray:

@@ -1,0 +1,55 @@
+"""Reading a scenario: an ordinary ROS 2 params file whose sections are node names (`/**`, `/sim`,
+`/**/controller`, ...) plus a `/bringup` section, ignored by the nodes, that says which perception runs and the
+headline band."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+
+PERCEPTIONS = ("camera", "ideal")
+
+
+class ScenarioError(ValueError):
+    """A scenario file cannot be read or is not a valid scenario; the message names the file."""
+
+
+def sections(path: Path) -> Callable[[str], dict]:
+    """The `ros__parameters` of a params file's section by its key ("/**", "/sim", ...; {} if absent)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: not a ROS 2 params file (top level must map node names to sections)")
+
+    def section(name: str) -> dict:
+        sec = data.get(name, {}) or {}
+        params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else None
+        if not isinstance(params, dict):
+            raise ScenarioError(f"{path}: section '{name}' needs a 'ros__parameters' mapping")
+        return params
+
+    return section
+
+
+def node_parameters(path: Path, node: str) -> dict:
+    """The parameters the node of section key `node` (e.g. "/sim", "/**/controller") takes from a scenario params
+    file: the `/**` ones overlaid by its own."""
+    section = sections(path)
+    return {**section("/**"), **section(node)}
+
+
+def load_scenario(path: Path) -> tuple[dict, dict]:
+    """(bringup settings, shared `/**` parameters) of a scenario params file."""
+    section = sections(path)
+    bringup, shared = section("/bringup"), section("/**")
+    perception = bringup.get("perception", "camera")
+    if perception not in PERCEPTIONS:
+        raise ScenarioError(f"{path}: /bringup perception must be one of {PERCEPTIONS}, got {perception!r}")
+    n = shared.get("n_usv")
+    if not isinstance(n, int) or n < 1:
+        raise ScenarioError(f"{path}: /** n_usv must be a positive integer, got {n!r}")
+    return bringup, shared
