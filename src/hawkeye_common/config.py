@@ -2,15 +2,18 @@
 
 A config class is a frozen dataclass whose fields are declared with :func:`param`; its `__post_init__`
 validates values and raises :class:`ConfigError` naming the offending key. Nodes turn such a class into
-declared ROS parameters with :func:`hawkeye_common.ros_params.declare_config`.
+declared ROS parameters with :func:`hawkeye_common.ros_params.declare_config`; without a node, :func:`from_params`
+builds it from a parameter mapping the same way (the same type coercion and checks), so that the in-process mode and
+the graph configure their stages alike. A stage takes its configs from a :class:`Params` source, either one.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from collections.abc import Mapping
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
 T = TypeVar("T")
 
@@ -56,9 +59,73 @@ def require_nonnegative(obj: Any, *keys: str) -> None:
         require(getattr(obj, key) >= 0.0, key, f"must be >= 0, got {getattr(obj, key)}")
 
 
+def _coerce(key: str, value: Any, hint: Any) -> Any:
+    """Convert a parameter value to the dataclass field's type, or raise ConfigError naming `key`."""
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(key, f"expected a list, got {value!r}")
+        (elem, *_) = typing.get_args(hint) or (float,)
+        return tuple(_coerce(key, v, elem) for v in value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(key, f"expected true/false, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(key, f"expected a number, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(key, f"expected an integer, got {value!r}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(key, f"expected a string, got {value!r}")
+        return value
+    return value
+
+
+def field_default(f: dataclasses.Field) -> Any:
+    """A config field's default value."""
+    return f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+
+
+def build_config(cls: type[T], values: Mapping[str, Any], prefix: str = "") -> T:
+    """`cls` from {field name: value} (the defaults for missing fields), each value coerced to its field's type; a
+    ConfigError names the parameter, `prefix` + field."""
+    hints = typing.get_type_hints(cls)
+    kwargs = {f.name: _coerce(prefix + f.name, values[f.name], hints[f.name])
+              for f in dataclasses.fields(cls) if f.init and f.name in values}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        if prefix and not exc.key.startswith(prefix):
+            raise ConfigError(prefix + exc.key, str(exc).split(": ", 1)[-1]) from None
+        raise
+
+
 def from_params(cls: type[T], params: Mapping[str, Any], prefix: str = "") -> T:
     """`cls` from a flat parameter mapping, as a node declares it: the keys named `prefix` + a field of cls (the
     others are ignored), the defaults for the rest."""
     names = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{key[len(prefix):]: value for key, value in params.items()
-                  if key.startswith(prefix) and key[len(prefix):] in names})
+    return build_config(cls, {key[len(prefix):]: value for key, value in params.items()
+                              if key.startswith(prefix) and key[len(prefix):] in names}, prefix)
+
+
+class Params(Protocol):
+    """Where a stage takes its configuration from: a node's declared parameters or a parameter mapping."""
+
+    def config(self, cls: type[T], prefix: str = "") -> T:
+        """`cls` from the parameters named `prefix` + its fields."""
+        ...
+
+
+class MappingParams:
+    """Params from a flat mapping of parameter values (a node's merged params-file sections)."""
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        self.values = dict(values)
+
+    def config(self, cls: type[T], prefix: str = "") -> T:
+        return from_params(cls, self.values, prefix)

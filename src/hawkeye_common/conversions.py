@@ -6,7 +6,6 @@ Times are integer nanoseconds so that lockstep stamps match exactly. Angles in r
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -15,10 +14,10 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.rotations import rotation_zyx as rotation_from_euler  # body -> world, ZYX (shared with the cores)
 
 WORLD_FRAME = "map"
-G_MPS2 = 9.80665
 
 
 class MessageError(ValueError):
@@ -115,22 +114,6 @@ def odometry(stamp_ns: int, child_frame: str, position: np.ndarray, attitude: tu
     return msg
 
 
-@dataclass(frozen=True)
-class UavObservation:
-    """What the UAV knows of itself: position (3,), velocity (3,), attitude (roll, pitch, yaw), and the horizontal
-    acceleration implied by the attitude (Eq. 9: x_dd = g pitch, y_dd = -g roll)."""
-
-    stamp_ns: int
-    position: np.ndarray
-    velocity: np.ndarray
-    attitude: tuple[float, float, float]
-
-    @property
-    def acceleration_xy(self) -> np.ndarray:
-        roll, pitch, _ = self.attitude
-        return np.array([G_MPS2 * pitch, -G_MPS2 * roll])
-
-
 def uav_observation(msg: Odometry) -> UavObservation:
     """The UAV's own state from its odometry (twist rotated back from the body frame to `map`)."""
     p, v = msg.pose.pose.position, msg.twist.twist.linear
@@ -200,24 +183,6 @@ def camera_info_msg(stamp_ns: int, frame_id: str, width: int, height: int, fx: f
 
 # --- planner -> controller reference ----------------------------------------------------------------------------
 REFERENCE_JOINTS = ("control_point", "slot", "intercept")
-
-
-@dataclass(frozen=True)
-class Reference:
-    """One USV's reference at `stamp_ns` (world frame, m and m/s).
-
-    `point`/`velocity`: where the controlled point (l ahead of the hull centre) must be and the feed-forward
-    velocity for it (leader motion minus the APF gradient, Eq. 35); `slot`/`slot_velocity`: the formation slot
-    P_A + delta_i itself, for inspection and evaluation; `intercept`: where the control point can meet its reference
-    soonest at full speed (a third joint, absent when unknown).
-    """
-
-    stamp_ns: int
-    point: np.ndarray
-    velocity: np.ndarray
-    slot: np.ndarray
-    slot_velocity: np.ndarray
-    intercept: np.ndarray | None = None
 
 
 def _transform(xy: np.ndarray) -> Transform:

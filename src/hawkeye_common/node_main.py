@@ -1,11 +1,10 @@
 """The one `main()` every Hawk-eye node uses: init, announce, spin, report, clean exit on Ctrl-C/SIGTERM.
 
-A `HawkeyeNode` counts the messages it publishes per topic. `run()` announces the node once it is built (on
-`hawkeye/node_ready`, latched: its publications with how many subscriptions each has matched, and its subscriptions;
-re-announced when a match count changes, until the sim has started) and, when it stops, publishes the final counts
-on /diagnostics and waits until reliable readers have acknowledged everything. The sim can so hold its first step
-until every message will reach every subscriber (the recorder included), and a bag can be checked against what was
-really published (`published_counts`).
+A `HawkeyeNode` counts the messages it publishes per topic (its `CountedPublisher`s). `run()` announces the node once
+it is built (hawkeye_common.readiness: latched, re-announced when a match count changes, until the sim has started)
+and, when it stops, publishes the final counts on /diagnostics (hawkeye_common.diagnostics) and waits until reliable
+readers have acknowledged everything. The sim can so hold its first step until every message will reach every
+subscriber (the recorder included), and a bag can be checked against what was really published.
 """
 
 from __future__ import annotations
@@ -19,7 +18,7 @@ from types import FrameType
 from typing import Any
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException
@@ -33,18 +32,16 @@ from rclpy.timer import Timer
 
 from hawkeye_common import topics
 from hawkeye_common.config import ConfigError
+from hawkeye_common.conversions import to_ns
 from hawkeye_common.dds import default_environment
+from hawkeye_common.diagnostics import published_report
+from hawkeye_common.readiness import Announcement
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_CONFIG = 2
 # Wall time a stopping node gives reliable readers (the recorder) to acknowledge its last messages.
 FINAL_DELIVERY_TIMEOUT_S = 5.0
-PUBLISHED_SUFFIX = ": published messages"  # DiagnosticStatus.name = "<node fqn>: published messages"
-# KeyValue keys of a ready announcement, each followed by a topic name: "pub:" and "sub:" with the message type as
-# value; "pub_matched:" and "sub_matched:" with the number of subscriptions (publishers) the node's publishers
-# (subscriptions) on that topic have matched, the least if it has several.
-PUB, SUB, PUB_MATCHED, SUB_MATCHED = "pub:", "sub:", "pub_matched:", "sub_matched:"
 ANNOUNCE_PERIOD_S = 0.1  # how often match counts are checked for a change
 # On this signal a node prints every thread's Python stack to stderr and goes on: the launcher sends it to a node
 # that has not stopped within its SIGINT grace, to show where it is stuck (faulthandler works inside C calls too).
@@ -55,8 +52,37 @@ def fully_qualified_name(name: str, namespace: str) -> str:
     return f"{namespace.rstrip('/')}/{name}"
 
 
+class CountedPublisher:
+    """A publisher that counts the messages it publishes, for its node's final report."""
+
+    def __init__(self, publisher: Publisher) -> None:
+        self.publisher = publisher
+        self.count = 0
+
+    @property
+    def topic_name(self) -> str:
+        return self.publisher.topic_name
+
+    @property
+    def msg_type(self) -> Any:
+        return self.publisher.msg_type
+
+    def publish(self, msg: Any) -> None:
+        self.publisher.publish(msg)
+        self.count += 1
+
+    def get_subscription_count(self) -> int:
+        return self.publisher.get_subscription_count()
+
+    def wait_for_all_acked(self, timeout: Duration) -> bool:
+        return self.publisher.wait_for_all_acked(timeout)
+
+
 class HawkeyeNode(Node):
-    """A node that counts what it publishes and may end its own process: complete `finished` with an exit code."""
+    """A node that counts what it publishes and may end its own process: complete `finished` with an exit code.
+
+    Its data goes out through `create_counted_publisher`; publishers made by rclpy itself (/rosout,
+    /parameter_events) are not counted: they fire while the node is being built, before anybody can subscribe."""
 
     # The C++ events executor dispatches about ten times faster than SingleThreadedExecutor.
     executor_type: type[Executor] = EventsExecutor
@@ -64,28 +90,24 @@ class HawkeyeNode(Node):
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.finished: Future = Future()
-        # Created after Node.__init__, so its /parameter_events publisher is not counted: it fires while the
-        # node is being built, before anybody can have subscribed.
-        self.published: dict[str, int] = {}
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
-        self._ready_pub = self.create_publisher(DiagnosticStatus, topics.NODE_READY, topics.NODE_READY_QOS)
-        self._announced: list[tuple[str, str]] | None = None
+        self.counted: list[CountedPublisher] = []
+        self.diagnostics_pub = self.create_counted_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._ready_pub = self.create_counted_publisher(DiagnosticStatus, topics.NODE_READY, topics.NODE_READY_QOS)
+        self._announced: Announcement | None = None
         self._announce_timer: Timer | None = None
 
-    def create_publisher(self, msg_type: Any, topic: str, *args: Any, **kwargs: Any) -> Publisher:
-        pub = super().create_publisher(msg_type, topic, *args, **kwargs)
-        counts = self.__dict__.get("published")
-        if counts is not None:
-            name = pub.topic_name
-            counts.setdefault(name, 0)
-            publish = pub.publish
-
-            def counted_publish(msg: Any) -> None:
-                publish(msg)
-                counts[name] += 1
-
-            pub.publish = counted_publish  # type: ignore[method-assign]
+    def create_counted_publisher(self, msg_type: Any, topic: str, qos: Any) -> CountedPublisher:
+        pub = CountedPublisher(self.create_publisher(msg_type, topic, qos))
+        self.counted.append(pub)
         return pub
+
+    @property
+    def published(self) -> dict[str, int]:
+        """Messages published so far per topic (counted publishers only)."""
+        counts: dict[str, int] = {}
+        for pub in self.counted:
+            counts[pub.topic_name] = counts.get(pub.topic_name, 0) + pub.count
+        return counts
 
     @property
     def fully_qualified_name(self) -> str:
@@ -129,20 +151,16 @@ class HawkeyeNode(Node):
             # Sim time moves only once the sim's start barrier, the one reader of these counts, has passed.
             self.stop_announcing()
             return
-        pubs = [p for p in self.publishers if p.topic_name in self.published]
         subs = list(self.subscriptions)
-        pub_matched = _least(pubs, Publisher.get_subscription_count)
-        sub_matched = _least(subs, Subscription.get_publisher_count)
-        values = sorted({(PUB + p.topic_name, _type_name(p.msg_type)) for p in pubs}
-                        | {(SUB + s.topic_name, _type_name(s.msg_type)) for s in subs}
-                        | {(PUB_MATCHED + t, str(n)) for t, n in pub_matched.items()}
-                        | {(SUB_MATCHED + t, str(n)) for t, n in sub_matched.items()})
-        if values == self._announced:
+        announcement = Announcement(self.fully_qualified_name,
+                                    {p.topic_name: _type_name(p.msg_type) for p in self.counted},
+                                    {s.topic_name: _type_name(s.msg_type) for s in subs},
+                                    _least(self.counted, CountedPublisher.get_subscription_count),
+                                    _least(subs, Subscription.get_publisher_count))
+        if announcement == self._announced:
             return
-        self._announced = values
-        self._ready_pub.publish(DiagnosticStatus(level=DiagnosticStatus.OK, name=self.fully_qualified_name,
-                                                 message="ready", hardware_id="hawkeye",
-                                                 values=[KeyValue(key=k, value=v) for k, v in values]))
+        self._announced = announcement
+        self._ready_pub.publish(announcement.to_status())
 
     def stop_announcing(self) -> None:
         """No more re-announcements (the latched last one stays)."""
@@ -156,20 +174,15 @@ class HawkeyeNode(Node):
     def report_published(self, timeout_s: float = FINAL_DELIVERY_TIMEOUT_S) -> bool:
         """Publish the final per-topic counts on /diagnostics (this report included), then wait until reliable
         readers acknowledged every message; False if some did not within `timeout_s`."""
-        counts = dict(self.published)
+        counts = self.published
         counts[topics.DIAGNOSTICS] = counts.get(topics.DIAGNOSTICS, 0) + 1
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.fully_qualified_name + PUBLISHED_SUFFIX,
-                                  message=f"{sum(counts.values())} messages", hardware_id="hawkeye",
-                                  values=[KeyValue(key=t, value=str(n)) for t, n in sorted(counts.items())])
-        report = DiagnosticArray(status=[status])
-        report.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(report)
+        self.diagnostics_pub.publish(published_report(self.fully_qualified_name, counts,
+                                                      to_ns(self.get_clock().now().to_msg())))
         deadline = time.monotonic() + timeout_s
         acked = True
-        for pub in self.publishers:
-            if pub.topic_name in self.published:
-                left = max(deadline - time.monotonic(), 0.0)
-                acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+        for pub in self.counted:
+            left = max(deadline - time.monotonic(), 0.0)
+            acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
         return acked
 
 
@@ -186,17 +199,6 @@ def _type_name(msg_type: Any) -> str:
     """ "pkg/msg/Type" of a message class."""
     module = msg_type.__module__.split(".")
     return f"{module[0]}/{module[1]}/{msg_type.__name__}"
-
-
-def published_counts(reports: Iterable[DiagnosticStatus]) -> dict[str, int]:
-    """Messages published per topic, summed over the nodes' final reports (the last report of each node wins)."""
-    per_node = {status.name: {kv.key: int(kv.value) for kv in status.values}
-                for status in reports if status.name.endswith(PUBLISHED_SUFFIX)}
-    total: dict[str, int] = {}
-    for counts in per_node.values():
-        for topic, n in counts.items():
-            total[topic] = total.get(topic, 0) + n
-    return total
 
 
 class _StopRequest:

@@ -4,8 +4,10 @@ headline band."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -16,14 +18,19 @@ class ScenarioError(ValueError):
     """A scenario file cannot be read or is not a valid scenario; the message names the file."""
 
 
-def sections(path: Path) -> Callable[[str], dict]:
-    """The `ros__parameters` of a params file's section by its key ("/**", "/sim", ...; {} if absent)."""
+def _read(path: Path) -> dict:
     try:
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: not a ROS 2 params file (top level must map node names to sections)")
+    return data
+
+
+def sections(path: Path) -> Callable[[str], dict]:
+    """The `ros__parameters` of a params file's section by its key ("/**", "/sim", ...; {} if absent)."""
+    data = _read(path)
 
     def section(name: str) -> dict:
         sec = data.get(name, {}) or {}
@@ -53,3 +60,27 @@ def load_scenario(path: Path) -> tuple[dict, dict]:
     if not isinstance(n, int) or n < 1:
         raise ScenarioError(f"{path}: /** n_usv must be a positive integer, got {n!r}")
     return bringup, shared
+
+
+def matches(key: str, node: str) -> bool:
+    """Whether a params file's section key names the node of fully qualified name `node`, as rcl reads the keys:
+    `*` stands for one name token, `**` for any number of them ("/**", "/**/controller", "/usv_1/controller")."""
+    pattern = "".join("(?:/[^/]+)*" if token == "**" else "/[^/]+" if token == "*" else "/" + re.escape(token)
+                      for token in key.strip("/").split("/"))
+    return re.fullmatch(pattern, node) is not None
+
+
+def parameters_of(node: str, files: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
+    """The parameters node `node` (fully qualified name) takes from params files (each as loaded: section key ->
+    {"ros__parameters": ...}): every section whose key names it, in file order, later values winning."""
+    params: dict[str, Any] = {}
+    for data in files:
+        for key, section in data.items():
+            if matches(key, node) and isinstance(section, dict):
+                params.update(section.get("ros__parameters") or {})
+    return params
+
+
+def read_params_file(path: Path) -> dict[str, Any]:
+    """A params file as loaded (section key -> section)."""
+    return _read(path)

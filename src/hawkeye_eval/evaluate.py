@@ -1,16 +1,25 @@
-"""Run metrics from ground truth (design.md "How results are judged"): pure, fed by the evaluator node (live) and
-usable on arrays read back from a bag."""
+"""Run metrics from ground truth (design.md "How results are judged"): the per-step tables, filled from the graph's
+messages by the evaluator node (live), the in-process mode and `hawkeye analyze` (from a bag) alike, and the
+summary computed from them."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from hawkeye_common import conversions as cv
+from hawkeye_common.usv import UsvLimits
 from hawkeye_eval import metrics as m
 
 BANDS_M = (0.005, 0.01, 0.02, 0.05)
+DEFAULT_BAND_M = BANDS_M[0]  # the paper's band, unless a scenario names another
+
+
+class IncompleteRun(ValueError):
+    """Ground truth is missing for some step of the run."""
 
 
 @dataclass(frozen=True)
@@ -64,6 +73,32 @@ class StepTables:
     def set_command(self, stamp: int, i: int, v: float, w: float) -> None:
         table_row(self.cmd, stamp, (self.n, 2))[i] = (v, w)
 
+    def take_uav(self, msg: Any) -> int:
+        """The UAV's ground projection from its odometry; returns the stamp (ns)."""
+        stamp, p = cv.to_ns(msg.header.stamp), msg.pose.pose.position
+        self.set_leader(stamp, (p.x, p.y))
+        return stamp
+
+    def take_ground_truth(self, i: int, msg: Any) -> int:
+        """USV i's true pose from its ground-truth odometry; returns the stamp."""
+        stamp = cv.to_ns(msg.header.stamp)
+        self.set_usv(stamp, i, cv.odometry_pose2d(msg))
+        return stamp
+
+    def take_pose(self, i: int, msg: Any) -> int:
+        """USV i's pose estimate (a "not seen" report leaves the row NaN); returns the stamp. Raises
+        conversions.MessageError for a malformed report, which is not taken."""
+        stamp, pose = cv.to_ns(msg.header.stamp), cv.pose2d(msg)
+        if pose is not None:
+            self.set_estimate(stamp, i, pose)
+        return stamp
+
+    def take_ack(self, i: int, msg: Any) -> int:
+        """The command USV i's controller answered a step with (its lockstep/ack); returns the stamp."""
+        stamp = cv.to_ns(msg.header.stamp)
+        self.set_command(stamp, i, msg.twist.linear.x, msg.twist.angular.z)
+        return stamp
+
     def steps(self, final_stamp: int) -> list[int]:
         """Stamps up to `final_stamp` that have both the UAV's position and ground truth, ascending."""
         return sorted(s for s in self.leader if s in self.usv and s <= final_stamp)
@@ -73,6 +108,18 @@ class StepTables:
         return RunRecord(t=np.array(stamps) * 1e-9, leader_xy=np.array([self.leader[s] for s in stamps]),
                          usv=np.array([self.usv[s] for s in stamps]), est=table_rows(self.est, stamps, (self.n, 3)),
                          v=cmd[:, :, 0], w=cmd[:, :, 1])
+
+
+def evaluate_run(tables: StepTables, final_stamp: int, sim_report: Mapping[str, str], slots: np.ndarray,
+                 band_m: float, limits: UsvLimits) -> dict:
+    """The summary of the run that ended at `final_stamp` (ns) with the sim's report; IncompleteRun if some step
+    lacks the UAV's position or ground truth."""
+    stamps = tables.steps(final_stamp)
+    expected = int(sim_report["steps"]) + 1
+    if len(stamps) != expected:
+        raise IncompleteRun(f"have ground truth for {len(stamps)} of {expected} steps")
+    return run_summary(tables.record(stamps), slots, band_m, (limits.v_min_mps, limits.v_max_mps),
+                       (-limits.w_max_radps, limits.w_max_radps), sim_report)
 
 
 def run_summary(rec: RunRecord, slots: np.ndarray, band_m: float, v_limits: tuple[float, float],

@@ -21,17 +21,18 @@ from std_msgs.msg import Header
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.diagnostics import run_complete_values
 from hawkeye_common.node_main import EXIT_FAILURE, EXIT_OK, HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_common.usv import UsvLimits
-from hawkeye_eval.evaluate import StepTables, run_summary
+from hawkeye_eval.evaluate import DEFAULT_BAND_M, IncompleteRun, StepTables, evaluate_run
 
 
 @dataclass(frozen=True)
 class EvaluatorConfig:
     output: str = param("", "path of the metrics JSON written at the end of the run")
-    band_m: float = param(0.005, "formation error band of the headline convergence time", "m")
+    band_m: float = param(DEFAULT_BAND_M, "formation error band of the headline convergence time", "m")
     completion_timeout_s: float = param(10.0, "wall time to wait for the last samples after the sim ended", "s")
 
     def __post_init__(self) -> None:
@@ -62,7 +63,7 @@ class EvaluatorNode(HawkeyeNode):
         self._got: dict[int, set[tuple]] = {}
         # With the sim's `observer_topic` set to this, lockstep also waits until this node has the whole step, so
         # the metrics never depend on how early its subscriptions were matched.
-        self.done_pub = self.create_publisher(Header, topics.EVALUATOR_DONE, topics.STATE_QOS)
+        self.done_pub = self.create_counted_publisher(Header, topics.EVALUATOR_DONE, topics.STATE_QOS)
         # Steady clock: sim time stops when the sim ends, and that is when this timer matters.
         self.create_timer(0.1, self._check_complete, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -75,38 +76,27 @@ class EvaluatorNode(HawkeyeNode):
             self.done_pub.publish(Header(stamp=cv.to_stamp(stamp)))
 
     def _on_uav(self, msg: Odometry) -> None:
-        p = msg.pose.pose.position
-        stamp = cv.to_ns(msg.header.stamp)
-        self.tables.set_leader(stamp, (p.x, p.y))
-        self._received(stamp, ("uav",))
+        self._received(self.tables.take_uav(msg), ("uav",))
 
     def _on_gt(self, i: int, msg: Odometry) -> None:
-        stamp = cv.to_ns(msg.header.stamp)
-        self.tables.set_usv(stamp, i, cv.odometry_pose2d(msg))
-        self._received(stamp, ("gt", i))
+        self._received(self.tables.take_ground_truth(i, msg), ("gt", i))
 
     def _on_pose(self, i: int, msg: PoseStamped) -> None:
-        stamp = cv.to_ns(msg.header.stamp)
         try:
-            pose = cv.pose2d(msg)
+            stamp = self.tables.take_pose(i, msg)
         except cv.MessageError as exc:
-            self.get_logger().warn(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().warning(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
             return
-        if pose is not None:
-            self.tables.set_estimate(stamp, i, pose)
         self._received(stamp, ("pose", i))
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
-        stamp = cv.to_ns(msg.header.stamp)
-        self.tables.set_command(stamp, i, msg.twist.linear.x, msg.twist.angular.z)
-        self._received(stamp, ("ack", i))
+        self._received(self.tables.take_ack(i, msg), ("ack", i))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name == "sim: run complete" and self.sim_report is None:
-                self.sim_report = {kv.key: kv.value for kv in status.values}
-                self.final_stamp = cv.to_ns(msg.header.stamp)
-                self._deadline = time.monotonic() + self.cfg.completion_timeout_s
+        report = run_complete_values(msg)
+        if report is not None and self.sim_report is None:
+            self.final_stamp, self.sim_report = report
+            self._deadline = time.monotonic() + self.cfg.completion_timeout_s
 
     def _complete(self) -> bool:
         return len(self._got.get(self.final_stamp, ())) == 1 + 3 * self.n
@@ -117,19 +107,17 @@ class EvaluatorNode(HawkeyeNode):
         timed_out = time.monotonic() > self._deadline
         if not (self._complete() or timed_out):
             return
-        stamps = self.tables.steps(self.final_stamp)
-        expected = int(self.sim_report["steps"]) + 1
-        if len(stamps) != expected:
-            self.get_logger().error(f"have ground truth for {len(stamps)} of {expected} steps: metrics not written")
+        try:
+            summary = evaluate_run(self.tables, self.final_stamp, self.sim_report, self.formation.slots,
+                                   self.cfg.band_m, self.limits)
+        except IncompleteRun as exc:
+            self.get_logger().error(f"{exc}: metrics not written")
             self.finish(EXIT_FAILURE)
             return
-        lim = self.limits
-        summary = run_summary(self.tables.record(stamps), self.formation.slots, self.cfg.band_m,
-                              (lim.v_min_mps, lim.v_max_mps), (-lim.w_max_radps, lim.w_max_radps), self.sim_report)
         out = Path(self.cfg.output)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(summary, indent=2) + "\n")
-        self.get_logger().info(f"metrics of {len(stamps)} steps written to {out}")
+        self.get_logger().info(f"metrics of {summary['steps']} steps written to {out}")
         self.finish(EXIT_OK)
 
 

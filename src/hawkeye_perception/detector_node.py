@@ -1,11 +1,14 @@
 """Colour detector node: from the hawk-eye image and the UAV's own odometry only, publishes each USV's pose on
 `usv_<i>/pose` (PoseStamped in `map`, stamped with the image's time). A USV not seen in a frame gets a report with
-NaN position and orientation ("looked for, not seen"), never an invented pose."""
+NaN position and orientation ("looked for, not seen"), never an invented pose. The work is
+hawkeye_perception.detector.ColourDetector."""
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
@@ -13,13 +16,12 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
-from hawkeye_common.config import param, require
-from hawkeye_common.lockstep import OutputCache, StampJoin
-from hawkeye_common.node_main import HawkeyeNode, run
-from hawkeye_common.ros_params import declare_config
 from hawkeye_common.camera_model import CameraIntrinsics
-from hawkeye_perception.detector import ColourDetector, DetectorConfig
+from hawkeye_common.config import Params, param, require
 from hawkeye_common.scene import AppearanceConfig, CameraConfig
+from hawkeye_common.stage import Answer, Logger, Port, Stage
+from hawkeye_common.stage_node import StageNode, run_stage
+from hawkeye_perception.detector import ColourDetector, DetectorConfig
 
 
 @dataclass(frozen=True)
@@ -39,56 +41,39 @@ def intrinsics_from_camera_info(msg: CameraInfo) -> CameraIntrinsics:
                             float(k[5]) + 0.5)
 
 
-class DetectorNode(HawkeyeNode):
-    def __init__(self, **kwargs) -> None:
-        super().__init__("detector", **kwargs)
-        self.cfg = declare_config(self, DetectorNodeConfig)
-        self.camera = declare_config(self, CameraConfig, "camera.")
-        self.look = declare_config(self, AppearanceConfig, "appearance.")
-        self.det_cfg = declare_config(self, DetectorConfig, "detector.")
+class DetectorStage(Stage):
+    name = "detector"
+    latest_only = True
+
+    def __init__(self, params: Params, logger: Logger) -> None:
+        super().__init__()
+        self.logger = logger
+        self.cfg = params.config(DetectorNodeConfig)
+        self.camera = params.config(CameraConfig, "camera.")
+        self.look = params.config(AppearanceConfig, "appearance.")
+        self.det_cfg = params.config(DetectorConfig, "detector.")
         n = self.cfg.n_usv
         self.hulls = self.look.hulls(n)
         self.detector: ColourDetector | None = None
         self._intrinsics: CameraIntrinsics | None = None
-        self.out = OutputCache([self.create_publisher(PoseStamped, topics.pose(i + 1), topics.STATE_QOS)
-                                for i in range(n)])
         self.missing = [0] * n
-        # The latest CameraInfo is used rather than one joined per frame: the intrinsics do not change, and a frame
-        # must not wait for a small message that DDS may deliver late (seen here: seconds, until a heartbeat).
-        self._info: CameraInfo | None = None
-        self._detect_latest = self.latest_only(self._detect)
-        self.join = StampJoin(["image", "uav"], self._on_frame, self.out.publish)
-        self.create_subscription(Image, topics.IMAGE, lambda m: self._on("image", m), topics.IMAGE_QOS)
-        self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info, topics.STATE_QOS)
-        self.create_subscription(Odometry, topics.UAV_ODOM, lambda m: self._on("uav", m), topics.STATE_QOS)
+        self.inputs = {"image": Port(topics.IMAGE, Image, topics.IMAGE_QOS), "uav": Port(topics.UAV_ODOM, Odometry)}
+        # The latest CameraInfo rather than one joined per frame: the intrinsics do not change, and a frame must not
+        # wait for a small message that DDS may deliver late (seen here: seconds, until a heartbeat).
+        self.latched = {"info": Port(topics.CAMERA_INFO, CameraInfo)}
+        self.outputs = [Port(topics.pose(i + 1), PoseStamped) for i in range(n)]
 
-    def _on(self, key: str, msg) -> None:
-        self.join.add(key, cv.to_ns(msg.header.stamp), msg)
-
-    def _on_info(self, msg: CameraInfo) -> None:
-        first = self._info is None
-        self._info = msg
-        if first:
-            self.join.retry()  # a frame that came before the first camera_info (another writer, no ordering)
-
-    def _on_frame(self, stamp_ns: int, msgs: dict) -> bool:
-        if self._info is None:
-            self.get_logger().info("waiting for camera_info", throttle_duration_sec=2.0)
-            return False  # keep the frame: the first camera_info retries it
-        self._detect_latest(stamp_ns, msgs)
-        return True
-
-    def _detect(self, stamp_ns: int, msgs: dict) -> None:
+    def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         try:
-            intr = intrinsics_from_camera_info(self._info)
+            intr = intrinsics_from_camera_info(msgs["info"])
             rgb = cv.image_array(msgs["image"])
             if rgb.shape[:2] != (intr.height_px, intr.width_px):
                 raise cv.MessageError(f"image is {rgb.shape[1]}x{rgb.shape[0]} but camera_info says "
                                       f"{intr.width_px}x{intr.height_px}")
             uav = cv.uav_observation(msgs["uav"])
         except cv.MessageError as exc:
-            self.get_logger().warn(f"frame at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
-            return
+            self.logger.warning(f"frame at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
+            return None
         if self.detector is None or intr != self._intrinsics:
             self.detector = ColourDetector(intr, self.hulls, tuple(self.look.sea_rgb), self.det_cfg)
             self._intrinsics = intr
@@ -97,15 +82,19 @@ class DetectorNode(HawkeyeNode):
         for i, det in enumerate(detections):
             if det is None:
                 self.missing[i] += 1
-                self.get_logger().warn(f"usv_{i + 1} not seen at t = {stamp_ns * 1e-9:.2f} s",
-                                       throttle_duration_sec=2.0)
+                self.logger.warning(f"usv_{i + 1} not seen at t = {stamp_ns * 1e-9:.2f} s", throttle_duration_sec=2.0)
             pose = None if det is None else (det.x, det.y, det.yaw)
             reports.append(cv.pose_stamped(stamp_ns, pose))
-        self.out.set(reports)
+        return Answer(reports)
+
+
+class DetectorNode(StageNode):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(DetectorStage, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run(DetectorNode, "detector", argv)
+    return run_stage(DetectorStage, argv)
 
 
 if __name__ == "__main__":

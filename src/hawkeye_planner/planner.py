@@ -27,6 +27,7 @@ import numpy as np
 
 from hawkeye_common.config import param, require, require_nonnegative, require_positive
 from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.kinematics import wrap_angle
 from hawkeye_common.usv import ControlPointConfig, UsvLimits, control_point
 from hawkeye_planner.apf import ApfConfig, apf_gradient
@@ -85,6 +86,22 @@ class FormationPlanner:
         self._theta = cfg.initial_direction_rad
         self._last_seen = np.full((formation.n_usv, 2), np.nan)
         self._crab = np.zeros(formation.n_usv)
+        self._prev_stamp: int | None = None
+
+    def step(self, stamp_ns: int, uav: UavObservation, usv_poses: np.ndarray) -> list[Reference]:
+        """Every USV's reference for the frame of `stamp_ns` (ns) from the UAV's own state (its ground projection is
+        the leader) and the USV estimates (N, 3) [x, y, yaw], NaN rows for USVs not seen; dt for the crab filter is
+        the time since the previous frame (0 at the first)."""
+        dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
+        self._prev_stamp = stamp_ns
+        out = self.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, usv_poses, dt)
+        intercepts = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses)
+        refs = []
+        for i in range(len(usv_poses)):
+            # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
+            vel = out.velocity[i] if np.all(np.isfinite(out.velocity[i])) else out.slot_velocity[i]
+            refs.append(Reference(stamp_ns, out.point[i], vel, out.slot[i], out.slot_velocity[i], intercepts[i]))
+        return refs
 
     def plan(self, leader_xy: np.ndarray, leader_vel: np.ndarray, leader_acc: np.ndarray,
              usv_poses: np.ndarray, dt: float = 0.0) -> PlanOutput:

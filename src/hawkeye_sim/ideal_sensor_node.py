@@ -5,17 +5,18 @@ controllers. Selected with `perception: ideal` in a scenario file."""
 from __future__ import annotations
 
 import sys
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
-from hawkeye_common.config import param, require
-from hawkeye_common.lockstep import OutputCache, StampJoin
-from hawkeye_common.node_main import HawkeyeNode, run
-from hawkeye_common.ros_params import declare_config
+from hawkeye_common.config import Params, param, require
+from hawkeye_common.stage import Answer, Logger, Port, Stage
+from hawkeye_common.stage_node import StageNode, run_stage
 
 
 @dataclass(frozen=True)
@@ -26,24 +27,26 @@ class IdealSensorConfig:
         require(self.n_usv >= 1, "n_usv", "must be >= 1")
 
 
-class IdealSensorNode(HawkeyeNode):
-    def __init__(self, **kwargs) -> None:
-        super().__init__("ideal_sensor", **kwargs)
-        self.cfg = declare_config(self, IdealSensorConfig)
-        n = self.cfg.n_usv
-        self.out = OutputCache([self.create_publisher(PoseStamped, topics.pose(i + 1), topics.STATE_QOS)
-                                for i in range(n)])
-        self.join = StampJoin(range(n), self._publish, self.out.publish)
-        for i in range(n):
-            self.create_subscription(Odometry, topics.ground_truth(i + 1),
-                                     lambda m, i=i: self.join.add(i, cv.to_ns(m.header.stamp), m), topics.STATE_QOS)
+class IdealSensorStage(Stage):
+    name = "ideal_sensor"
 
-    def _publish(self, stamp_ns: int, msgs: dict) -> None:
-        self.out.set([cv.pose_stamped(stamp_ns, cv.odometry_pose2d(msgs[i])) for i in range(self.cfg.n_usv)])
+    def __init__(self, params: Params, logger: Logger) -> None:
+        super().__init__()
+        n = params.config(IdealSensorConfig).n_usv
+        self.inputs = {i: Port(topics.ground_truth(i + 1), Odometry) for i in range(n)}
+        self.outputs = [Port(topics.pose(i + 1), PoseStamped) for i in range(n)]
+
+    def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
+        return Answer([cv.pose_stamped(stamp_ns, cv.odometry_pose2d(msgs[i])) for i in range(len(self.outputs))])
+
+
+class IdealSensorNode(StageNode):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(IdealSensorStage, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run(IdealSensorNode, "ideal_sensor", argv)
+    return run_stage(IdealSensorStage, argv)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
-"""Plant simulation node: integrates the UAV (Eq. 9, or with `uav.model: rigid_body` the quadrotor of Eq. 8) and the
-USVs (Eq. 6-7, drifted by the random sea and current of `sea.*`, off in the paper scenario), publishes /clock, the
-UAV's odometry (with its true attitude and angular velocity) and the USVs' ground truth, and applies /usv_<i>/cmd_vel.
+"""Plant simulation node: steps the world (hawkeye_sim.plant: the UAV of Eq. 9, or with `uav.model: rigid_body` the
+quadrotor of Eq. 8, and the USVs of Eq. 6-7 or the Otter's dynamics, in the random sea and current of `sea.*`, off in
+the paper scenario), publishes /clock, the UAV's odometry (with its true attitude and angular velocity) and the USVs'
+ground truth, and applies /usv_<i>/cmd_vel.
 
 Pacing. `lockstep`: step k+1 is integrated only once every controller has answered step k (its ack on
 `usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
@@ -8,11 +9,8 @@ arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic
 must also have taken in the step. `realtime`: steps follow the wall clock, and a USV whose answer to the previous
 step has not arrived keeps its last command, which is counted as a stale command.
 
-Start and end. Stepping starts once every node named in `wait_for_nodes` has announced itself on
-`hawkeye/node_ready`, each of its subscriptions shows in the graph, the `recorder` subscribes to every topic those
-nodes and the sim publish, and every publisher and subscription among them has matched every endpoint at the other
-end of its topic (DDS drops a sample whose reader has not matched the writer yet, and repairs it only seconds
-later): so no node and no bag misses the first step. The run ends after its last step is answered.
+Start and end. Stepping starts once hawkeye_sim.start_barrier lets it: every node named in `wait_for_nodes` has
+announced itself and matched, and the `recorder` records everything. The run ends after its last step is answered.
 """
 
 from __future__ import annotations
@@ -20,52 +18,38 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import param, require, require_positive
-from hawkeye_common.node_main import (
-    EXIT_OK,
-    PUB,
-    PUB_MATCHED,
-    SUB,
-    SUB_MATCHED,
-    HawkeyeNode,
-    fully_qualified_name,
-    run,
-)
-from hawkeye_common.ros_params import declare_config
-from hawkeye_common.flight_plan import FlightPlanConfig
-from hawkeye_common.usv import UsvLimits, saturate
-from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
-from hawkeye_sim.plant import make_uav
-from hawkeye_sim.sea import RandomSea, SeaConfig
-from hawkeye_sim.uav import UavConfig
-from hawkeye_sim.usv import step_drifting_unicycle
+from hawkeye_common.diagnostics import run_complete_report
+from hawkeye_common.node_main import EXIT_OK, HawkeyeNode, run
+from hawkeye_common.ros_params import NodeParams, declare_config
+from hawkeye_common.stage import Port
+from hawkeye_sim.plant import Plant
+from hawkeye_sim.start_barrier import StartBarrier
 
 PACINGS = ("lockstep", "realtime")
-DYNAMICS = ("kinematic", "fossen")
 
 
 @dataclass(frozen=True)
 class SimConfig:
-    step_s: float = param(0.05, "simulation (and camera, control) step", "s")
+    """The run's length and pacing, and what the first step waits for (the plant's parameters:
+    hawkeye_sim.plant)."""
+
     duration_s: float = param(60.0, "simulated time after which the sim ends the run", "s")
     pacing: str = param("lockstep", "'lockstep' (deterministic, as fast as the graph can go) or 'realtime'")
-    usv_dynamics: str = param("kinematic", "USV plant: 'kinematic' (the paper's unicycle, Eq. 6-7) or 'fossen' "
-                              "(3-DOF Otter model with thrusters and autopilot, fossen.* parameters)")
     lockstep_timeout_s: float = param(2.0, "wall time after which an unanswered step is re-sent", "s")
-    usv_initial_poses: tuple[float, ...] = param(
-        [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0],
-        "initial [x, y, yaw] of USV 1..N, flattened", "m, m, rad")
     progress_period_s: float = param(5.0, "simulated time between progress log lines", "s")
     wait_for_nodes: str = param("", "comma-separated fully qualified names of nodes that must have announced "
                                 "themselves on hawkeye/node_ready, with their subscriptions in the graph, before "
@@ -76,21 +60,45 @@ class SimConfig:
                                 "the next one (lockstep only; empty = none), e.g. 'evaluator/step_done'")
 
     def __post_init__(self) -> None:
-        require_positive(self, "step_s", "duration_s", "lockstep_timeout_s", "progress_period_s")
+        require_positive(self, "duration_s", "lockstep_timeout_s", "progress_period_s")
         require(self.pacing in PACINGS, "pacing", f"must be one of {PACINGS}, got {self.pacing!r}")
-        require(self.usv_dynamics in DYNAMICS, "usv_dynamics",
-                f"must be one of {DYNAMICS}, got {self.usv_dynamics!r}")
-        require(len(self.usv_initial_poses) >= 3 and len(self.usv_initial_poses) % 3 == 0, "usv_initial_poses",
-                f"needs 3 numbers [x, y, yaw] per USV, got {len(self.usv_initial_poses)}")
-        require(all(np.isfinite(self.usv_initial_poses)), "usv_initial_poses", "must be finite")
 
-    @property
-    def n_usv(self) -> int:
-        return len(self.usv_initial_poses) // 3
+    def is_last(self, t_ns: int) -> bool:
+        """Whether the step at t_ns (ns) is the run's last."""
+        return t_ns * 1e-9 + 1e-9 >= self.duration_s
 
-    @property
-    def step_ns(self) -> int:
-        return int(round(self.step_s * 1e9))
+
+def outputs(n_usv: int) -> list[Port]:
+    """The sim's publications, in the order `observations` gives their messages."""
+    return [Port(topics.CLOCK, ClockMsg, QoSProfile(depth=10)), Port(topics.UAV_ODOM, Odometry),
+            *[Port(topics.ground_truth(i + 1), Odometry) for i in range(n_usv)]]
+
+
+def observations(plant: Plant) -> list[Any]:
+    """The messages of the plant's present step, one per `outputs` port: /clock, the UAV's odometry, the USVs'
+    ground truth."""
+    t_ns, uav = plant.t_ns, plant.uav
+    msgs: list[Any] = [ClockMsg(clock=cv.to_stamp(t_ns)),
+                       cv.odometry(t_ns, "uav/base_link", uav.position, tuple(uav.attitude), uav.velocity,
+                                   uav.angular_velocity)]
+    for i in range(plant.n_usv):
+        x, y, yaw = plant.usv[i]
+        velocity, w = plant.usv_velocity(i)
+        msgs.append(cv.odometry(t_ns, f"{topics.usv_name(i + 1)}/base_link", np.array([x, y, 0.0]),
+                                (0.0, 0.0, float(yaw)), velocity, np.array([0.0, 0.0, w])))
+    return msgs
+
+
+def twist_command(msg: Twist) -> tuple[float, float]:
+    """(v m/s, w rad/s) of a USV's cmd_vel: the unicycle's forward speed and turn rate."""
+    return msg.linear.x, msg.angular.z
+
+
+def run_values(plant: Plant, pacing: str, wall_s: float, stale: int = 0, resent: int = 0,
+               rejected: int = 0) -> dict[str, object]:
+    """The values of the sim's end-of-run report (hawkeye_common.diagnostics.RUN_COMPLETE)."""
+    return {"steps": plant.k, "sim_time_s": plant.t_ns * 1e-9, "stale_commands": stale, "resent_steps": resent,
+            "rejected_commands": rejected, "pacing": pacing, "wall_time_s": round(wall_s, 3)}
 
 
 def _twist_tuple(t: Twist) -> tuple[float, ...]:
@@ -98,21 +106,12 @@ def _twist_tuple(t: Twist) -> tuple[float, ...]:
 
 
 class SimNode(HawkeyeNode):
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__("sim", **kwargs)
         self.cfg = declare_config(self, SimConfig)
-        self.uav_cfg = declare_config(self, UavConfig, "uav.")
-        self.limits = declare_config(self, UsvLimits)
-        self.sea = RandomSea(declare_config(self, SeaConfig, "sea."))
-        self.fossen = (FossenUsvs(declare_config(self, FossenUsvConfig, "fossen."), self.cfg.n_usv)
-                       if self.cfg.usv_dynamics == "fossen" else None)
-        n = self.cfg.n_usv
-        self.uav = make_uav(self.uav_cfg, declare_config(self, FlightPlanConfig, "flight_plan."))
-        self.usv = np.asarray(self.cfg.usv_initial_poses, float).reshape(n, 3)
-        self.k = 0
-        self.commands = np.zeros((n, 2))  # (v, w) applied over the current step
-        self.drift = np.zeros((n, 2))  # sea and current velocity over the current step, m/s
-        self._last_twist: list[tuple[float, ...] | None] = [None] * n
+        self.plant = Plant.from_params(NodeParams(self))
+        n = self.plant.n_usv
+        self._last_twist: list[Twist | None] = [None] * n
         self._ack: list[tuple[int, tuple[float, ...]] | None] = [None] * n
         self.stale_commands = 0
         self.resends = 0
@@ -124,10 +123,7 @@ class SimNode(HawkeyeNode):
         self._started = False
         self._done = False
 
-        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, 10)
-        self.odom_pub = self.create_publisher(Odometry, topics.UAV_ODOM, topics.STATE_QOS)
-        self.gt_pubs = [self.create_publisher(Odometry, topics.ground_truth(i + 1), topics.STATE_QOS)
-                        for i in range(n)]
+        self.pubs = [self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in outputs(n)]
         for i in range(n):
             self.create_subscription(Twist, topics.cmd_vel(i + 1), lambda m, i=i: self._on_cmd(i, m),
                                      topics.STATE_QOS)
@@ -139,62 +135,20 @@ class SimNode(HawkeyeNode):
         if self.cfg.pacing == "lockstep":
             self.create_timer(self.cfg.lockstep_timeout_s / 4, self._check_timeout, clock=self._wall)
         else:
-            self.create_timer(self.cfg.step_s, self._realtime_tick, clock=self._wall)
+            self.create_timer(self.plant.cfg.step_s, self._realtime_tick, clock=self._wall)
         self.get_logger().info(
-            f"{n} USVs, step {self.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}, "
-            f"UAV model {self.uav_cfg.model}")
-        self._wanted = {"/" + name.strip().lstrip("/") for name in self.cfg.wait_for_nodes.split(",")
-                        if name.strip()}
-        # node -> ({published topic: subscriptions matched}, {subscribed topic: publishers matched})
-        self._ready: dict[str, tuple[dict[str, int], dict[str, int]]] = {}
+            f"{n} USVs, step {self.plant.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}, "
+            f"UAV model {type(self.plant.uav).__name__}")
+        self.barrier = StartBarrier(self, self.cfg.wait_for_nodes.split(","), self.cfg.recorder)
         self.create_subscription(DiagnosticStatus, topics.NODE_READY, self._on_ready, topics.NODE_READY_QOS)
         self._start_timer = self.create_timer(0.02, self._start_when_ready, clock=self._wall)
 
     def _on_ready(self, msg: DiagnosticStatus) -> None:
-        values = {kv.key: kv.value for kv in msg.values}
-
-        def matched(kind: str, count: str) -> dict[str, int]:
-            return {k[len(kind):]: int(values.get(count + k[len(kind):], "0")) for k in values if k.startswith(kind)}
-
-        try:
-            self._ready[msg.name] = (matched(PUB, PUB_MATCHED), matched(SUB, SUB_MATCHED))
-        except ValueError:
-            self.get_logger().warn(f"malformed announcement of {msg.name!r} dropped", throttle_duration_sec=5.0)
-
-    def _subscribers(self, topic: str) -> set[str]:
-        return {fully_qualified_name(i.node_name, i.node_namespace)
-                for i in self.get_subscriptions_info_by_topic(topic)}
-
-    def _not_ready(self) -> list[str]:
-        """What still holds back the first step, as readable items (empty when stepping may start)."""
-        missing = sorted(self._wanted - self._ready.keys())
-        if missing:
-            return [f"announcement of {name}" for name in missing]
-        pending = []
-        for node in sorted(self._wanted):
-            for topic, n in sorted(self._ready[node][1].items()):
-                if node not in self._subscribers(topic):
-                    pending.append(f"{node} on {topic}")
-                elif n < self.count_publishers(topic):
-                    pending.append(f"{node} to match {self.count_publishers(topic)} publishers on {topic}")
-        pending += [f"{self.fully_qualified_name} to match {self.count_publishers(s.topic_name)} publishers on "
-                    f"{s.topic_name}" for s in self.subscriptions
-                    if s.get_publisher_count() < self.count_publishers(s.topic_name)]
-        # Publishers and the subscriptions each has matched; the sim's own counts are live.
-        own = [p for p in self.publishers if p.topic_name in self.published]
-        matched = {self.fully_qualified_name: {p.topic_name: p.get_subscription_count() for p in own}}
-        matched.update({node: self._ready[node][0] for node in self._wanted})
-        recorder = "/" + self.cfg.recorder.lstrip("/") if self.cfg.recorder else None
-        for topic in sorted(set().union(*matched.values())):
-            subscribers = self._subscribers(topic)
-            if recorder is not None and recorder not in subscribers:
-                pending.append(f"{recorder} on {topic}")
-            pending += [f"{node} to match {len(subscribers)} subscriptions on {topic}"
-                        for node, counts in matched.items() if counts.get(topic, len(subscribers)) < len(subscribers)]
-        return pending
+        if not self.barrier.take(msg):
+            self.get_logger().warning(f"malformed announcement of {msg.name!r} dropped", throttle_duration_sec=5.0)
 
     def _start_when_ready(self) -> None:
-        pending = self._not_ready()
+        pending = self.barrier.pending()
         if pending:
             self.get_logger().info(f"waiting for {', '.join(pending[:4])}{' ...' if len(pending) > 4 else ''}",
                                    throttle_duration_sec=2.0)
@@ -205,13 +159,9 @@ class SimNode(HawkeyeNode):
         self._t_start = time.monotonic()
         self._publish_step()
 
-    @property
-    def t_ns(self) -> int:
-        return self.k * self.cfg.step_ns
-
     # --- inputs ------------------------------------------------------------------------------------------------
     def _on_cmd(self, i: int, msg: Twist) -> None:
-        self._last_twist[i] = _twist_tuple(msg)
+        self._last_twist[i] = msg
         self._maybe_advance()
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
@@ -224,15 +174,15 @@ class SimNode(HawkeyeNode):
 
     def _answered(self, i: int) -> bool:
         """USV i's controller answered the current step and its cmd_vel for that answer has arrived."""
-        ack = self._ack[i]
-        return ack is not None and ack[0] == self.t_ns and self._last_twist[i] == ack[1]
+        ack, twist = self._ack[i], self._last_twist[i]
+        return ack is not None and twist is not None and ack[0] == self.plant.t_ns and _twist_tuple(twist) == ack[1]
 
     # --- stepping ----------------------------------------------------------------------------------------------
     def _maybe_advance(self) -> None:
         if self.cfg.pacing != "lockstep" or not self._started or self._done:
             return
-        observed = not self.cfg.observer_topic or self._observer_stamp == self.t_ns
-        if observed and all(self._answered(i) for i in range(self.cfg.n_usv)):
+        observed = not self.cfg.observer_topic or self._observer_stamp == self.plant.t_ns
+        if observed and all(self._answered(i) for i in range(self.plant.n_usv)):
             self._advance_or_finish()
 
     def _realtime_tick(self) -> None:
@@ -240,54 +190,33 @@ class SimNode(HawkeyeNode):
         simulation fall behind real time."""
         if self._done or not self._started:
             return
-        due = int((time.monotonic() - self._t_start) / self.cfg.step_s)
-        while self.k < max(due, 1) and not self._done:
-            for i in range(self.cfg.n_usv):
+        due = int((time.monotonic() - self._t_start) / self.plant.cfg.step_s)
+        while self.plant.k < max(due, 1) and not self._done:
+            for i in range(self.plant.n_usv):
                 if not self._answered(i):
                     self.stale_commands += 1
             self._advance_or_finish()
 
     def _advance_or_finish(self) -> None:
         """The last step ends the run once it has been answered, so every node has processed it."""
-        if self.t_ns * 1e-9 + 1e-9 >= self.cfg.duration_s:
+        if self.cfg.is_last(self.plant.t_ns):
             self._finish()
         else:
             self._advance()
 
     def _advance(self) -> None:
-        for i, tw in enumerate(self._last_twist):
-            if tw is None:
-                continue
-            v, w = tw[0], tw[5]
-            if not (np.isfinite(v) and np.isfinite(w)):
+        for i, twist in enumerate(self._last_twist):
+            if twist is not None and not self.plant.command(i, *twist_command(twist)):
                 self.rejected_commands += 1
-                self.get_logger().warn(f"usv_{i + 1}: non-finite cmd_vel ignored", throttle_duration_sec=1.0)
-                continue
-            self.commands[i] = [v, w]
-        v, w = saturate(self.commands[:, 0], self.commands[:, 1], self.limits)
-        dt = self.cfg.step_s
-        t = self.k * dt
-        if self.fossen is None:
-            self.drift = self.sea.velocity_disturbance(t + 0.5 * dt, self.usv[:, :2])
-            self.usv = step_drifting_unicycle(self.usv, v, w, dt, self.drift)
-        else:
-            self.usv = self.fossen.step_in_sea(self.sea, t, self.usv, v, w, dt)
-        self.uav.step(t, dt)
-        self.k += 1
+                self.get_logger().warning(f"usv_{i + 1}: non-finite cmd_vel ignored", throttle_duration_sec=1.0)
+        self.plant.advance()
         self._publish_step()
 
     def _publish_step(self) -> None:
-        t_ns = self.t_ns
-        self.clock_pub.publish(ClockMsg(clock=cv.to_stamp(t_ns)))
-        self.odom_pub.publish(cv.odometry(t_ns, "uav/base_link", self.uav.position, tuple(self.uav.attitude),
-                                          self.uav.velocity, self.uav.angular_velocity))
-        for i, pub in enumerate(self.gt_pubs):
-            x, y, yaw = self.usv[i]
-            velocity, w = self._true_velocity(i)
-            pub.publish(cv.odometry(t_ns, f"{topics.usv_name(i + 1)}/base_link", np.array([x, y, 0.0]),
-                                    (0.0, 0.0, float(yaw)), velocity, np.array([0.0, 0.0, w])))
+        for pub, msg in zip(self.pubs, observations(self.plant)):
+            pub.publish(msg)
         self._sent_at = time.monotonic()
-        t = t_ns * 1e-9
+        t = self.plant.t_ns * 1e-9
         if t + 1e-9 >= self._next_progress:
             self._next_progress += self.cfg.progress_period_s
             wall = time.monotonic() - self._t_start
@@ -295,40 +224,23 @@ class SimNode(HawkeyeNode):
                                    f"{t / max(wall, 1e-9):.2f}, re-sent steps {self.resends}, "
                                    f"stale commands {self.stale_commands}")
 
-    def _true_velocity(self, i: int) -> tuple[np.ndarray, float]:
-        """USV i's world velocity (3,) m/s and yaw rate rad/s over the step that ended in its present state."""
-        yaw = self.usv[i, 2]
-        c, s = np.cos(yaw), np.sin(yaw)
-        if self.fossen is None:
-            v, w = self.commands[i]
-            return np.array([v * c + self.drift[i, 0], v * s + self.drift[i, 1], 0.0]), float(w)
-        u, v, r = self.fossen.nu[i]
-        return np.array([c * u - s * v, s * u + c * v, 0.0]), float(r)
-
     def _check_timeout(self) -> None:
         if self._started and not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:
-            missing = [f"usv_{i + 1}" for i in range(self.cfg.n_usv) if not self._answered(i)]
-            if self.cfg.observer_topic and self._observer_stamp != self.t_ns:
+            missing = [f"usv_{i + 1}" for i in range(self.plant.n_usv) if not self._answered(i)]
+            if self.cfg.observer_topic and self._observer_stamp != self.plant.t_ns:
                 missing.append(self.cfg.observer_topic)
             self.resends += 1
-            self.get_logger().warn(f"step {self.k} (t = {self.t_ns * 1e-9:.2f} s) unanswered by {missing}; "
-                                   "re-sending", throttle_duration_sec=5.0)
+            self.get_logger().warning(f"step {self.plant.k} (t = {self.plant.t_ns * 1e-9:.2f} s) unanswered by "
+                                      f"{missing}; re-sending", throttle_duration_sec=5.0)
             self._publish_step()
 
     def _finish(self) -> None:
         self._done = True
         wall = time.monotonic() - self._t_start
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="sim: run complete", hardware_id="hawkeye_sim")
-        status.message = "done"
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-            ("steps", self.k), ("sim_time_s", self.t_ns * 1e-9), ("stale_commands", self.stale_commands),
-            ("resent_steps", self.resends), ("rejected_commands", self.rejected_commands),
-            ("pacing", self.cfg.pacing), ("wall_time_s", round(wall, 3)))]
-        diag = DiagnosticArray(status=[status])
-        diag.header.stamp = cv.to_stamp(self.t_ns)
-        self.diagnostics_pub.publish(diag)
-        self.get_logger().info(f"run complete: {self.k} steps, {self.t_ns * 1e-9:g} s simulated in {wall:.1f} s "
-                               f"wall, stale commands {self.stale_commands}, re-sent steps {self.resends}")
+        self.diagnostics_pub.publish(run_complete_report(self.plant.t_ns, run_values(
+            self.plant, self.cfg.pacing, wall, self.stale_commands, self.resends, self.rejected_commands)))
+        self.get_logger().info(f"run complete: {self.plant.k} steps, {self.plant.t_ns * 1e-9:g} s simulated in "
+                               f"{wall:.1f} s wall, stale commands {self.stale_commands}, re-sent steps {self.resends}")
         self.finish(EXIT_OK)  # run() then waits until reliable readers have the last step
 
 

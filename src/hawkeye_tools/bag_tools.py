@@ -28,7 +28,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from hawkeye_common.dds import default_environment
-from hawkeye_common.node_main import published_counts
+from hawkeye_common.diagnostics import published_counts
 from hawkeye_common.topics import DIAGNOSTICS
 from hawkeye_bag.layout import mcap_file
 from hawkeye_bag.messages import MessageDefinitionError, message_class

@@ -1,12 +1,15 @@
 """Launcher: runs a scenario as one process per node, prefixes their log lines, records the run, writes a summary.
 
     python3 scripts/bringup.py [--config config/paper.yaml] [--duration S] [--realtime] [--no-record] ...
+    python3 scripts/bringup.py --in-process [--config F] [--summary P] [--bag DIR] [--duration S]
 
 Each node is started as `python -m <module> --ros-args --params-file <scenario> -r __node:=<name> ...`. The
 scenario file is an ordinary ROS 2 params file; its `/bringup` section (ignored by the nodes) says which perception
 to run (`camera` or `ideal`) and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
-SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. Exit status: 0 on a
-complete run, 1 if a node failed, 2 on a bad scenario file, 130 when interrupted.
+SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. `--in-process`
+runs the same stages in this one process instead, in lockstep and without DDS (hawkeye_tools.in_process), with the
+same results; it records only with `--bag`. Exit status: 0 on a complete run, 1 if a node failed, 2 on a bad
+scenario file, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -26,10 +29,13 @@ from pathlib import Path
 
 import yaml
 
+from hawkeye_common.config import ConfigError
 from hawkeye_common.dds import default_environment
-from hawkeye_common.scenario import ScenarioError, load_scenario
 from hawkeye_common.node_main import STACK_DUMP_SIGNAL
+from hawkeye_common.scenario import ScenarioError, load_scenario
+from hawkeye_eval.evaluate import DEFAULT_BAND_M
 from hawkeye_tools.bag_tools import BagInfo, read_info
+from hawkeye_tools.scenario_nodes import scenario_nodes
 
 ROOT = Path(__file__).resolve().parents[2]
 EVALUATOR_TIMEOUT_S = 30.0
@@ -78,7 +84,8 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
         sim["duration_s"] = float(args.duration)
     if args.realtime:
         sim["pacing"] = "realtime"
-    out = {"/evaluator": {"output": str(metrics_path), "band_m": float(bringup.get("band_m", 0.005))}, "/sim": sim}
+    out = {"/evaluator": {"output": str(metrics_path), "band_m": float(bringup.get("band_m", DEFAULT_BAND_M))},
+           "/sim": sim}
     if bag_dir is not None:
         out["/recorder"] = {"output": str(bag_dir)}
     return {name: {"ros__parameters": params} for name, params in out.items()}
@@ -86,27 +93,15 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
 
 def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, overrides_file: Path,
                    record: bool) -> list[Child]:
-    py = sys.executable
-
-    def node(name: str, module: str, ns: str | None = None) -> Child:
-        argv = [py, "-m", module, "--ros-args", "--params-file", str(args.config), "--params-file",
-                str(overrides_file), "-r", f"__node:={name.split('/')[-1]}"]
-        if ns:
-            argv += ["-r", f"__ns:=/{ns}"]
+    children = []
+    for spec in scenario_nodes(bringup.get("perception", "camera"), n_usv, record):
+        argv = [sys.executable, "-m", spec.module, "--ros-args", "--params-file", str(args.config), "--params-file",
+                str(overrides_file), "-r", f"__node:={spec.node_name}"]
+        if spec.namespace != "/":
+            argv += ["-r", f"__ns:={spec.namespace}"]
         if args.log_level:
             argv += ["--log-level", args.log_level]
-        return Child(name, argv)
-
-    # Observers first, so that they are subscribed before the sim's first step.
-    children = [node("recorder", "hawkeye_tools.recorder_node")] if record else []
-    children += [node("evaluator", "hawkeye_eval.evaluator_node"), node("sim", "hawkeye_sim.sim_node")]
-    if bringup.get("perception", "camera") == "camera":
-        children += [node("camera", "hawkeye_sim.camera_node"), node("detector", "hawkeye_perception.detector_node")]
-    else:
-        children.append(node("ideal_sensor", "hawkeye_sim.ideal_sensor_node"))
-    children.append(node("planner", "hawkeye_planner.apf_node"))
-    children += [node(f"usv_{i}/controller", "hawkeye_control.controller_node", ns=f"usv_{i}")
-                 for i in range(1, n_usv + 1)]
+        children.append(Child(spec.name, argv))
     return children
 
 
@@ -171,6 +166,29 @@ class Launcher:
                 pass
 
 
+def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: Path, mode: str) -> dict:
+    """The run's summary: the evaluator's metrics, the run's wall time (start-up and shut-down included), the
+    real-time factor while stepping, the bag and how complete it is, the scenario, and the mode ("graph" or
+    "in_process")."""
+    summary = dict(metrics)
+    summary["wall_time_s"] = round(wall_s, 3)
+    # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
+    summary["real_time_factor"] = round(summary["sim_time_s"] / summary.pop("stepping_wall_time_s"), 3)
+    summary["bag"] = str(bag_dir) if bag_dir is not None else None
+    if bag_dir is not None:
+        summary["recording"] = recording_summary(read_info(bag_dir))
+    summary["scenario"] = str(config)
+    summary["mode"] = mode
+    return summary
+
+
+def report(summary: dict, summary_path: Path) -> None:
+    print_table(summary)
+    if summary["bag"] is not None:
+        print_recording(summary["recording"])
+    print(f"[bringup] summary written to {summary_path}", flush=True)
+
+
 def recording_summary(info: BagInfo) -> dict:
     """Recorded against published messages per topic; `complete` when equal on every topic a node reported."""
     recorded = {t.name: t.count for t in info.topics}
@@ -226,10 +244,39 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--summary", type=Path, help="summary JSON (default results/<scenario>/summary.json)")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the run's nodes")
     p.add_argument("--log-level", choices=["debug", "info", "warn", "error"], help="log level of every node")
+    p.add_argument("--in-process", action="store_true",
+                   help="run every stage in this process, in lockstep and without DDS (records only with --bag)")
     args = p.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         p.error("--duration must be > 0")
+    if args.in_process and args.realtime:
+        p.error("--in-process runs in lockstep; --realtime needs the graph")
+    if args.in_process and args.domain_id is not None:
+        p.error("--in-process uses no DDS domain")
     return args
+
+
+def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | None) -> int:
+    """The scenario in this process (hawkeye_tools.in_process); the same summary as the graph's."""
+    from hawkeye_tools.in_process import InProcessError, InProcessGraph
+
+    overrides = {} if args.duration is None else {"/sim": {"duration_s": float(args.duration)}}
+    print(f"[bringup] scenario {args.config.name}, in process", flush=True)
+    t0 = time.monotonic()
+    try:
+        graph = InProcessGraph(args.config, overrides, bag_dir, log_level=args.log_level)
+        result = graph.run()
+    except ConfigError as exc:
+        print(f"[bringup] configuration error: {exc}", file=sys.stderr)
+        return 2
+    except InProcessError as exc:
+        print(f"[bringup] FAILED: {exc}", file=sys.stderr, flush=True)
+        return 1
+    summary = finish_summary(result.metrics, time.monotonic() - t0, bag_dir, args.config, "in_process")
+    summary_path.parent.mkdir(parents=True, exist_ok=True)
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    report(summary, summary_path)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -244,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
     summary_path = (args.summary or run_dir / "summary.json").resolve()
     metrics_path = summary_path.with_name(summary_path.stem + ".metrics.json")
     bag_dir = None
-    if not args.no_record:
+    if not (args.no_record or (args.in_process and args.bag is None)):
         bag_dir = (args.bag or run_dir / "bag").resolve()
         if args.bag is None and bag_dir.exists():
             shutil.rmtree(bag_dir)  # the default location holds only the previous run of this scenario
@@ -252,6 +299,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"[bringup] bag directory {bag_dir} exists and is not empty", file=sys.stderr)
             return 2
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
+    if args.in_process:
+        return in_process(args, summary_path, bag_dir)
     metrics_path.parent.mkdir(parents=True, exist_ok=True)
     metrics_path.unlink(missing_ok=True)
 
@@ -307,21 +356,11 @@ def main(argv: list[str] | None = None) -> int:
     if recorder is not None and recorder.proc.returncode != 0:
         print(f"[bringup] FAILED: recorder exited with code {recorder.proc.returncode}", file=sys.stderr)
         return 1
-    summary = json.loads(metrics_path.read_text())
-    summary["wall_time_s"] = round(wall, 3)  # the whole run, start-up and shut-down included
-    # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
-    summary["real_time_factor"] = round(summary["sim_time_s"] / summary.pop("stepping_wall_time_s"), 3)
-    summary["bag"] = str(bag_dir) if bag_dir is not None else None
-    if bag_dir is not None:
-        summary["recording"] = recording_summary(read_info(bag_dir))
-    summary["scenario"] = str(args.config)
+    summary = finish_summary(json.loads(metrics_path.read_text()), wall, bag_dir, args.config, "graph")
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     metrics_path.unlink()
     overrides_file.unlink()
-    print_table(summary)
-    if bag_dir is not None:
-        print_recording(summary["recording"])
-    print(f"[bringup] summary written to {summary_path}", flush=True)
+    report(summary, summary_path)
     return 0
 
 

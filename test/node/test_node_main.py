@@ -11,7 +11,9 @@ from std_msgs.msg import String
 
 from conftest import spin_until
 from hawkeye_common import topics
-from hawkeye_common.node_main import PUBLISHED_SUFFIX, HawkeyeNode, published_counts
+from hawkeye_common.diagnostics import PUBLISHED_SUFFIX, RUN_COMPLETE, published_counts
+from hawkeye_common.node_main import HawkeyeNode
+from hawkeye_common.readiness import Announcement
 from hawkeye_common.topics import STATE_QOS
 from hawkeye_sim.sim_node import SimNode
 
@@ -23,7 +25,7 @@ def _status(name: str, counts: dict[str, int]) -> DiagnosticStatus:
 def test_published_counts_sums_the_last_report_of_each_node() -> None:
     reports = [
         _status("/a" + PUBLISHED_SUFFIX, {"/x": 1}),
-        _status("sim: run complete", {"steps": 99}),  # not a publish report
+        _status(RUN_COMPLETE, {"steps": 99}),  # not a publish report
         _status("/b" + PUBLISHED_SUFFIX, {"/x": 5, "/y": 2}),
         _status("/a" + PUBLISHED_SUFFIX, {"/x": 3, "/z": 1}),  # a's later report replaces its first
     ]
@@ -38,7 +40,7 @@ def _listen(node, msg_type, topic: str, qos) -> list:
 
 def test_a_node_counts_announces_and_reports_what_it_publishes(ros_context, executor) -> None:
     talker = HawkeyeNode("talker", context=ros_context, namespace="/ns")
-    pub = talker.create_publisher(String, "chatter", 10)
+    pub = talker.create_counted_publisher(String, "chatter", 10)
     talker.create_subscription(String, "/input", lambda _m: None, 10)
     listener = rclpy.create_node("listener", context=ros_context)
     announcements = _listen(listener, DiagnosticStatus, topics.NODE_READY, topics.NODE_READY_QOS)
@@ -48,16 +50,17 @@ def test_a_node_counts_announces_and_reports_what_it_publishes(ros_context, exec
 
     talker.announce_ready()
     spin_until(executor, lambda: len(announcements) >= 1)
-    first = {kv.key: kv.value for kv in announcements[0].values}
-    assert announcements[0].name == "/ns/talker"
-    assert first["pub:/ns/chatter"] == "std_msgs/msg/String" and first["sub:/input"] == "std_msgs/msg/String"
-    assert first["pub:/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
-    assert not any("/parameter_events" in key for key in first)  # rclpy's own publisher is not counted
+    first = Announcement.from_status(announcements[0])
+    assert first.node == "/ns/talker"
+    assert first.publications["/ns/chatter"] == "std_msgs/msg/String"
+    assert first.subscriptions["/input"] == "std_msgs/msg/String"
+    assert first.publications["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert "/parameter_events" not in first.publications  # rclpy's own publisher is not counted
 
     # A subscription that appears later is announced again as a higher match count.
     heard = _listen(listener, String, "/ns/chatter", 10)
-    spin_until(executor, lambda: {kv.key: kv.value for kv in announcements[-1].values}.get(
-        "pub_matched:/ns/chatter") == "1")
+    spin_until(executor, lambda: Announcement.from_status(announcements[-1]).subscribers_matched.get(
+        "/ns/chatter") == 1)
 
     for k in range(3):
         pub.publish(String(data=str(k)))
@@ -76,7 +79,7 @@ def test_a_node_on_sim_time_stops_re_announcing_once_the_sim_steps(ros_context, 
     from rosgraph_msgs.msg import Clock as ClockMsg
 
     talker = HawkeyeNode("talker", context=ros_context, parameter_overrides=[Parameter("use_sim_time", value=True)])
-    talker.create_publisher(String, "chatter", 10)
+    talker.create_counted_publisher(String, "chatter", 10)
     clock = rclpy.create_node("clock", context=ros_context)
     clock_pub = clock.create_publisher(ClockMsg, "/clock", 10)
     executor.add_node(talker)
@@ -100,8 +103,8 @@ def test_sim_holds_the_first_step_until_waited_nodes_announce_and_the_recorder_s
     executor.add_node(sim)
     executor.add_node(watcher)
     checks: list[list[str]] = []
-    not_ready = sim._not_ready
-    sim._not_ready = lambda: checks.append(not_ready()) or checks[-1]  # type: ignore[method-assign]
+    pending = sim.barrier.pending
+    sim.barrier.pending = lambda: checks.append(pending()) or checks[-1]  # type: ignore[method-assign]
 
     spin_until(executor, lambda: len(checks) >= 5)
     assert checks[-1] == ["announcement of /watcher"] and not odom
@@ -110,8 +113,8 @@ def test_sim_holds_the_first_step_until_waited_nodes_announce_and_the_recorder_s
     watcher.announce_ready()
     spin_until(executor, lambda: any(c and c[0].startswith("/watcher on ") for c in checks))
     assert not odom
-    for pub in sim.publishers:
-        if pub.topic_name in sim.published and pub.topic_name != "/" + topics.UAV_ODOM:
+    for pub in sim.counted:
+        if pub.topic_name != "/" + topics.UAV_ODOM:
             watcher.create_subscription(pub.msg_type, pub.topic_name, lambda _m: None, STATE_QOS)
     spin_until(executor, lambda: len(odom) >= 1)
     assert checks[-1] == []

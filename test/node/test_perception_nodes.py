@@ -68,7 +68,7 @@ def test_camera_renders_the_truth_and_the_detector_finds_it(ros_context, executo
         np.testing.assert_allclose(est[:2], truth[i, :2], atol=0.01)
         assert abs(np.angle(np.exp(1j * (est[2] - truth[i, 2])))) < 0.02
     assert cv.pose2d(poses[4][0]) is None
-    assert detector.missing == [0, 0, 0, 1]
+    assert detector.stage.missing == [0, 0, 0, 1]
 
 
 def _detector_rig(ros_context, executor):

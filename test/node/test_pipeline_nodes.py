@@ -77,12 +77,12 @@ def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, ex
     np.testing.assert_allclose([(m[0].vector.x, m[0].vector.y) for m in state.values()],
                                [(-2.7, 0.0), (2.0, 2.0), (1.0, 1.0)], rtol=0, atol=1e-12)
     # A re-sent step is answered again with the same command (no second integration of the controller state).
-    integral = ctrl.core.integral.copy()
+    integral = ctrl.stage.core.law.integral.copy()
     n = len(acks)
     send(0, np.array([0.0, 0.0, 0.0]))
     spin_until(executor, lambda: len(acks) > n)
     assert acks[-1].twist == first.twist
-    np.testing.assert_array_equal(ctrl.core.integral, integral)
+    np.testing.assert_array_equal(ctrl.stage.core.law.integral, integral)
     # A USV reported "not seen" is told to stop.
     n = len(acks)
     send(50_000_000, None)
@@ -169,10 +169,10 @@ def _run_sim_at_1_mps(ros_context, executor, *params: Parameter) -> tuple[SimNod
 def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
     sim, gt = _run_sim_at_1_mps(ros_context, executor)
     assert sim.finished.result() == 0
-    assert sim.k == 10 and sim.stale_commands == 0
+    assert sim.plant.k == 10 and sim.stale_commands == 0
     # 10 steps of 0.05 s at 1 m/s (the first step may have been re-sent, never integrated twice)
-    np.testing.assert_allclose(sim.usv[0], [0.5, 0.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(sim.usv[1], [0.0, 5.5, math.pi / 2], atol=1e-12)
+    np.testing.assert_allclose(sim.plant.usv[0], [0.5, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(sim.plant.usv[1], [0.0, 5.5, math.pi / 2], atol=1e-12)
     def stamps() -> list[int]:
         return sorted({cv.to_ns(m.header.stamp) for m in gt.msgs[topics.ground_truth(1)]})
 
@@ -186,14 +186,14 @@ def test_sim_with_fossen_dynamics_and_waves_moves_the_hulls_as_the_core_does(ros
 
     sim, _ = _run_sim_at_1_mps(ros_context, executor, Parameter("usv_dynamics", value="fossen"),
                                Parameter("sea.spectrum", value="jonswap"))
-    assert sim.finished.result() == 0 and sim.k == 10
+    assert sim.finished.result() == 0 and sim.plant.k == 10
     core, sea = FossenUsvs(FossenUsvConfig(), 2), RandomSea(SeaConfig(spectrum="jonswap"))
     pose = np.array([[0.0, 0.0, 0.0], [0.0, 5.0, math.pi / 2]])
     for k in range(10):  # each step's answer (1 m/s) is applied over that step
         pose = core.step_in_sea(sea, k * 0.05, pose, np.ones(2), np.zeros(2), 0.05)
-    np.testing.assert_allclose(sim.usv, pose, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(sim.fossen.nu, core.nu, rtol=0, atol=1e-12)
-    assert 0.0 < sim.usv[0, 0] < 0.45  # from rest the hull lags a 1 m/s command
+    np.testing.assert_allclose(sim.plant.usv, pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.plant.fossen.nu, core.nu, rtol=0, atol=1e-12)
+    assert 0.0 < sim.plant.usv[0, 0] < 0.45  # from rest the hull lags a 1 m/s command
 
 
 def test_sim_with_the_rigid_body_uav_publishes_its_true_attitude(ros_context, executor):
@@ -203,11 +203,11 @@ def test_sim_with_the_rigid_body_uav_publishes_its_true_attitude(ros_context, ex
 
     sim, got = _run_sim_at_1_mps(ros_context, executor, Parameter("uav.model", value="rigid_body"),
                                  Parameter("uav.start_xy", value=[-8.0, 6.0]))
-    assert sim.finished.result() == 0 and sim.k == 10
+    assert sim.finished.result() == 0 and sim.plant.k == 10
     core = RigidBodyUav(UavConfig(model="rigid_body", start_xy=[-8.0, 6.0]), FlightPlanConfig())
     for k in range(10):
         core.step(k * 0.05, 0.05)
-    np.testing.assert_allclose(sim.uav.full_state, core.full_state, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.plant.uav.full_state, core.full_state, rtol=0, atol=1e-12)
 
     def last() -> Odometry | None:
         msgs = [m for m in got.msgs[topics.UAV_ODOM] if cv.to_ns(m.header.stamp) == 500_000_000]
@@ -275,8 +275,8 @@ def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
             observer.publish(Header(stamp=m.header.stamp))
 
     driver.create_subscription(Odometry, topics.ground_truth(1), answer, STATE_QOS)
-    spin_until(executor, lambda: sim.resends >= 3 and sim.k == 2)
-    assert sim.k == 2 and not sim.finished.done()  # controllers answered step 2, the observer did not
+    spin_until(executor, lambda: sim.resends >= 3 and sim.plant.k == 2)
+    assert sim.plant.k == 2 and not sim.finished.done()  # controllers answered step 2, the observer did not
     assert set(observed) == {0, 50_000_000}
 
 
@@ -287,5 +287,5 @@ def test_realtime_sim_counts_every_unanswered_step_as_stale(ros_context, executo
     executor.add_node(sim)
     spin_until(executor, sim.finished.done)
     # Nobody answers: each of the 7 states (t = 0 .. 0.3 s) was followed by a step on the last (zero) commands.
-    assert sim.k == 6 and sim.stale_commands == 2 * 7
-    np.testing.assert_array_equal(sim.usv[:, :2], [[0.0, 0.0], [0.0, 5.0]])
+    assert sim.plant.k == 6 and sim.stale_commands == 2 * 7
+    np.testing.assert_array_equal(sim.plant.usv[:, :2], [[0.0, 0.0], [0.0, 5.0]])

@@ -261,7 +261,8 @@ def test_process_sigint_takes_in_everything_delivered_before_it_finishes(tmp_pat
     executor.add_node(node)
     n = 300
     try:
-        pub = node.create_publisher(Twist, "/burst", QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
+        pub = node.create_counted_publisher(Twist, "/burst",
+                                            QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
         _spin_until(executor, lambda: pub.get_subscription_count() >= 1, "the recorder to subscribe")
         for i in range(n):
             pub.publish(_twist(i))

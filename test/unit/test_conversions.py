@@ -11,7 +11,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 
 from hawkeye_common import conversions as cv
 
-G = 9.80665
+G = 9.81  # m/s^2, the gravity of Eq. (9) (hawkeye_common.constants)
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:

@@ -59,7 +59,7 @@ def test_one_regular_wave_repeats_with_its_period_and_wavelength() -> None:
     sea = RandomSea(SeaConfig(spectrum="jonswap", components=1, spread_rad=0.0, direction_rad=0.4,
                               velocity_amplitude_mps=0.2))
     (omega,), (k,) = sea.omega, sea.wavenumber
-    assert k == pytest.approx(omega ** 2 / 9.80665)  # deep-water dispersion
+    assert k == pytest.approx(omega ** 2 / 9.81)  # deep-water dispersion
     period, wavelength = 2.0 * math.pi / omega, 2.0 * math.pi / k
     along = wavelength * np.array([math.cos(0.4), math.sin(0.4)])
     xy = np.array([[1.0, -2.0], [7.5, 3.0]])
@@ -136,7 +136,7 @@ def test_drift_force_pushes_along_the_waves_in_proportion_to_the_width_across_th
                               drift_coefficient=0.5))
     xy = np.zeros((2, 2))
     force = sea.drift_force(0.0, xy, np.array([0.3, 0.3 + math.pi / 2]), length_m=2.0, beam_m=1.0)
-    mean = 0.5 * 1025.0 * 9.80665 * 0.5 * sea.amplitude[0] ** 2  # per metre of width
+    mean = 0.5 * 1025.0 * 9.81 * 0.5 * sea.amplitude[0] ** 2  # per metre of width
     # Head seas meet the 1 m beam; beam seas the 2 m length.
     np.testing.assert_allclose(force, [[mean * math.cos(0.3), mean * math.sin(0.3)],
                                        [2 * mean * math.cos(0.3), 2 * mean * math.sin(0.3)]], rtol=1e-9)

@@ -1,5 +1,5 @@
-"""Unit tests for the rigid-body UAV of Eq. (8) (hawkeye_sim.uav_rigid_body.RigidBodyUav and its pure parts), against analytic
-solutions, finite differences and the Eq. (9) chain of integrators."""
+"""Unit tests for the rigid-body UAV of Eq. (8) (hawkeye_sim.uav_rigid_body.RigidBodyUav and its pure parts),
+against analytic solutions, finite differences and the Eq. (9) chain of integrators."""
 
 from __future__ import annotations
 

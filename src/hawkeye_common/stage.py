@@ -1,0 +1,81 @@
+"""A pipeline node's work without its ROS plumbing: the messages it takes per stamp, the messages it answers with,
+and the step between them.
+
+`hawkeye_common.stage_node.StageNode` runs a stage as a ROS node (subscriptions joined by stamp, publishers, re-sends
+answered from a cache); the launcher's in-process mode (hawkeye_tools.in_process) runs every stage of a scenario in
+one process without DDS. Both call the same `step`, which converts messages with hawkeye_common.conversions and calls
+the stage package's pure core, so both compute the same answers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol
+
+from rclpy.qos import QoSProfile
+
+from hawkeye_common.config import Params
+from hawkeye_common.topics import STATE_QOS
+
+
+@dataclass(frozen=True)
+class Port:
+    """A topic a stage reads or writes: its name as the node names it (relative, `~/private` or absolute), its
+    message type and QoS."""
+
+    topic: str
+    msg_type: type
+    qos: QoSProfile = field(default_factory=lambda: STATE_QOS)
+
+
+@dataclass(frozen=True)
+class Answer:
+    """What a stage publishes for one stamp: one message per output port, in order, and a callable that makes the
+    messages of the extra ports (called only when somebody listens to them)."""
+
+    messages: Sequence[Any]
+    extras: Callable[[], Sequence[Any]] = field(default=lambda: ())
+
+
+class Logger(Protocol):
+    """The part of rclpy's logger a stage uses (a node's, or one without a node)."""
+
+    def info(self, message: str, **kwargs: Any) -> Any: ...
+
+    def warning(self, message: str, **kwargs: Any) -> Any: ...
+
+
+class Stage:
+    """One pipeline node's work. A subclass sets the ports in its constructor and implements `step`.
+
+    inputs: joined by stamp; `step` runs once per stamp that has a message on every one of them.
+    latched: the latest message of each is passed to `step` with the joined ones (a stamp waits until each has
+    arrived once); for inputs that do not change from frame to frame, such as camera_info.
+    outputs: `step`'s answer, one message per port; re-published as they were when the stamp is re-sent.
+    extras: published after the answer, once, off the lockstep's critical path (controller internals for plots).
+    latest_only: a node that falls behind skips to its newest complete stamp (real-time pacing); in lockstep, with
+    one step in flight, every stamp runs.
+    """
+
+    name: ClassVar[str]  # the node's name, unless remapped
+    latest_only: ClassVar[bool] = False
+
+    def __init__(self) -> None:
+        self.inputs: dict[Hashable, Port] = {}
+        self.latched: dict[Hashable, Port] = {}
+        self.outputs: list[Port] = []
+        self.extras: list[Port] = []
+
+    def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
+        """The answer to the inputs of `stamp_ns` (keys of `inputs` and `latched`), or None when they are rejected
+        (the stage logs why): nothing is published for that stamp."""
+        raise NotImplementedError
+
+
+class StageFactory(Protocol):
+    """A Stage subclass: built from its parameters and a logger."""
+
+    name: ClassVar[str]
+
+    def __call__(self, params: Params, logger: Logger) -> Stage: ...

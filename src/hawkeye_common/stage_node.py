@@ -1,0 +1,63 @@
+"""A Stage (hawkeye_common.stage) as a ROS node: one subscription per port, inputs joined by stamp, answers published
+and cached for re-sent steps."""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Mapping
+from typing import Any
+
+from hawkeye_common import conversions as cv
+from hawkeye_common.config import Params
+from hawkeye_common.lockstep import OutputCache, StampJoin
+from hawkeye_common.node_main import HawkeyeNode, run
+from hawkeye_common.ros_params import NodeParams
+from hawkeye_common.stage import Stage, StageFactory
+
+
+class StageNode(HawkeyeNode):
+    """Runs the stage `factory` builds from this node's parameters."""
+
+    def __init__(self, factory: StageFactory, **kwargs: Any) -> None:
+        super().__init__(factory.name, **kwargs)
+        params: Params = NodeParams(self)
+        self.stage: Stage = factory(params, self.get_logger())
+        stage = self.stage
+        self.out = OutputCache([self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.outputs])
+        self.extra_pubs = [self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.extras]
+        self._latched: dict[Hashable, Any] = {key: None for key in stage.latched}
+        self._answer_stamp = self.latest_only(self._answer) if stage.latest_only else self._answer
+        self.join = StampJoin(stage.inputs, self._on_complete, self.out.publish)
+        for key, port in stage.inputs.items():
+            self.create_subscription(port.msg_type, port.topic,
+                                     lambda m, key=key: self.join.add(key, cv.to_ns(m.header.stamp), m), port.qos)
+        for key, port in stage.latched.items():
+            self.create_subscription(port.msg_type, port.topic, lambda m, key=key: self._on_latched(key, m),
+                                     port.qos)
+
+    def _on_latched(self, key: Hashable, msg: Any) -> None:
+        first = self._latched[key] is None
+        self._latched[key] = msg
+        if first and all(v is not None for v in self._latched.values()):
+            self.join.retry()  # a stamp completed before this first message is still pending
+
+    def _on_complete(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> bool:
+        waiting = [self.stage.latched[k].topic for k, v in self._latched.items() if v is None]
+        if waiting:
+            self.get_logger().info(f"waiting for {', '.join(waiting)}", throttle_duration_sec=2.0)
+            return False  # keep the inputs: the first latched message retries them
+        self._answer_stamp(stamp_ns, msgs)
+        return True
+
+    def _answer(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> None:
+        answer = self.stage.step(stamp_ns, {**msgs, **self._latched})
+        if answer is None:
+            return
+        self.out.set(list(answer.messages))
+        if any(pub.get_subscription_count() > 0 for pub in self.extra_pubs):
+            for pub, msg in zip(self.extra_pubs, answer.extras()):
+                pub.publish(msg)
+
+
+def run_stage(factory: StageFactory, argv: list[str] | None = None) -> int:
+    """`main()` of a stage's node (hawkeye_common.node_main.run)."""
+    return run(lambda: StageNode(factory), factory.name, argv)

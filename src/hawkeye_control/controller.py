@@ -1,0 +1,66 @@
+"""One USV's controller, whole (pure; no clock, no ROS): from its pose estimate and reference of each frame to the
+speed and turn-rate command.
+
+The pose it acts on comes from the PosePredictor (the estimate, wave-filtered when the wave filter is on; while the
+USV is unseen, its dead-reckoned pose for at most `predict_horizon_s`; then none, and the USV is stopped with its
+controller state held). The control law (the fuzzy adaptive terminal SMC or a baseline) turns pose and reference into
+(v, w); the wave filter's surge compensation then comes off v.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from hawkeye_common.interfaces import Reference
+from hawkeye_common.usv import ControlPointConfig, UsvLimits
+from hawkeye_control.baselines import ControlLawConfig, make_controller
+from hawkeye_control.fsmc import FsmcConfig, FsmcOutput
+from hawkeye_control.prediction import LossConfig, PosePredictor
+from hawkeye_control.wave_filter import WaveFilterConfig
+
+
+class Sighting(Enum):
+    """What the command was computed on."""
+
+    SEEN = "seen"  # this frame's estimate
+    PREDICTED = "predicted"  # the dead-reckoned pose (unseen, within the horizon)
+    LOST = "lost"  # nothing: the command is a stop
+
+
+@dataclass(frozen=True)
+class Command:
+    """The command (v m/s, w rad/s) for one frame, the control law's internals (None when stopped) and what it was
+    computed on."""
+
+    v: float
+    w: float
+    internals: FsmcOutput | None
+    sighting: Sighting
+
+
+class UsvController:
+    """State: the control law's, the predictor's and the stamp of the previous frame (the step length dt)."""
+
+    def __init__(self, fsmc: FsmcConfig, law: ControlLawConfig, limits: UsvLimits, point: ControlPointConfig,
+                 loss: LossConfig, wave: WaveFilterConfig) -> None:
+        self.limits = limits
+        self.law = make_controller(fsmc, law, limits, point.lookahead_m)
+        self.predictor = PosePredictor(loss, wave)
+        self._prev_stamp: int | None = None
+
+    def step(self, stamp_ns: int, estimate: np.ndarray | None, ref: Reference) -> Command:
+        """The command for the frame of `stamp_ns` (ns): the USV's pose estimate [x, y, yaw] (None: not seen) and
+        its reference. dt is the time since the previous frame (0 at the first)."""
+        dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
+        self._prev_stamp = stamp_ns
+        pose = self.predictor.pose(estimate, dt)
+        if pose is None:
+            return Command(0.0, 0.0, None, Sighting.LOST)
+        out = self.law.step(dt, pose, ref.point, ref.velocity, ref.intercept)
+        v = self.predictor.compensated_speed(out.v, self.limits.v_min_mps, self.limits.v_max_mps,
+                                             saturated=out.saturated)
+        self.predictor.commanded(v, out.w)
+        return Command(v, out.w, out, Sighting.SEEN if estimate is not None else Sighting.PREDICTED)

@@ -1,0 +1,222 @@
+"""The in-process mode: a scenario's graph in one Python process, in lockstep, without DDS.
+
+The same stages the nodes run (hawkeye_common.stage), built from the same parameters (the scenario's sections that
+name each node, as rcl matches them), step in the order their topics feed each other; the sim's plant
+(hawkeye_sim.plant) and its messages are the sim node's, the evaluation is the evaluator node's
+(hawkeye_eval.evaluate). Messages go from stage to stage as objects, so there is no serialization except into the bag.
+A run gives the graph's results exactly, and is the fast path for sweeps and for the closed-loop tests.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.expand_topic_name import expand_topic_name
+from rclpy.logging import LoggingSeverity, get_logger
+from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
+
+from hawkeye_bag.writer import BagWriter, offered_qos_yaml
+from hawkeye_common import topics
+from hawkeye_common.config import MappingParams, from_params
+from hawkeye_common.conversions import MessageError
+from hawkeye_common.diagnostics import published_report, run_complete_report
+from hawkeye_common.scenario import load_scenario, parameters_of, read_params_file
+from hawkeye_common.stage import Port, Stage
+from hawkeye_common.usv import UsvLimits
+from hawkeye_eval.evaluate import DEFAULT_BAND_M, RunRecord, StepTables, evaluate_run
+from hawkeye_planner.formation import FormationConfig
+from hawkeye_sim import sim_node
+from hawkeye_sim.plant import Plant
+from hawkeye_tools.recorder_node import RecorderConfig, qos_profile_dict
+from hawkeye_tools.scenario_nodes import NodeSpec, scenario_nodes
+
+# What a tap sees and may replace: every message on its way out of a node, by fully qualified topic name.
+Tap = Callable[[str, Any], Any]
+
+
+class InProcessError(RuntimeError):
+    """A stage rejected its inputs (the graph would stall there) or the graph cannot be put in order."""
+
+
+@dataclass(frozen=True)
+class InProcessResult:
+    """The run's metrics (the evaluator's keys) and its per-step record."""
+
+    metrics: dict
+    record: RunRecord
+
+
+@dataclass
+class _Node:
+    spec: NodeSpec
+    stage: Stage
+    inputs: dict[Any, str]  # key -> resolved topic
+    latched: dict[Any, str]
+    outputs: list[tuple[str, Port]]
+    extras: list[tuple[str, Port]]
+
+
+def _type_name(msg_type: type) -> str:
+    module = msg_type.__module__.split(".")
+    return f"{module[0]}/{module[1]}/{msg_type.__name__}"
+
+
+class InProcessGraph:
+    """A scenario (params file) with `overrides` (section key -> parameters, as a second params file that wins),
+    optionally recorded into `bag_dir`; `tap` sees every message published (to collect or replace it); the stages
+    log at `log_level` ("debug", "info", "warn" or "error"; default: rclpy's)."""
+
+    def __init__(self, scenario: Path, overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                 bag_dir: Path | None = None, tap: Tap | None = None, log_level: str | None = None) -> None:
+        self.scenario = Path(scenario)
+        files = [read_params_file(self.scenario),
+                 {key: {"ros__parameters": dict(values)} for key, values in (overrides or {}).items()}]
+        bringup, shared = load_scenario(self.scenario)
+        bringup = {**bringup, **parameters_of("/bringup", files[1:])}
+        n_usv = shared["n_usv"]
+        self.tap = tap
+        self.specs = scenario_nodes(bringup.get("perception", "camera"), n_usv, record=False)
+
+        def params(name: str) -> dict[str, Any]:
+            return parameters_of("/" + name, files)
+
+        sim = params("sim")
+        self.sim_cfg = from_params(sim_node.SimConfig, sim)
+        self.plant = Plant.from_params(MappingParams(sim))
+        evaluator = params("evaluator")
+        self.slots = from_params(FormationConfig, evaluator, "formation.").slots
+        self.limits = from_params(UsvLimits, evaluator)
+        self.band_m = float(bringup.get("band_m", DEFAULT_BAND_M))
+        self.nodes = [self._build(spec, params(spec.name), log_level) for spec in self.specs if spec.stage]
+        self.nodes = self._ordered(self.nodes, {topic for topic, _ in self._sim_outputs()})
+        self.counts: dict[str, dict[str, int]] = {}
+        self.bag: BagWriter | None = None
+        if bag_dir is not None:
+            self.bag = BagWriter(bag_dir, compression=from_params(RecorderConfig, {**params("recorder"),
+                                                                                  "output": str(bag_dir)}).compression)
+        self._sequence: dict[str, int] = {}
+        self._listening = bag_dir is not None or tap is not None
+
+    def _sim_outputs(self) -> list[tuple[str, Port]]:
+        return [(expand_topic_name(p.topic, "sim", "/"), p) for p in sim_node.outputs(self.plant.n_usv)]
+
+    @staticmethod
+    def _build(spec: NodeSpec, params: dict[str, Any], log_level: str | None) -> _Node:
+        factory = getattr(importlib.import_module(spec.module), spec.stage)
+        logger = get_logger(spec.name.replace("/", "."))
+        if log_level is not None:
+            logger.set_level(LoggingSeverity[log_level.upper()])
+        stage = factory(MappingParams(params), logger)
+
+        def resolve(port: Port) -> str:
+            return expand_topic_name(port.topic, spec.node_name, spec.namespace)
+
+        return _Node(spec, stage, {k: resolve(p) for k, p in stage.inputs.items()},
+                     {k: resolve(p) for k, p in stage.latched.items()},
+                     [(resolve(p), p) for p in stage.outputs], [(resolve(p), p) for p in stage.extras])
+
+    @staticmethod
+    def _ordered(nodes: list[_Node], available: set[str]) -> list[_Node]:
+        """The nodes in an order where each runs after the producers of its inputs."""
+        ordered, left, have = [], list(nodes), set(available)
+        while left:
+            ready = [n for n in left if set(n.inputs.values()) | set(n.latched.values()) <= have]
+            if not ready:
+                raise InProcessError("no order runs every stage after its inputs: "
+                                     + ", ".join(f"{n.spec.name} waits for {sorted(set(n.inputs.values()) - have)}"
+                                                 for n in left))
+            for n in ready:
+                ordered.append(n)
+                left.remove(n)
+                have |= {topic for topic, _ in n.outputs}
+        return ordered
+
+    def _publish(self, node: str, topic: str, port: Port, msg: Any, bus: dict[str, Any]) -> None:
+        if self.tap is not None:
+            msg = self.tap(topic, msg)
+        counts = self.counts.setdefault(node, {})
+        counts[topic] = counts.get(topic, 0) + 1
+        bus[topic] = msg
+        if self.bag is not None:
+            if topic not in self._sequence:
+                self.bag.add_topic(topic, _type_name(port.msg_type), offered_qos_yaml([qos_profile_dict(port.qos)]))
+                self._sequence[topic] = 0
+            self._sequence[topic] += 1
+            now = time.time_ns()
+            self.bag.write(topic, serialize_message(msg), now, now, sequence=self._sequence[topic])
+
+    def run(self) -> InProcessResult:
+        """Step the scenario to its end (lockstep order: the sim's observations, the stages, the commands)."""
+        plant, n = self.plant, self.plant.n_usv
+        tables = StepTables(n)
+        sim_ports = self._sim_outputs()
+        latest: dict[str, Any] = {}
+        gt, pose = [f"/{topics.ground_truth(i + 1)}" for i in range(n)], [f"/{topics.pose(i + 1)}" for i in range(n)]
+        ack, cmd = [f"/{topics.ack(i + 1)}" for i in range(n)], [f"/{topics.cmd_vel(i + 1)}" for i in range(n)]
+        uav_odom = f"/{topics.UAV_ODOM}"
+        rejected = dropped = 0
+        start = time.monotonic()
+        try:
+            while True:
+                stamp, bus = plant.t_ns, {}
+                for (topic, port), msg in zip(sim_ports, sim_node.observations(plant)):
+                    self._publish("/sim", topic, port, msg, bus)
+                for node in self.nodes:
+                    latest.update(bus)
+                    msgs = {key: bus[topic] for key, topic in node.inputs.items()}
+                    msgs.update({key: latest[topic] for key, topic in node.latched.items()})
+                    answer = node.stage.step(stamp, msgs)
+                    if answer is None:
+                        raise InProcessError(f"{node.spec.name} rejected its inputs at t = {stamp * 1e-9:.2f} s")
+                    fqn = node.spec.fully_qualified_name
+                    for (topic, port), msg in zip(node.outputs, answer.messages):
+                        self._publish(fqn, topic, port, msg, bus)
+                    if self._listening:
+                        for (topic, port), msg in zip(node.extras, answer.extras()):
+                            self._publish(fqn, topic, port, msg, bus)
+                tables.take_uav(bus[uav_odom])
+                for i in range(n):
+                    tables.take_ground_truth(i, bus[gt[i]])
+                    tables.take_ack(i, bus[ack[i]])
+                    try:
+                        tables.take_pose(i, bus[pose[i]])
+                    except MessageError:
+                        dropped += 1
+                if self.sim_cfg.is_last(stamp):
+                    break
+                for i in range(n):
+                    rejected += not plant.command(i, *sim_node.twist_command(bus[cmd[i]]))
+                plant.advance()
+            wall = time.monotonic() - start
+            values = sim_node.run_values(plant, "lockstep", wall, rejected=rejected)
+            report = {k: str(v) for k, v in values.items()}
+            metrics = evaluate_run(tables, plant.t_ns, report, self.slots, self.band_m, self.limits)
+            self._finish_bag(plant.t_ns, values)
+        finally:
+            if self.bag is not None:
+                self.bag.close()
+        return InProcessResult(metrics, tables.record(tables.steps(plant.t_ns)))
+
+    def _finish_bag(self, stamp_ns: int, values: Mapping[str, object]) -> None:
+        """The sim's end-of-run report and every node's final count on /diagnostics, as the graph's bag holds them."""
+        if self.bag is None:
+            return
+        port = Port(topics.DIAGNOSTICS, DiagnosticArray, QoSProfile(depth=10))
+        self._publish("/sim", topics.DIAGNOSTICS, port, run_complete_report(stamp_ns, values), {})
+        for node in sorted(self.counts):
+            counts = dict(self.counts[node])
+            counts[topics.DIAGNOSTICS] = counts.get(topics.DIAGNOSTICS, 0) + 1
+            self._publish(node, topics.DIAGNOSTICS, port, published_report(node, counts, stamp_ns), {})
+
+
+def run_in_process(scenario: Path, overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                   bag_dir: Path | None = None, tap: Tap | None = None) -> InProcessResult:
+    """`InProcessGraph(scenario, overrides, bag_dir, tap).run()`."""
+    return InProcessGraph(scenario, overrides, bag_dir, tap).run()
