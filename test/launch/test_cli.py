@@ -111,7 +111,7 @@ def test_node_list_and_unknown_topic(chatter):
 def test_message_yaml_summarises_long_arrays():
     from sensor_msgs.msg import Image
 
-    from hawkeye_tools.cli import message_yaml
+    from hawkeye_tools.message_yaml import message_yaml
 
     img = Image(height=2, width=2, encoding="rgb8", step=6, data=bytes(12))
     doc = yaml.safe_load(message_yaml(img))
@@ -167,7 +167,8 @@ def test_topic_pub_once_is_received(chatter):
 def test_set_message_fields_nested_and_errors():
     from geometry_msgs.msg import PoseArray
 
-    from hawkeye_tools.cli import CliError, set_message_fields
+    from hawkeye_tools.cli_error import CliError
+    from hawkeye_tools.message_yaml import set_message_fields
 
     msg = set_message_fields(PoseArray(), {"header": {"frame_id": "map", "stamp": {"sec": 3}},
                                            "poses": [{"position": {"x": 1}}, {"orientation": {"w": 0.5}}]})
