@@ -20,9 +20,11 @@ from hawkeye_common.config import param, require, require_nonnegative
 from hawkeye_common.appearance import HullAppearance
 from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_common.scene import CameraConfig
-from hawkeye_sim.renderer import Exposure, HawkEyeRenderer, Occluder, expose, gimbal_residual
+from hawkeye_sim.occluder import Occluder
+from hawkeye_sim.renderer import Exposure, HawkEyeRenderer
 from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.sea_surface import SeaSurface
+from hawkeye_sim.sensor import expose, gimbal_residual
 
 
 @dataclass(frozen=True)
@@ -126,7 +128,8 @@ class CameraSimulator:
             self.surface = SeaSurface(intr, sea, sea_rgb, cfg.sun_azimuth_rad, cfg.sun_elevation_rad,
                                       cfg.wave_texture_contrast, cfg.glint_peak_dn, cfg.glint_roughness,
                                       cfg.surface_grid_m, cfg.surface_step_px)
-        # With none of the issue-4 scene effects the exact image of the paper scenarios is rendered.
+        # With none of the scene effects (texture, glint, blur, occluder) the exact image of the paper scenarios
+        # is rendered.
         self._plain = self.surface is None and self.occluder is None and cfg.exposure_s == 0.0
 
     def frame(

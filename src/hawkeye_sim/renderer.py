@@ -9,11 +9,13 @@ pixel_to_ground (so tilted cameras are exact too) and tested against the hull re
 rank-1 lattice rather than a square grid, shifted per pixel; see `_sample_lattice`. Where hulls overlap, the
 later hull wins sample by sample. Pixel conventions are those of :mod:`hawkeye_common.camera_model`.
 
-`render_radiance` adds what the camera model of issue 4 needs, each optional: a per-pixel sea radiance (wave texture
-and sun glint, see :mod:`hawkeye_sim.sea_surface`) in place of the flat sea colour; motion blur, each sub-pixel
-sample taken at its own time within an exposure centred on the frame's time (stratified per pixel, so the samples
-integrate over space and time together); and an opaque occluder (a convex horizontal polygon above the water, e.g.
-a footbridge deck) that hides whatever lies under it, sample by sample.
+`render` gives the rgb8 image on the flat sea colour, as the paper scenarios use it. `render_radiance` gives the
+unrounded float image with the camera effects, each optional: a per-pixel sea radiance (wave texture and sun
+glint, see :mod:`hawkeye_sim.sea_surface`) in place of the flat sea colour; motion blur, each sub-pixel sample
+taken at its own time within an exposure centred on the frame's time (stratified per pixel, so the samples
+integrate over space and time together); and an opaque occluder (:mod:`hawkeye_sim.occluder`) that hides
+whatever lies under it, sample by sample. The sensor's gain and noise are applied afterwards, by
+:mod:`hawkeye_sim.sensor`.
 """
 
 from __future__ import annotations
@@ -22,11 +24,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from hawkeye_common.appearance import DEFAULT_SEA_RGB, HullAppearance, check_rgb
 from hawkeye_common.camera_model import CameraIntrinsics, ray_plane_intersection, pixel_to_ground, project
+from hawkeye_sim.occluder import Occluder, OccluderCoverage, occluder_coverage
+from hawkeye_sim.pixel_box import bounding_box
 
 _SHIFT_SEED = 20240611
 _TIME_SEED = 20261212
@@ -52,16 +55,6 @@ def _sample_lattice(supersample: int) -> np.ndarray:
     return np.column_stack(((k + 0.5) / n, ((k * best_g) % n + 0.5) / n))
 
 
-def _bounding_box(pixels: np.ndarray, intr: CameraIntrinsics) -> tuple[int, int, int, int] | None:
-    """Pixel box (r0, r1, c0, c1), end-exclusive, around the points `pixels` (N, 2) plus 1 px, clipped to the
-    image; None when it lies outside."""
-    c0 = max(int(math.floor(pixels[:, 0].min())) - 1, 0)
-    c1 = min(int(math.floor(pixels[:, 0].max())) + 2, intr.width_px)
-    r0 = max(int(math.floor(pixels[:, 1].min())) - 1, 0)
-    r1 = min(int(math.floor(pixels[:, 1].max())) + 2, intr.height_px)
-    return None if c0 >= c1 or r0 >= r1 else (r0, r1, c0, c1)
-
-
 @dataclass(frozen=True)
 class HullCoverage:
     """Area fractions in [0, 1] of the pixels [row0, row0 + h) x [col0, col0 + w) covered by one hull."""
@@ -80,53 +73,6 @@ class Exposure:
     duration_s: float
     usv_rates: np.ndarray
     cam_velocity: np.ndarray
-
-
-@dataclass(frozen=True)
-class Occluder:
-    """An opaque convex polygon (M, 2) of world xy in m, horizontal at height_m above the water (a footbridge or
-    pier deck, say), of colour rgb (rgb8)."""
-
-    polygon: np.ndarray
-    height_m: float
-    rgb: tuple[int, int, int]
-
-    def __post_init__(self) -> None:
-        poly = np.asarray(self.polygon, dtype=float)
-        if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
-            raise ValueError(f"occluder polygon needs at least 3 (x, y) vertices, got shape {poly.shape}")
-        edges = np.roll(poly, -1, axis=0) - poly
-        cross = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
-        if not (np.all(cross > 0.0) or np.all(cross < 0.0)):
-            raise ValueError("occluder polygon must be convex, without repeated or collinear vertices")
-        if not self.height_m >= 0.0:
-            raise ValueError(f"occluder height_m must be >= 0, got {self.height_m!r}")
-        object.__setattr__(self, "polygon", poly)
-        object.__setattr__(self, "rgb", check_rgb("occluder rgb", self.rgb))
-
-    def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Mask of the points (x, y) inside the polygon (or on its edges)."""
-        poly = self.polygon
-        area2 = float(np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - poly[:, 1] * np.roll(poly[:, 0], -1)))
-        sign = 1.0 if area2 > 0.0 else -1.0
-        inside = np.ones(np.shape(x), dtype=bool)
-        for (ax, ay), (bx, by) in zip(poly, np.roll(poly, -1, axis=0)):
-            inside &= sign * ((bx - ax) * (y - ay) - (by - ay) * (x - ax)) >= 0.0
-        return inside
-
-    def covers(self, gx: np.ndarray, gy: np.ndarray, cam_pos: np.ndarray) -> np.ndarray:
-        """Mask of the rays from cam_pos through the water points (gx, gy) that the polygon blocks."""
-        scale = (cam_pos[2] - self.height_m) / cam_pos[2]  # where the ray crosses z = height_m (similar triangles)
-        return self.contains(cam_pos[0] + (gx - cam_pos[0]) * scale, cam_pos[1] + (gy - cam_pos[1]) * scale)
-
-
-@dataclass(frozen=True)
-class OccluderCoverage:
-    """Area fractions in [0, 1] of the pixels [row0, row0 + h) x [col0, col0 + w) covered by the occluder."""
-
-    row0: int
-    col0: int
-    fraction: np.ndarray  # (h, w)
 
 
 class HawkEyeRenderer:
@@ -185,7 +131,7 @@ class HawkEyeRenderer:
         pixels, depth = project(hull.corners(*state), cam_pos, R_wc, intr)
         if np.any(depth <= 0.0):
             return None  # a hull crossing behind the camera is not imaged by a real camera either
-        box = _bounding_box(pixels, intr)
+        box = bounding_box(pixels, intr)
         if box is None:
             return None
         r0, r1, c0, c1 = box
@@ -351,7 +297,6 @@ class HawkEyeRenderer:
             self._delta[region] = 0.0
         return image
 
-
     def _pixel_samples(self, rows: np.ndarray, cols: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray) -> np.ndarray:
         """Water points (P * S*S, 3) of the sub-pixel samples of the pixels (rows, cols) (P,), the same points as
         _box_samples takes in those pixels."""
@@ -364,45 +309,9 @@ class HawkEyeRenderer:
         return pixel_to_ground(out.reshape(2, -1).T, cam_pos, R_wc, self.intrinsics)
 
     def occluder_coverage(self, cam_pos: np.ndarray, R_wc: np.ndarray, occluder: Occluder) -> OccluderCoverage | None:
-        """Pixel area fractions of the occluder (None if not in the image).
-
-        A pixel whose four corners' rays all meet the (convex) polygon is covered; one with some corners in, or
-        holding a vertex, is sampled like a hull; the rest is not covered (features narrower than a pixel are
-        not resolved).
-        """
-        cam_pos = np.asarray(cam_pos, dtype=float)
-        R_wc = np.asarray(R_wc, dtype=float)
-        if not occluder.height_m < cam_pos[2]:
-            raise ValueError(f"occluder at {occluder.height_m} m is not below the camera at {cam_pos[2]} m")
-        intr = self.intrinsics
-        vertices = np.column_stack((occluder.polygon, np.full(len(occluder.polygon), occluder.height_m)))
-        pixels, depth = project(vertices, cam_pos, R_wc, intr)
-        if np.any(depth <= 0.0):
-            r0, r1, c0, c1 = 0, intr.height_px, 0, intr.width_px  # reaching behind the camera: test every pixel
-        else:
-            box = _bounding_box(pixels, intr)
-            if box is None:
-                return None
-            r0, r1, c0, c1 = box
-        cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
-        corners = pixel_to_ground(np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, intr)
-        inside = occluder.covers(corners[:, 0], corners[:, 1], cam_pos).reshape(cu.shape)
-        all_in = inside[:-1, :-1] & inside[1:, :-1] & inside[:-1, 1:] & inside[1:, 1:]
-        partial = (inside[:-1, :-1] | inside[1:, :-1] | inside[:-1, 1:] | inside[1:, 1:]) & ~all_in
-        if np.all(depth > 0.0):
-            for u, v in pixels:
-                row, col = int(math.floor(v)) - r0, int(math.floor(u)) - c0
-                if 0 <= row < r1 - r0 and 0 <= col < c1 - c0 and not all_in[row, col]:
-                    partial[row, col] = True
-        fraction = all_in.astype(np.float64)
-        rows, cols = np.nonzero(partial)
-        if rows.size:
-            water = self._pixel_samples(rows + r0, cols + c0, cam_pos, R_wc)
-            hidden = occluder.covers(water[:, 0], water[:, 1], cam_pos).reshape(rows.size, -1)
-            fraction[rows, cols] = hidden.mean(axis=1)
-        if not fraction.any():
-            return None
-        return OccluderCoverage(r0, c0, fraction)
+        """Pixel area fractions of the occluder (None if not in the image), its edge pixels sampled at the same
+        sub-pixel points as the hulls; see :func:`hawkeye_sim.occluder.occluder_coverage`."""
+        return occluder_coverage(occluder, cam_pos, R_wc, self.intrinsics, self._pixel_samples)
 
     def render_radiance(
         self,
@@ -448,42 +357,3 @@ class HawkEyeRenderer:
                       slice(min(b[2] for b in boxes), max(b[3] for b in boxes)))
             image[region] = image[region] * (1.0 - covered[region])[..., None] + colour[region]
         return image
-
-
-def gimbal_residual(seed: int, stamp_ns: int, std_rad: float) -> tuple[float, float]:
-    """The gimbal's residual (roll, pitch) in rad of the frame at stamp_ns: Gaussian, the same for a re-rendered
-    frame and in every run (drawn from the seed and the stamp, not from a running generator)."""
-    if std_rad == 0.0:
-        return 0.0, 0.0
-    roll, pitch = np.random.default_rng([seed, stamp_ns]).normal(0.0, std_rad, 2)
-    return float(roll), float(pitch)
-
-
-def expose(rgb: np.ndarray, gain_rgb: Sequence[float], noise_std_dn: float, seed: int, stamp_ns: int) -> np.ndarray:
-    """What the sensor records of a rendered frame: each channel scaled by the light's gain (level and colour
-    temperature), plus Gaussian noise of noise_std_dn (rgb8 units) drawn from the seed and the frame's stamp,
-    rounded and clipped to uint8. The identity for a uint8 frame, unit gains and no noise. A float frame
-    (render_radiance) may exceed 255 before the gain: the sensor saturates after it."""
-    gain = np.asarray(gain_rgb, dtype=float)
-    if gain.shape != (3,) or np.any(gain < 0.0):
-        raise ValueError(f"gain_rgb must be 3 values >= 0, got {gain_rgb!r}")
-    if np.all(gain == 1.0) and noise_std_dn == 0.0:
-        if rgb.dtype == np.uint8:
-            return rgb
-        return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
-    if rgb.dtype != np.uint8:
-        # The float path of the issue-4 scene effects: single precision throughout, a third of the cost.
-        out = rgb.astype(np.float32, copy=True)
-        out *= gain.astype(np.float32)
-        if noise_std_dn > 0.0:
-            # OpenCV's generator, seeded from (seed, stamp), draws Gaussian noise three times as fast as numpy's.
-            noise = np.empty((rgb.shape[0], rgb.shape[1] * rgb.shape[2]), dtype=np.float32)
-            cv2.setRNGSeed(int(np.random.SeedSequence([seed, stamp_ns]).generate_state(1)[0] & 0x7FFFFFFF))
-            cv2.randn(noise, 0.0, float(noise_std_dn))
-            out += noise.reshape(rgb.shape)
-        np.clip(out, 0.0, 255.0, out=out)
-        return np.rint(out).astype(np.uint8)
-    out = rgb * gain
-    if noise_std_dn > 0.0:
-        out = out + np.random.default_rng([seed, stamp_ns]).normal(0.0, noise_std_dn, rgb.shape)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)

@@ -1,4 +1,4 @@
-"""Camera realism of issue 4 end to end: the camera pipeline (hawkeye_sim.camera_sim) renders the formation's view
+"""Camera realism end to end: the camera pipeline (hawkeye_sim.camera_sim) renders the formation's view
 with one effect at a time, and the colour detector finds every hull within a stated tolerance or reports it
 missing, never a glint or a biased partial blob."""
 

@@ -193,7 +193,7 @@ def test_validation() -> None:
 
 
 def test_gimbal_jitter_is_reproducible_per_frame_and_has_its_spread() -> None:
-    from hawkeye_sim.renderer import gimbal_residual
+    from hawkeye_sim.sensor import gimbal_residual
 
     assert gimbal_residual(1, 50_000_000, 0.0) == (0.0, 0.0)
     assert gimbal_residual(1, 50_000_000, 0.002) == gimbal_residual(1, 50_000_000, 0.002)
@@ -218,7 +218,7 @@ def test_white_balance_calibrates_out_the_light_and_survives_sensor_noise() -> N
     """A warm, dim light ([0.85, 0.75, 0.6] per channel) and 2 rgb8 units of noise: the frame's median gives the
     light back, so the hulls are found within 3 mm; without the calibration a hull is lost and others are misplaced
     by up to 30 cm."""
-    from hawkeye_sim.renderer import expose
+    from hawkeye_sim.sensor import expose
 
     rng = np.random.default_rng(11)
     balanced = ColourDetector(INTR, HULLS, SEA)

@@ -194,8 +194,9 @@ def test_validation() -> None:
         renderer.render(CAM, camera_rotation(), np.zeros((2, 3)))
 
 
-# --- issue 4: motion blur, occluder, float radiance ------------------------------------------------------------
-from hawkeye_sim.renderer import Exposure, Occluder  # noqa: E402
+# --- camera effects: motion blur, occluder, float radiance -----------------------------------------------------
+from hawkeye_sim.occluder import Occluder  # noqa: E402
+from hawkeye_sim.renderer import Exposure  # noqa: E402
 
 
 def test_radiance_without_effects_is_the_plain_render() -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation, project
-from hawkeye_sim.renderer import expose
+from hawkeye_sim.sensor import expose
 from hawkeye_sim.sea import RandomSea, SeaConfig
 from hawkeye_sim.sea_surface import SeaSurface, sun_direction
 

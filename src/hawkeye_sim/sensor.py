@@ -1,0 +1,50 @@
+"""What the camera adds to a rendered frame besides the scene, drawn from a seed and the frame's stamp so that
+a re-rendered frame is identical in every run: the gimbal's residual roll and pitch (`gimbal_residual`) and the
+sensor's exposure (`expose`: the light's gain, Gaussian noise, rounding and saturation to rgb8).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+
+def gimbal_residual(seed: int, stamp_ns: int, std_rad: float) -> tuple[float, float]:
+    """The gimbal's residual (roll, pitch) in rad of the frame at stamp_ns: Gaussian, the same for a re-rendered
+    frame and in every run (drawn from the seed and the stamp, not from a running generator)."""
+    if std_rad == 0.0:
+        return 0.0, 0.0
+    roll, pitch = np.random.default_rng([seed, stamp_ns]).normal(0.0, std_rad, 2)
+    return float(roll), float(pitch)
+
+
+def expose(rgb: np.ndarray, gain_rgb: Sequence[float], noise_std_dn: float, seed: int, stamp_ns: int) -> np.ndarray:
+    """What the sensor records of a rendered frame: each channel scaled by the light's gain (level and colour
+    temperature), plus Gaussian noise of noise_std_dn (rgb8 units) drawn from the seed and the frame's stamp,
+    rounded and clipped to uint8. The identity for a uint8 frame, unit gains and no noise. A float frame
+    (render_radiance) may exceed 255 before the gain: the sensor saturates after it."""
+    gain = np.asarray(gain_rgb, dtype=float)
+    if gain.shape != (3,) or np.any(gain < 0.0):
+        raise ValueError(f"gain_rgb must be 3 values >= 0, got {gain_rgb!r}")
+    if np.all(gain == 1.0) and noise_std_dn == 0.0:
+        if rgb.dtype == np.uint8:
+            return rgb
+        return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+    if rgb.dtype != np.uint8:
+        # A render_radiance frame (texture, glint, blur, occluder): single precision throughout, a third of the cost.
+        out = rgb.astype(np.float32, copy=True)
+        out *= gain.astype(np.float32)
+        if noise_std_dn > 0.0:
+            # OpenCV's generator, seeded from (seed, stamp), draws Gaussian noise three times as fast as numpy's.
+            noise = np.empty((rgb.shape[0], rgb.shape[1] * rgb.shape[2]), dtype=np.float32)
+            cv2.setRNGSeed(int(np.random.SeedSequence([seed, stamp_ns]).generate_state(1)[0] & 0x7FFFFFFF))
+            cv2.randn(noise, 0.0, float(noise_std_dn))
+            out += noise.reshape(rgb.shape)
+        np.clip(out, 0.0, 255.0, out=out)
+        return np.rint(out).astype(np.uint8)
+    out = rgb * gain
+    if noise_std_dn > 0.0:
+        out = out + np.random.default_rng([seed, stamp_ns]).normal(0.0, noise_std_dn, rgb.shape)
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
