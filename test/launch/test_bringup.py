@@ -36,7 +36,7 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert summary["perception_rms_error_m"] == 0.0  # ideal sensing
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
-    # Issue 3: every message every node published is in the bag. The sim starts once the recorder subscribes to
+    # Every message every node published is in the bag. The sim starts once the recorder subscribes to
     # every topic and all endpoints have matched, so no step is lost; re-sends of a step would add copies.
     assert counts["/usv_1/ground_truth/odom"] >= 101 and counts["/usv_1/cmd_vel"] >= 101
     recording = summary["recording"]
@@ -48,7 +48,7 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert "/usv_4/reference" in reported and "/evaluator/step_done" in reported and "/diagnostics" in reported
     assert "recorded = published on all" in proc.stdout
     assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
-    # The bag alone gives the same metrics as the live evaluator (issue 3: hawkeye analyze).
+    # The bag alone gives the same metrics as the live evaluator (`hawkeye analyze`).
     from hawkeye_eval.analyze import analyze
 
     offline = analyze(bag, tmp_path / "analysis")

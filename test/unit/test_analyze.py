@@ -18,7 +18,9 @@ from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_common.scene import CameraConfig
-from hawkeye_eval.analyze import PLOTS, analyze, main, read_run
+from hawkeye_eval.analyze import analyze, main
+from hawkeye_eval.plots import PLOTS
+from hawkeye_eval.recorded_run import read_run
 from hawkeye_bag.writer import BagWriter
 from hawkeye_eval.evaluate import RunRecord, summarize
 
@@ -130,24 +132,25 @@ def _reference_record(d: dict[str, np.ndarray]) -> RunRecord:
 
 def test_read_run_rebuilds_the_known_arrays(synthetic: tuple[Path, dict[str, np.ndarray]]) -> None:
     path, d = synthetic
-    rec, extras = read_run(path)
+    run = read_run(path)
+    rec = run.record
     np.testing.assert_allclose(rec.t, d["t"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(rec.leader_xy, d["leader"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(rec.usv, d["usv"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(rec.est, d["est"], rtol=0, atol=1e-12)  # NaN in the same places
     np.testing.assert_array_equal(rec.v, d["v"])
     np.testing.assert_array_equal(rec.w, d["w"])
-    np.testing.assert_array_equal(extras["slots"], SLOTS)
-    np.testing.assert_allclose(extras["ref_slot_xy"], d["leader"][:, None, :] + SLOTS, rtol=0, atol=1e-12)
-    assert extras["sim_report"] == REPORT and extras["final_stamp_ns"] == (K - 1) * DT_NS
-    assert extras["controller_state"].keys() == d["state"].keys()
+    np.testing.assert_array_equal(run.slots, SLOTS)
+    np.testing.assert_allclose(run.ref_slot_xy, d["leader"][:, None, :] + SLOTS, rtol=0, atol=1e-12)
+    assert run.sim_report == REPORT and run.final_stamp_ns == (K - 1) * DT_NS
+    assert run.controller_state.keys() == d["state"].keys()
     for key, rows in d["state"].items():
-        np.testing.assert_allclose(extras["controller_state"][key], rows, rtol=0, atol=1e-12, err_msg=key)
+        np.testing.assert_allclose(run.controller_state[key], rows, rtol=0, atol=1e-12, err_msg=key)
 
 
 def test_pixel_tracks_follow_the_nadir_pinhole(synthetic: tuple[Path, dict[str, np.ndarray]]) -> None:
     path, d = synthetic
-    _, extras = read_run(path)
+    run = read_run(path)
     intr = CameraConfig().intrinsics  # the synthetic bag has no camera_info
     # Nadir camera rotated by the UAV yaw: x_c along (cos, sin), y_c along -(-sin, cos), depth = altitude.
     dx = d["usv"][:, :, 0] - d["leader"][:, None, 0]
@@ -155,8 +158,8 @@ def test_pixel_tracks_follow_the_nadir_pinhole(synthetic: tuple[Path, dict[str, 
     c, s = math.cos(UAV_YAW), math.sin(UAV_YAW)
     u = intr.fx * (c * dx + s * dy) / UAV_Z_M + intr.cx
     v = intr.fy * -(-s * dx + c * dy) / UAV_Z_M + intr.cy
-    np.testing.assert_allclose(extras["pixels_true"], np.stack([u, v], axis=2), rtol=0, atol=1e-9)
-    assert np.all(np.isnan(extras["pixels_est"][7, 1]))
+    np.testing.assert_allclose(run.pixels_true, np.stack([u, v], axis=2), rtol=0, atol=1e-9)
+    assert np.all(np.isnan(run.pixels_est[7, 1]))
 
 
 def _assert_same(got: object, want: object, key: str) -> None:
