@@ -14,6 +14,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.rotations import rotation_zyx as rotation_from_euler  # body -> world, ZYX (shared with the cores)
 
@@ -179,6 +180,16 @@ def camera_info_msg(stamp_ns: int, frame_id: str, width: int, height: int, fx: f
     msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
     msg.p = [fx, 0.0, cxr, 0.0, 0.0, fy, cyr, 0.0, 0.0, 0.0, 1.0, 0.0]
     return msg
+
+
+def camera_intrinsics(msg: CameraInfo) -> CameraIntrinsics:
+    """The intrinsics of a CameraInfo (the inverse of camera_info_msg: ROS puts pixel centres at integers, the
+    camera model at +0.5); raises MessageError if they are unusable."""
+    k = msg.k
+    if msg.width == 0 or msg.height == 0 or k[0] <= 0 or k[4] <= 0:
+        raise MessageError(f"camera_info has no usable intrinsics (size {msg.width}x{msg.height}, K {list(k)})")
+    return CameraIntrinsics(int(msg.width), int(msg.height), float(k[0]), float(k[4]), float(k[2]) + 0.5,
+                            float(k[5]) + 0.5)
 
 
 # --- planner -> controller reference ----------------------------------------------------------------------------

@@ -53,4 +53,7 @@ class ControlPointConfig:
 def control_point(pose: ArrayLike, lookahead_m: float) -> np.ndarray:
     """World position(s) of the point lookahead_m ahead of the hull centre(s): pose [..., 3] [x, y, yaw] -> [..., 2]."""
     p = np.asarray(pose, dtype=float)
-    return p[..., :2] + lookahead_m * np.stack([np.cos(p[..., 2]), np.sin(p[..., 2])], axis=-1)
+    point = p[..., :2].copy()
+    point[..., 0] += lookahead_m * np.cos(p[..., 2])
+    point[..., 1] += lookahead_m * np.sin(p[..., 2])
+    return point

@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
 from hawkeye_common import conversions as cv
+from hawkeye_common.diagnostics import RUN_COMPLETE, run_complete_values
 from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation, project
 from hawkeye_common.scene import CameraConfig
@@ -20,7 +21,6 @@ from hawkeye_bag.layout import mcap_file
 from hawkeye_bag.messages import message_class
 from hawkeye_eval.evaluate import RunRecord, StepTables, table_row, table_rows
 
-RUN_COMPLETE = "sim: run complete"
 # Slots inferred from the references (slot joint minus leader) are rounded to this many decimals (1e-9 m) so that
 # float noise of the subtraction does not change the metrics.
 SLOT_DECIMALS = 9
@@ -162,34 +162,28 @@ def read_run(bag_dir: Path, progress: bool = False) -> RecordedRun:
                 kind, i = handlers[channel.topic]
                 msg = deserialize_message(message.data, message_class(schema.name))
                 if kind == "diag":
-                    for status in msg.status:
-                        if status.name == RUN_COMPLETE and sim_report is None:
-                            sim_report = {kv.key: kv.value for kv in status.values}
-                            final_stamp = cv.to_ns(msg.header.stamp)
+                    report = run_complete_values(msg)
+                    if report is not None and sim_report is None:
+                        final_stamp, sim_report = report
                     continue
                 if kind == "info":
                     if intrinsics is None:
-                        # CameraInfo uses ROS's pixel-centre convention: cx_ros = cx - 0.5 (conversions).
-                        intrinsics = CameraIntrinsics(int(msg.width), int(msg.height), float(msg.k[0]),
-                                                      float(msg.k[4]), float(msg.k[2]) + 0.5, float(msg.k[5]) + 0.5)
+                        intrinsics = cv.camera_intrinsics(msg)
                     continue
                 stamp = cv.to_ns(msg.header.stamp)
                 if kind == "uav":
+                    tables.take_uav(msg)
                     p = msg.pose.pose.position
-                    tables.set_leader(stamp, (p.x, p.y))
                     uav[stamp] = np.array([p.x, p.y, p.z, cv.euler_from_quaternion(msg.pose.pose.orientation)[2]])
                 elif kind == "gt":
-                    tables.set_usv(stamp, i, cv.odometry_pose2d(msg))
+                    tables.take_ground_truth(i, msg)
                 elif kind == "pose":
                     try:
-                        pose = cv.pose2d(msg)
+                        tables.take_pose(i, msg)
                     except cv.MessageError:
                         dropped += 1  # the evaluator drops these too
-                        continue
-                    if pose is not None:
-                        tables.set_estimate(stamp, i, pose)
                 elif kind == "ack":
-                    tables.set_command(stamp, i, msg.twist.linear.x, msg.twist.angular.z)
+                    tables.take_ack(i, msg)
                 elif kind in state:
                     table_row(state[kind], stamp, (n, 2))[i] = (msg.vector.x, msg.vector.y)
                 else:

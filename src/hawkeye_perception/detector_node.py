@@ -32,15 +32,6 @@ class DetectorNodeConfig:
         require(self.n_usv >= 1, "n_usv", "must be >= 1")
 
 
-def intrinsics_from_camera_info(msg: CameraInfo) -> CameraIntrinsics:
-    """Inverse of conversions.camera_info_msg (ROS puts pixel centres at integers; our model at +0.5)."""
-    k = msg.k
-    if msg.width == 0 or msg.height == 0 or k[0] <= 0 or k[4] <= 0:
-        raise cv.MessageError(f"camera_info has no usable intrinsics (size {msg.width}x{msg.height}, K {list(k)})")
-    return CameraIntrinsics(int(msg.width), int(msg.height), float(k[0]), float(k[4]), float(k[2]) + 0.5,
-                            float(k[5]) + 0.5)
-
-
 class DetectorStage(Stage):
     name = "detector"
     latest_only = True
@@ -65,7 +56,7 @@ class DetectorStage(Stage):
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         try:
-            intr = intrinsics_from_camera_info(msgs["info"])
+            intr = cv.camera_intrinsics(msgs["info"])
             rgb = cv.image_array(msgs["image"])
             if rgb.shape[:2] != (intr.height_px, intr.width_px):
                 raise cv.MessageError(f"image is {rgb.shape[1]}x{rgb.shape[0]} but camera_info says "

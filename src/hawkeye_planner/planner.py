@@ -34,6 +34,10 @@ from hawkeye_planner.apf import ApfConfig, apf_gradient
 from hawkeye_planner.formation import FormationConfig, slot_positions
 
 
+INTERCEPT_CHUNK = 32  # samples of the flight plan searched first for the USVs' meeting points; each further chunk
+                      # is twice the one before
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     min_path_speed_mps: float = param(0.05, "below this slot speed the path direction t_hat is held", "m/s")
@@ -87,6 +91,7 @@ class FormationPlanner:
         self._last_seen = np.full((formation.n_usv, 2), np.nan)
         self._crab = np.zeros(formation.n_usv)
         self._prev_stamp: int | None = None
+        self._tau = np.arange(0.0, cfg.intercept_horizon_s, cfg.intercept_step_s)  # the search's times ahead, s
 
     def step(self, stamp_ns: int, uav: UavObservation, usv_poses: np.ndarray) -> list[Reference]:
         """Every USV's reference for the frame of `stamp_ns` (ns) from the UAV's own state (its ground projection is
@@ -136,29 +141,46 @@ class FormationPlanner:
 
     def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray) -> np.ndarray:
         """(N, 2) earliest points where each USV's control point, at v_max in a straight line, meets its reference
-        predicted from the flight plan; NaN rows for unseen USVs, beyond the horizon or without a flight plan."""
+        predicted from the flight plan; NaN rows for unseen USVs, beyond the horizon or without a flight plan.
+
+        The plan is searched in growing chunks from now on (INTERCEPT_CHUNK samples, then twice as many each time),
+        each only for the USVs not met yet: in formation the meeting point is among the first samples."""
         n = len(usv_poses)
         out = np.full((n, 2), np.nan)
         if not self.cfg.use_flight_plan:
             return out
-        tau = np.arange(0.0, self.cfg.intercept_horizon_s, self.cfg.intercept_step_s)
-        plan, plan_vel = self.flight_plan.track(t + tau)
-        plan = plan + (leader_xy - plan[0])  # the UAV's present tracking offset, carried forward
-        heading = np.arctan2(plan_vel[:, 1], plan_vel[:, 0])
-        ahead = self.lookahead_m * np.stack([np.cos(heading), np.sin(heading)], axis=1)
-        for i, pose in enumerate(usv_poses):
-            if not np.all(np.isfinite(pose)):
-                continue
-            cp = control_point(pose, self.lookahead_m)
-            target = plan + self.formation.slots[i] + ahead
-            gap = np.linalg.norm(target - cp, axis=1) - self.v_max_mps * tau  # reachable when <= 0
-            hit = np.flatnonzero(gap <= 0.0)
-            if hit.size == 0:
-                continue
-            k = int(hit[0])
-            if k == 0:
-                out[i] = target[0]
-            else:
-                f = gap[k - 1] / (gap[k - 1] - gap[k])
-                out[i] = target[k - 1] + f * (target[k] - target[k - 1])
+        left = np.flatnonzero(np.all(np.isfinite(usv_poses), axis=1))
+        if left.size == 0:
+            return out
+        cp = control_point(usv_poses[left], self.lookahead_m)  # (M, 2)
+        tau_all, offset, last = self._tau, None, None
+        start, size = 0, INTERCEPT_CHUNK
+        while start < len(tau_all):
+            tau = tau_all[start:start + size]
+            start, size = start + size, 2 * size
+            plan, plan_vel = self.flight_plan.track(t + tau)
+            if offset is None:
+                offset = leader_xy - plan[0]  # the UAV's present tracking offset, carried forward
+            ahead = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
+            target = (plan + offset)[None, :, :] + self.formation.slots[left][:, None, :] + ahead[None, :, :]
+            gap = np.linalg.norm(target - cp[:, None, :], axis=2) - self.v_max_mps * tau  # reachable when <= 0
+            met = gap <= 0.0
+            found = met.any(axis=1)
+            k = met.argmax(axis=1)  # the first sample met, where found
+            for m in np.flatnonzero(found):
+                i, km = left[m], int(k[m])
+                if km > 0:
+                    f = gap[m, km - 1] / (gap[m, km - 1] - gap[m, km])
+                    out[i] = target[m, km - 1] + f * (target[m, km] - target[m, km - 1])
+                elif last is None:
+                    out[i] = target[m, 0]
+                else:  # met between the previous chunk's last sample and this one's first
+                    g0, p0 = last[0][m], last[1][m]
+                    f = g0 / (g0 - gap[m, 0])
+                    out[i] = p0 + f * (target[m, 0] - p0)
+            still = np.flatnonzero(~found)
+            if still.size == 0:
+                break
+            left, cp = left[still], cp[still]
+            last = (gap[still, -1], target[still, -1])
         return out

@@ -1,35 +1,63 @@
 """The paper's UAV (Eq. 9): a chain of four integrators per horizontal axis under the r1..r4 tracking law of its
-flight plan, at constant altitude, yaw 0."""
+flight plan, at constant altitude, yaw 0.
+
+With the plan's derivatives as feed-forward (hawkeye_sim.uav.tracking_law) the tracking error e = x - P_A obeys the
+linear ODE e'''' + r4 e''' + r3 e'' + r2 e' + r1 e = 0 whatever the plan, so a step is solved exactly:
+e(t + dt) = exp(A dt) e(t).
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from hawkeye_common.constants import G_MPS2
 from hawkeye_common.flight_plan import FlightPlanConfig
-from hawkeye_sim.uav import UavConfig, rk4, tracking_law
+from hawkeye_sim.uav import UavConfig
+
+
+def error_propagator(cfg: UavConfig, dt: float) -> np.ndarray:
+    """exp(A dt) (4, 4) of the tracking error's dynamics, state [e, e', e'', e'''], by scaling and squaring of the
+    exponential's Taylor series."""
+    a = np.zeros((4, 4))
+    a[0, 1] = a[1, 2] = a[2, 3] = 1.0
+    a[3] = [-cfg.r1, -cfg.r2, -cfg.r3, -cfg.r4]
+    m = a * dt
+    squarings = max(0, math.ceil(math.log2(max(np.abs(m).sum(axis=0).max(), 1e-300))) + 1)
+    m = m / 2.0 ** squarings
+    term, phi = np.eye(4), np.eye(4)
+    for k in range(1, 20):
+        term = term @ m / k
+        phi = phi + term
+    for _ in range(squarings):
+        phi = phi @ phi
+    return phi
 
 
 class UavModel:
-    """Closed-loop UAV: quadruple integrator per horizontal axis under tracking_law, constant altitude, yaw 0."""
+    """Closed-loop UAV: quadruple integrator per horizontal axis under the tracking law, constant altitude, yaw 0."""
 
     def __init__(self, cfg: UavConfig, plan: FlightPlanConfig) -> None:
         self.cfg, self.plan = cfg, plan
         self._x = np.zeros((2, 4))
         self._x[:, 0] = cfg.start_xy
+        self._propagators: dict[float, np.ndarray] = {}
 
     @property
     def state(self) -> np.ndarray:
         """Copy of the state (2, 4): rows x, y; columns p (m), v (m/s), a (m/s^2), j (m/s^3)."""
         return self._x.copy()
 
-    def _rate(self, t: float, x: np.ndarray) -> np.ndarray:
-        u = tracking_law(x, self.plan.at(t), self.cfg)
-        return np.concatenate([x[:, 1:], u[:, None]], axis=1)
-
-    def step(self, t: float, dt: float, substeps: int = 10) -> None:
-        """Advance the closed loop from t to t + dt (s) with `substeps` RK4 steps; the law is evaluated inside."""
-        self._x = rk4(self._rate, t, dt, self._x, substeps)
+    def step(self, t: float, dt: float) -> None:
+        """Advance the closed loop from t to t + dt (s), exactly."""
+        if not (math.isfinite(t) and math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"need finite t and dt > 0, got t={t!r}, dt={dt!r}")
+        phi = self._propagators.get(dt)
+        if phi is None:
+            phi = self._propagators[dt] = error_propagator(self.cfg, dt)
+        error = self._x - self.plan.at(t)[:, :4]
+        self._x = self.plan.at(t + dt)[:, :4] + error @ phi.T
 
     @property
     def position(self) -> np.ndarray:

@@ -103,6 +103,8 @@ class InProcessGraph:
                                                                                   "output": str(bag_dir)}).compression)
         self._sequence: dict[str, int] = {}
         self._listening = bag_dir is not None or tap is not None
+        self._latched = {topic for n in self.nodes for topic in n.latched.values()}
+        self._latest: dict[str, Any] = {}  # the last message of each latched topic
 
     def _sim_outputs(self) -> list[tuple[str, Port]]:
         return [(expand_topic_name(p.topic, "sim", "/"), p) for p in sim_node.outputs(self.plant.n_usv)]
@@ -144,6 +146,8 @@ class InProcessGraph:
         counts = self.counts.setdefault(node, {})
         counts[topic] = counts.get(topic, 0) + 1
         bus[topic] = msg
+        if topic in self._latched:
+            self._latest[topic] = msg
         if self.bag is not None:
             if topic not in self._sequence:
                 self.bag.add_topic(topic, _type_name(port.msg_type), offered_qos_yaml([qos_profile_dict(port.qos)]))
@@ -157,7 +161,6 @@ class InProcessGraph:
         plant, n = self.plant, self.plant.n_usv
         tables = StepTables(n)
         sim_ports = self._sim_outputs()
-        latest: dict[str, Any] = {}
         gt, pose = [f"/{topics.ground_truth(i + 1)}" for i in range(n)], [f"/{topics.pose(i + 1)}" for i in range(n)]
         ack, cmd = [f"/{topics.ack(i + 1)}" for i in range(n)], [f"/{topics.cmd_vel(i + 1)}" for i in range(n)]
         uav_odom = f"/{topics.UAV_ODOM}"
@@ -169,9 +172,8 @@ class InProcessGraph:
                 for (topic, port), msg in zip(sim_ports, sim_node.observations(plant)):
                     self._publish("/sim", topic, port, msg, bus)
                 for node in self.nodes:
-                    latest.update(bus)
                     msgs = {key: bus[topic] for key, topic in node.inputs.items()}
-                    msgs.update({key: latest[topic] for key, topic in node.latched.items()})
+                    msgs.update({key: self._latest[topic] for key, topic in node.latched.items()})
                     answer = node.stage.step(stamp, msgs)
                     if answer is None:
                         raise InProcessError(f"{node.spec.name} rejected its inputs at t = {stamp * 1e-9:.2f} s")

@@ -17,7 +17,7 @@ from conftest import spin_until
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
-from hawkeye_perception.detector_node import DetectorNode, intrinsics_from_camera_info
+from hawkeye_perception.detector_node import DetectorNode
 from hawkeye_sim.camera_node import CameraNode
 from hawkeye_eval.evaluator_node import EvaluatorNode
 
@@ -59,7 +59,7 @@ def test_camera_renders_the_truth_and_the_detector_finds_it(ros_context, executo
     spin_until(executor, lambda: all(poses[i] for i in range(1, 5)), on_idle=send)
     assert images[0].encoding == "rgb8" and (images[0].width, images[0].height) == (512, 512)
     assert cv.to_ns(images[0].header.stamp) == stamp
-    intr = intrinsics_from_camera_info(infos[0])
+    intr = cv.camera_intrinsics(infos[0])
     assert abs(intr.fx - 214.81) < 0.01 and intr.cx == 256.0
     for i in range(3):
         msg = poses[i + 1][0]

@@ -217,6 +217,12 @@ def test_camera_info_uses_ros_pixel_convention() -> None:
                                rtol=0, atol=0)
     np.testing.assert_array_equal(np.array(msg.r).reshape(3, 3), np.eye(3))
     np.testing.assert_array_equal(msg.d, np.zeros(5))
+    intr = cv.camera_intrinsics(msg)  # back to the camera model's convention, pixel centres at +0.5
+    assert (intr.width_px, intr.height_px, intr.fx, intr.fy, intr.cx, intr.cy) == (512, 480, 214.81, 210.0, 256.0,
+                                                                                  240.0)
+    msg.k[0] = 0.0
+    with pytest.raises(cv.MessageError, match="intrinsics"):
+        cv.camera_intrinsics(msg)
 
 
 # --- references -------------------------------------------------------------------------------------------------

@@ -24,10 +24,10 @@ def _error_propagator(cfg: UavConfig, t: float) -> np.ndarray:
     return (vec @ np.diag(np.exp(lam * t)) @ np.linalg.inv(vec)).real
 
 
-def _run(model: UavModel, t_end: float, dt: float, substeps: int = 5) -> tuple[np.ndarray, np.ndarray]:
+def _run(model: UavModel, t_end: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     ts, states = [0.0], [model.state]
     for k in range(round(t_end / dt)):
-        model.step(k * dt, dt, substeps)
+        model.step(k * dt, dt)
         ts.append((k + 1) * dt)
         states.append(model.state)
     return np.array(ts), np.array(states)
@@ -40,6 +40,22 @@ def test_tracking_law_formula() -> None:
     gains = [0.2, 0.5, 2.5, 2.2]  # r1..r4 multiply the p, v, a, j errors
     expected = [r[i, 4] - sum(gains[k] * (x[i, k] - r[i, k]) for k in range(4)) for i in range(2)]
     np.testing.assert_allclose(tracking_law(x, r, cfg), expected, rtol=1e-13)
+
+
+def test_a_step_is_the_closed_loop_under_the_tracking_law() -> None:
+    """The exact step against a fine RK4 of x' = [v, a, j, u], u = tracking_law(x, plan(t)), over one sim step."""
+    from hawkeye_sim.uav import rk4
+
+    model = UavModel(CFG, PLAN)
+    for k in range(40):  # into the transient, where every state is far from the plan's
+        model.step(0.05 * k, 0.05)
+    t, x0 = 2.0, model.state
+
+    def rate(t: float, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[:, 1:], tracking_law(x, PLAN.at(t), CFG)[:, None]], axis=1)
+
+    model.step(t, 0.05)
+    np.testing.assert_allclose(model.state, rk4(rate, t, 0.05, x0, 200), rtol=0, atol=1e-12)
 
 
 def test_closed_loop_error_matches_analytic_solution() -> None:
@@ -57,7 +73,7 @@ def test_tracks_sine_reference_after_transient() -> None:
     # With the paper's gains the slowest pole pair is -0.102 +/- 0.168j, so the lag from rest (peak 3.2 m near
     # 6 s) needs about 86 s to settle within 1e-3 m; check 90-100 s.
     model = UavModel(CFG, PLAN)
-    ts, states = _run(model, 100.0, 0.2, substeps=4)
+    ts, states = _run(model, 100.0, 0.2)
     late = ts >= 90.0
     pos_err = np.array([s[:, 0] - PLAN.at(t)[:, 0] for t, s in zip(ts[late], states[late])])
     assert np.max(np.abs(pos_err)) < 1e-3
@@ -88,12 +104,12 @@ def test_state_accessors_altitude_and_attitude_signs() -> None:
 
 def test_angular_velocity_is_attitude_rate() -> None:
     model = UavModel(CFG, PLAN)
-    model.step(0.0, 2.0, substeps=200)
+    model.step(0.0, 2.0)
     dt = 1e-3
     att_prev = model.attitude
-    model.step(2.0, dt, substeps=1)
+    model.step(2.0, dt)
     rate = model.angular_velocity
-    model.step(2.0 + dt, dt, substeps=1)
+    model.step(2.0 + dt, dt)
     att_next = model.attitude
     np.testing.assert_allclose(rate, (att_next - att_prev) / (2 * dt), atol=1e-6)
     assert np.linalg.norm(rate[:2]) > 1e-3
@@ -127,7 +143,5 @@ def test_step_argument_errors() -> None:
     model = UavModel(CFG, PLAN)
     with pytest.raises(ValueError, match="dt"):
         model.step(0.0, 0.0)
-    with pytest.raises(ValueError, match="substeps"):
-        model.step(0.0, 0.1, substeps=0)
     with pytest.raises(ValueError, match="state"):
         tracking_law(np.zeros((2, 3)), np.zeros((2, 5)), CFG)

@@ -51,7 +51,7 @@ def _fly(cfg: UavConfig, t_end: float, dt: float, substeps: int) -> tuple[np.nda
     ts, rows, ideal = [], [], []
     for k in range(round(t_end / dt)):
         rb.step(k * dt, dt, substeps)
-        im.step(k * dt, dt, substeps)
+        im.step(k * dt, dt)
         x = rb.full_state
         ts.append((k + 1) * dt)
         rows.append(np.concatenate([x[0:3], x[6:9], x[12:14], rb.rotor_thrusts]))

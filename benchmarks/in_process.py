@@ -1,0 +1,72 @@
+"""The in-process mode against the graph, side by side: wall time of a whole run each way, and whether the two give
+the same results.
+
+For each scenario the graph (`bringup.py --no-record`, one process per node) and the in-process mode
+(`bringup.py --in-process`) run in turn, RUNS times each, A B A B ...; each wall time is the whole command's, from
+its start to its exit (start-up and shut-down included). Printed per pair: both wall times and their ratio; per
+scenario: the median ratio, and whether every run of both gave the same summary on every key but the timings.
+
+    .venv/bin/python benchmarks/in_process.py [--scenarios config/paper_ideal.yaml config/paper.yaml] [--runs 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+NOT_COMPARED = {"wall_time_s", "real_time_factor", "mode", "scenario", "bag", "recording"}
+KEYS = ("convergence_times_s", "steady_state_max_error_m", "min_separation_m", "max_abs_error_after_convergence_m",
+        "perception_rms_error_m", "heading_rms_error_rad", "saturation_fraction")
+
+
+def run(config: Path, summary: Path, in_process: bool, domain_id: int) -> tuple[float, dict]:
+    argv = [sys.executable, "-m", "hawkeye_tools.bringup", "--config", str(config), "--summary", str(summary)]
+    argv += ["--in-process"] if in_process else ["--no-record", "--domain-id", str(domain_id)]
+    start = time.monotonic()
+    proc = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
+    wall = time.monotonic() - start
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv)} failed ({proc.returncode}):\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+    return wall, json.loads(summary.read_text())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenarios", type=Path, nargs="+",
+                        default=[ROOT / "config" / "paper_ideal.yaml", ROOT / "config" / "paper.yaml"])
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--domain-id", type=int, default=88)
+    args = parser.parse_args(argv)
+    same_everywhere = True
+    with tempfile.TemporaryDirectory() as tmp:
+        for config in args.scenarios:
+            print(f"{config.name}: graph and in-process, {args.runs} runs each, whole-command wall times", flush=True)
+            ratios, summaries = [], []
+            for k in range(args.runs):
+                graph_s, graph = run(config, Path(tmp) / "graph.json", False, args.domain_id)
+                alone_s, alone = run(config, Path(tmp) / "in_process.json", True, args.domain_id)
+                ratios.append(graph_s / alone_s)
+                summaries += [graph, alone]
+                print(f"  run {k + 1}: graph {graph_s:6.2f} s, in-process {alone_s:6.2f} s, {ratios[-1]:5.2f} times "
+                      "faster", flush=True)
+            first = summaries[0]
+            same = all(s.keys() == first.keys() and all(s[key] == first[key] for key in first.keys() - NOT_COMPARED)
+                       for s in summaries)
+            same_everywhere &= same
+            print(f"  median {statistics.median(ratios):.2f} times faster (min {min(ratios):.2f}, max "
+                  f"{max(ratios):.2f}); every summary equal on all {len(first.keys() - NOT_COMPARED)} result keys: "
+                  f"{'yes' if same else 'NO'}")
+            for key in KEYS:
+                print(f"    {key}: {json.dumps(first[key])}")
+    return 0 if same_everywhere else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
