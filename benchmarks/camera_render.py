@@ -1,4 +1,4 @@
-"""Camera render and detector cost per frame, and the detector's accuracy, for the camera effects of issue 4.
+"""Camera render and detector cost per frame, and the detector's accuracy, for each of the camera's effects.
 
 Renders the paper scenario's view (UAV on (t, sin t) at 30 m, the four hulls in their slots, moving with it) for
 each camera configuration below, through the camera node's own pipeline (hawkeye_sim.camera_sim) and detector,

@@ -7,7 +7,7 @@ last 20 s (the window of `steady_state_max_error_m`), the largest and the RMS x/
 "waves", what a 4 s moving average removes (the waves as met, periods of 2-5 s), which the formation loop cannot
 act on, with its largest parts along and across the path (the hull has thrust along it only); and "slow", the 4 s
 average less the 20 s one (wave groups and their drift force), which the loop can partly take away
-(docs/design-notes.md, "Harsh scenario").
+(docs/experiments/harsh.md, "What limits the error: the waves' own motion").
 
 Then the same hulls under an ideal wave canceller, a bound on what any law acting through this hull's thrust and
 turn could take away: it knows the true orbital velocity of the water ahead of each hull, which no sensor here
@@ -40,7 +40,8 @@ WINDOW_S = 20.0
 WAVE_S = 4.0  # what a moving average over this removes: the waves as met (periods of 2-5 s)
 SLOW_S = 20.0  # between the averages over WAVE_S and this: wave groups and their drift force (periods of 4-20 s)
 HEADING_GAIN = 2.0  # 1/s of the ideal heading hold
-# The ideal canceller: the best of a small search on sea seeds 1-4 (docs/design-notes.md, "Harsh scenario").
+# The ideal canceller: the best of a small search on sea seeds 1-4 (docs/experiments/harsh.md, "What limits the
+# error: the waves' own motion").
 CANCEL_HEADING_GAIN = 5.0  # 1/s
 CANCEL_YAW_LEAD_S = 0.5  # the orbital velocity this far ahead sets the heading offset: the yaw response's lag
 CANCEL_SURGE_LEAD_S = 0.7  # and this far ahead the speed's: the surge autopilot's lag

@@ -1,11 +1,11 @@
 # Harsh: the Otter's dynamics (Fossen 3-DOF, thrusters, autopilot), a physical random sea and a turning current, and
 # an imperfect camera; the formation's outer loop set for a hull that turns at most ~0.3 rad/s and cannot move
-# sideways. See docs/design-notes.md, "Harsh scenario".
+# sideways. See docs/experiments/harsh.md.
 # A ROS 2 params file: each node can also be started by hand with `--ros-args --params-file config/harsh.yaml`.
 /bringup:
   ros__parameters:
     perception: camera       # camera | ideal
-    band_m: 0.1              # headline convergence band: issue 4's goal for this scenario
+    band_m: 0.1              # headline convergence band: the goal set for this scenario
 
 /**:
   ros__parameters:

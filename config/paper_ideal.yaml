@@ -21,7 +21,7 @@
     v_min_mps: 0.0
     v_max_mps: 1.5
     w_max_radps: 10.0
-    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design-notes.md
+    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design.md, "Readings of the paper's loose parts"
 
 /sim:
   ros__parameters:
@@ -52,4 +52,4 @@
     omega: 50000.0
     r0: 2.0
     pi0: 1.0
-    terminal_step_fraction: 1.0   # see docs/design-notes.md, "Control"
+    terminal_step_fraction: 1.0   # see docs/design.md, "The terminal term's step limit"

@@ -21,7 +21,7 @@
     v_min_mps: 0.0
     v_max_mps: 1.5
     w_max_radps: 10.0
-    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design-notes.md
+    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design.md, "Readings of the paper's loose parts"
     camera.width_px: 512
     camera.height_px: 512
     camera.perspective_angle_deg: 100.0
@@ -31,7 +31,7 @@
     appearance.hull_rgb: [220, 40, 40, 40, 200, 60, 235, 205, 30, 210, 60, 210]
     appearance.marker_rgb: [255, 255, 255]
     appearance.sea_rgb: [28, 72, 118]
-    # Random sea (issue 4, the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
+    # Random sea (the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
     # velocity, rescaled to a 0.1 m/s amplitude for the kinematic plant (RMS |d| = 0.1 / sqrt(2) m/s).
     # Under /** so that the camera draws the same sea.
     sea.spectrum: jonswap
@@ -73,7 +73,7 @@
     omega: 50000.0
     r0: 2.0
     pi0: 1.0
-    terminal_step_fraction: 1.0   # see docs/design-notes.md, "Control"
+    terminal_step_fraction: 1.0   # see docs/design.md, "The terminal term's step limit"
 
 /camera:
   ros__parameters:

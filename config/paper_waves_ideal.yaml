@@ -21,8 +21,8 @@
     v_min_mps: 0.0
     v_max_mps: 1.5
     w_max_radps: 10.0
-    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design-notes.md
-    # Random sea (issue 4, the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
+    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design.md, "Readings of the paper's loose parts"
+    # Random sea (the paper's Fig. 14 analogue): a JONSWAP sea drifts each USV with its surface orbital
     # velocity, rescaled to a 0.1 m/s amplitude for the kinematic plant (RMS |d| = 0.1 / sqrt(2) m/s).
     # Under /**, as in paper_waves.yaml.
     sea.spectrum: jonswap
@@ -64,4 +64,4 @@
     omega: 50000.0
     r0: 2.0
     pi0: 1.0
-    terminal_step_fraction: 1.0   # see docs/design-notes.md, "Control"
+    terminal_step_fraction: 1.0   # see docs/design.md, "The terminal term's step limit"

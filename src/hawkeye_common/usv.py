@@ -15,7 +15,7 @@ from hawkeye_common.config import param, require, require_finite, require_positi
 
 @dataclass(frozen=True)
 class UsvLimits:
-    """Physical command limits of each USV (design.md scenario table)."""
+    """Physical command limits of each USV (docs/design.md, "The paper's scenario")."""
 
     v_min_mps: float = param(0.0, "lower limit of the forward speed command (< 0 lets the USV back up)", "m/s")
     v_max_mps: float = param(1.5, "upper limit of the forward speed command", "m/s")

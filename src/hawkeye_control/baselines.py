@@ -1,5 +1,5 @@
-"""Baseline control laws to compare the fuzzy adaptive terminal SMC with (issue 4), on the same control point,
-limits and saturation handling (fsmc.PointController), and the same planner references.
+"""Baseline control laws to compare the fuzzy adaptive terminal SMC with (docs/controller-comparison.md), on the same
+control point, limits and saturation handling (fsmc.PointController), and the same planner references.
 
 - `smc`: a plain sliding-mode controller with fixed gains: linear surface S = E + lambda integral(E) and
   u = v_ref - lambda E - K sat(S / phi), with phi = 0 the pure sign. It needs K above the disturbance bound, which the

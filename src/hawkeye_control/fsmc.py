@@ -1,4 +1,4 @@
-"""Fuzzy adaptive terminal sliding-mode controller of one USV (paper Eq. 26-35; design.md readings).
+"""Fuzzy adaptive terminal sliding-mode controller of one USV (paper Eq. 26-35; docs/design.md, "Control design").
 
 Per axis of the world frame: sliding surface S = E + integral(lambda1 sgn^(1+1/delta)(E) + lambda2
 sgn^(1-1/delta)(E)) (Eq. 26), fuzzy reaching term R (w1 - w3) with triangular memberships over S in [-1, 1]

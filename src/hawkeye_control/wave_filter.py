@@ -10,7 +10,7 @@ Per world axis the state is x = [xi, xi_dot, p, b]:
     y       = p + xi + v                                     (the camera's measurement)
 u_h is the USV's own command as the hull follows it: through a first-order lag of `command_lag_s`. Because p
 follows the command, its estimate lags the true low-frequency motion far less than a notch or low-pass filter would;
-a notch at the wave peak destabilised the loop (docs/design-notes.md "Harsh scenario"). The process noise is
+a notch at the wave peak destabilised the loop (docs/experiments/harsh.md). The process noise is
 discretised to first order (Q dt).
 
 Along its heading the hull has thrust, and the surge autopilot's bandwidth is near the waves': `surge_compensation`

@@ -1,11 +1,12 @@
-"""Controller comparison (issue 4): run scenarios with each control law through the real launcher, same seeds, and
-print one Markdown table of the summaries.
+"""Controller comparison: run scenarios with each control law (the fuzzy adaptive SMC and its baselines), same
+seeds, and print one Markdown table of the summaries.
 
     python3 scripts/compare_controllers.py [--scenarios config/paper_waves_ideal.yaml ...] [--laws fsmc smc p]
-        [--out results/compare]
+        [--out results/compare] [--graph]
 
-Each run is `hawkeye_tools.bringup --no-record` on a copy of the scenario whose `/**/controller` section also sets
-`law`; the summaries are kept in OUT/<scenario>_<law>.json and the table in OUT/table.md.
+Each run is `hawkeye_tools.bringup --in-process` (with `--graph`: the multi-process launcher, `--no-record`; the
+same results) on a copy of the scenario whose `/**/controller` section also sets `law`; the summaries are kept in
+OUT/<scenario>_<law>.json and the table in OUT/table.md.
 """
 
 from __future__ import annotations
@@ -43,11 +44,14 @@ def with_law(scenario: Path, law: str, out: Path) -> Path:
     return path
 
 
-def run(scenario: Path, law: str, out: Path, domain_id: int | None) -> dict:
+def run(scenario: Path, law: str, out: Path, domain_id: int | None, graph: bool = False) -> dict:
     params = with_law(scenario, law, out)
     summary = out / f"{scenario.stem}_{law}.json"
-    argv = [sys.executable, "-m", "hawkeye_tools.bringup", "--config", str(params), "--no-record", "--summary",
-            str(summary)] + ([] if domain_id is None else ["--domain-id", str(domain_id)])
+    argv = [sys.executable, "-m", "hawkeye_tools.bringup", "--config", str(params), "--summary", str(summary)]
+    if graph:
+        argv += ["--no-record"] + ([] if domain_id is None else ["--domain-id", str(domain_id)])
+    else:
+        argv.append("--in-process")
     proc = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{scenario.name} with law {law} failed ({proc.returncode}):\n{proc.stdout[-2000:]}")
@@ -71,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenarios", nargs="+", type=Path, default=[ROOT / s for s in DEFAULT_SCENARIOS])
     p.add_argument("--laws", nargs="+", choices=LAWS, default=list(LAWS))
     p.add_argument("--out", type=Path, default=ROOT / "results" / "compare")
-    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the runs")
+    p.add_argument("--graph", action="store_true", help="run through the multi-process launcher (the same results)")
+    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the graph's runs")
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -79,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         for law in args.laws:
             print(f"[compare] {scenario.name} with {law} ...", file=sys.stderr, flush=True)
             try:
-                summary = run(scenario.resolve(), law, args.out, args.domain_id)
+                summary = run(scenario.resolve(), law, args.out, args.domain_id, args.graph)
             except RuntimeError as exc:
                 print(f"[compare] {exc}", file=sys.stderr)
                 return 1

@@ -1,6 +1,6 @@
-"""Run metrics from ground truth (design.md "How results are judged"): the per-step tables, filled from the graph's
-messages by the evaluator node (live), the in-process mode and `hawkeye analyze` (from a bag) alike, and the
-summary computed from them."""
+"""Run metrics from ground truth (docs/design.md, "How results are judged"): the per-step tables, filled from the
+graph's messages by the evaluator node (live), the in-process mode and `hawkeye analyze` (from a bag) alike, and
+the summary computed from them."""
 
 from __future__ import annotations
 
@@ -124,7 +124,7 @@ def evaluate_run(tables: StepTables, final_stamp: int, sim_report: Mapping[str, 
 
 def run_summary(rec: RunRecord, slots: np.ndarray, band_m: float, v_limits: tuple[float, float],
                 w_limits: tuple[float, float], sim_report: Mapping[str, str]) -> dict:
-    """summarize() plus the sim's end-of-run report ("sim: run complete" on /diagnostics)."""
+    """summarize() plus the sim's end-of-run report (hawkeye_common.diagnostics.RUN_COMPLETE)."""
     summary = summarize(rec, slots, band_m, v_limits, w_limits)
     summary["stale_commands"] = int(sim_report["stale_commands"])
     summary["resent_steps"] = int(sim_report["resent_steps"])

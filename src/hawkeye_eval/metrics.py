@@ -1,4 +1,4 @@
-"""Evaluation figures of a run (design.md "How results are judged"), pure numpy.
+"""Evaluation figures of a run (docs/design.md, "How results are judged"), pure numpy.
 
 Inputs are time-aligned arrays sampled at the simulation steps: ``t`` (K,) in s, ``leader_xy`` (K, 2) the UAV's
 ground projection in m, ``usv_xy`` (K, N, 2) hull centres in m (ground truth), ``slots`` (N, 2) the formation

@@ -1,4 +1,4 @@
-"""Artificial potential field of the formation (paper Eq. 18-25, design.md "APF and sliding surface together").
+"""Artificial potential field of the formation (paper Eq. 18-25, docs/design.md, "Readings of the paper's loose parts").
 
 Per USV i the potential is an attraction to its target (J_a = a/2 |p_i - target_i|^2, Eq. 24) and, per pair of
 hulls, the short-range repulsion J_r = -(b c / 2) exp(-|h_i - h_j|^2 / c) (Eq. 24); J = J_a - J_r (Eq. 21).

@@ -1,4 +1,5 @@
-"""Formation geometry and communication topology (paper Eq. 12-13, design.md "Topology").
+"""Formation geometry and communication topology (paper Eq. 12-13; docs/design.md, "Readings of the paper's loose
+parts").
 
 Node 0 is the virtual leader (the UAV's ground projection), nodes 1..N are the USVs. ``a_ij = 1`` means node i
 can send to node j (Eq. 12), so USV j's in-neighbours are ``{i : a_ij = 1}``.
@@ -30,7 +31,8 @@ PAPER_ADJACENCY: tuple[tuple[int, ...], ...] = (
     (0, 1, 0, 0, 1),
     (0, 0, 1, 1, 0),
 )
-# Isosceles right triangle, right-angle vertex at the leader, opening backwards (design.md scenario table).
+# Isosceles right triangle, right-angle vertex at the leader, opening backwards (docs/design.md, "The paper's
+# scenario").
 PAPER_SLOTS_M: tuple[tuple[float, float], ...] = ((-5.0, -5.0), (-10.0, 10.0), (-10.0, -10.0), (-5.0, 5.0))
 
 

@@ -42,6 +42,15 @@ from hawkeye_common.kinematics import wrap_angle
 from hawkeye_sim.sea import RHO_KGPM3, RandomSea
 
 
+def _columns(*columns: np.ndarray | float) -> np.ndarray:
+    """(N, len(columns)) from columns of N values each (the first one an array, the others arrays or scalars):
+    np.column_stack for 1-D columns, at a third of its cost (this runs a hundred times per sim step)."""
+    out = np.empty((len(columns[0]), len(columns)))
+    for j, column in enumerate(columns):
+        out[:, j] = column
+    return out
+
+
 @dataclass(frozen=True)
 class FossenUsvConfig:
     hull_mass_kg: float = param(55.0, "hull mass (Otter, MSS otter.m)", "kg")
@@ -109,20 +118,19 @@ class FossenUsvs:
     def damping(self, nu_r: np.ndarray) -> np.ndarray:
         """D(nu_r) nu_r (N, 3): linear, quadratic in sway, N_r (1 + k |r|) r in yaw."""
         u, v, r = nu_r[:, 0], nu_r[:, 1], nu_r[:, 2]
-        return np.column_stack([self.D_lin[0] * u, self.D_lin[1] * v + self.sway_quadratic * np.abs(v) * v,
-                                self.D_lin[2] * (1.0 + self.cfg.yaw_damping_quadratic * np.abs(r)) * r])
+        return _columns(self.D_lin[0] * u, self.D_lin[1] * v + self.sway_quadratic * np.abs(v) * v,
+                        self.D_lin[2] * (1.0 + self.cfg.yaw_damping_quadratic * np.abs(r)) * r)
 
     def coriolis(self, nu_r: np.ndarray) -> np.ndarray:
         """C(nu_r) nu_r (N, 3) of the diagonal M (rigid body and added mass together, CG at the origin)."""
         m11, m22 = self.M[0], self.M[1]
         u, v, r = nu_r[:, 0], nu_r[:, 1], nu_r[:, 2]
-        return np.column_stack([-m22 * v * r, m11 * u * r, (m22 - m11) * u * v])
+        return _columns(-m22 * v * r, m11 * u * r, (m22 - m11) * u * v)
 
     def generalized_force(self, thrust: np.ndarray) -> np.ndarray:
         """tau (N, 3) of the thrusts [left, right]: surge force and yaw moment, no sway force."""
         arm = self.cfg.propeller_arm_m
-        return np.column_stack([thrust[:, 0] + thrust[:, 1], np.zeros(len(thrust)),
-                                arm * (thrust[:, 1] - thrust[:, 0])])
+        return _columns(thrust[:, 0] + thrust[:, 1], 0.0, arm * (thrust[:, 1] - thrust[:, 0]))
 
     def thrust_demand(self, v_cmd: np.ndarray, w_cmd: np.ndarray) -> np.ndarray:
         """The autopilot: surge and yaw-rate loops with damping feed-forward, allocated to the two propellers and
@@ -133,7 +141,7 @@ class FossenUsvs:
         N = (self.M[2] * c.yaw_rate_bandwidth_radps * (w_cmd - r)
              + self.D_lin[2] * (1.0 + c.yaw_damping_quadratic * np.abs(w_cmd)) * w_cmd)
         diff = N / c.propeller_arm_m
-        thrust = np.column_stack([0.5 * (X - diff), 0.5 * (X + diff)])
+        thrust = _columns(0.5 * (X - diff), 0.5 * (X + diff))
         return np.clip(thrust, -c.thrust_astern_max_n, c.thrust_ahead_max_n)
 
     def _derivatives(self, yaw: np.ndarray, nu: np.ndarray, thrust: np.ndarray, demand: np.ndarray,
@@ -143,12 +151,12 @@ class FossenUsvs:
         c, s = np.cos(yaw), np.sin(yaw)
 
         def to_body(xy: np.ndarray) -> np.ndarray:
-            return np.column_stack([c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1], np.zeros(len(yaw))])
+            return _columns(c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1], 0.0)
 
         nu_r = nu - to_body(water_xy)
         tau = self.generalized_force(thrust) + to_body(force_xy)
         nu_dot = (tau - self.coriolis(nu_r) - self.damping(nu_r)) / self.M
-        pose_dot = np.column_stack([c * nu[:, 0] - s * nu[:, 1], s * nu[:, 0] + c * nu[:, 1], nu[:, 2]])
+        pose_dot = _columns(c * nu[:, 0] - s * nu[:, 1], s * nu[:, 0] + c * nu[:, 1], nu[:, 2])
         return pose_dot, nu_dot, (demand - thrust) / self.cfg.thrust_time_constant_s
 
     def step(self, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike, dt: float,
@@ -187,11 +195,11 @@ class FossenUsvs:
         the hull's path (module docstring)."""
         c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         u, v = self.nu[:, 0], self.nu[:, 1]
-        met = sea.orbital_acceleration(t, pose[:, :2], np.column_stack([c * u - s * v, s * u + c * v]))
+        met = sea.orbital_acceleration(t, pose[:, :2], _columns(c * u - s * v, s * u + c * v))
         # The added mass differs in surge and sway: -X_udot, -Y_vdot act on the body-frame components.
         surge, sway = self.M[:2] - self.cfg.mass_kg
         along, across = surge * (c * met[:, 0] + s * met[:, 1]), sway * (-s * met[:, 0] + c * met[:, 1])
-        added = np.column_stack([c * along - s * across, s * along + c * across])
+        added = _columns(c * along - s * across, s * along + c * across)
         return self.cfg.mass_kg * sea.orbital_acceleration(t, pose[:, :2]) + added
 
     def step_in_sea(self, sea: RandomSea, t: float, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike,

@@ -1,4 +1,5 @@
-"""The UAV's configuration, tracking law and integrator (paper Eq. 8-11, design.md "UAV model").
+"""The UAV's configuration, tracking law and integrator (paper Eq. 8-11; docs/design.md, "Readings of the paper's
+loose parts").
 
 Under Assumption 2 (constant altitude, small angles, yaw 0) each horizontal axis of Eq. (9) is a chain of four
 integrators: state [p, v, a, j] with a = g theta (x) or a = -g phi (y), j = da/dt, input u = dj/dt (snap).
@@ -51,7 +52,8 @@ class UavConfig:
     model: str = param("integrator", "UAV plant: 'integrator' (Eq. 9, four integrators per axis: the paper) or "
                        "'rigid_body' (Eq. 8, Newton-Euler quadrotor with attitude, rotor limits and drag)", "")
     # Rigid body (model 'rigid_body' only). Defaults: the Holybro X500 V2 as PX4 models it (PX4-gazebo-models,
-    # models/x500_base/model.sdf and models/x500/model.sdf); see docs/design-notes.md, "UAV rigid body".
+    # models/x500_base/model.sdf and models/x500/model.sdf); see docs/experiments/uav-rigid-body.md, "Parameters:
+    # Holybro X500 V2".
     mass_kg: float = param(X500_MASS_KG, "Mass m of Eq. (8) (X500: 2.0 kg frame + 4 rotors of 16 g)", "kg")
     inertia_kgm2: tuple[float, ...] = param(list(X500_INERTIA_KGM2), "Principal moments of inertia I_x, I_y, I_z",
                                             "kg m^2")

@@ -1,4 +1,4 @@
-"""The rigid-body UAV's cascaded controller (design.md "UAV model"; docs/design-notes.md, "UAV rigid body").
+"""The rigid-body UAV's cascaded controller (docs/experiments/uav-rigid-body.md, "Controller").
 
 Outer loop: tracking_law on [p, v, a_c, j_c] per horizontal axis, where p, v are the body's and a_c, j_c the
 controller's desired acceleration and jerk, integrated from the law's snap (a_c bounded by g tan(tilt_max),

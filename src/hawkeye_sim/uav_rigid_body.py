@@ -1,6 +1,6 @@
 """The quadrotor of Eq. (8) in the Newton-Euler form it abbreviates (position, velocity, ZYX Euler attitude, body
 rates, four rotor thrusts within their limits, linear and angular drag), closed by its cascaded controller
-(hawkeye_sim.uav_controller). See docs/design-notes.md, "UAV rigid body"."""
+(hawkeye_sim.uav_controller). See docs/experiments/uav-rigid-body.md."""
 
 from __future__ import annotations
 

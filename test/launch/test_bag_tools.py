@@ -21,6 +21,8 @@ from hawkeye_bag.writer import BagWriter
 from hawkeye_tools.bag_tools import format_info, read_info
 from hawkeye_tools.recorder_node import RecorderNode
 
+pytestmark = pytest.mark.slow  # multi-process runs
+
 DOMAIN = 154
 
 

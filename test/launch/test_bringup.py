@@ -9,7 +9,10 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import yaml
+
+pytestmark = pytest.mark.slow  # multi-process runs
 
 ROOT = Path(__file__).resolve().parents[2]
 SUMMARY_KEYS = {

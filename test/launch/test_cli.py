@@ -15,6 +15,8 @@ from geometry_msgs.msg import Twist
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 
+pytestmark = pytest.mark.slow  # multi-process runs
+
 DOMAIN = 153
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 

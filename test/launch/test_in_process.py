@@ -17,6 +17,8 @@ from rclpy.serialization import deserialize_message
 from hawkeye_bag.layout import mcap_file
 from hawkeye_bag.messages import message_class
 
+pytestmark = pytest.mark.slow  # multi-process runs
+
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "config").glob("*.yaml"))
 # What differs by construction: how long the run took, where it ran, and where its files are.
@@ -33,7 +35,6 @@ def _bringup(*args: str) -> dict:
     return json.loads(summary.read_text())
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_in_process_gives_the_graphs_summary_exactly(path: Path, tmp_path: Path) -> None:
     duration = "4"
@@ -74,7 +75,6 @@ def _messages(bag: Path) -> dict[str, dict[int, Any]]:
     return {topic: dict(enumerate(data)) for topic, data in out.items()}
 
 
-@pytest.mark.slow
 def test_in_process_records_the_graphs_messages(tmp_path: Path) -> None:
     """With the camera in the loop: every topic, every message, serialized, in the order each was published (the
     graph re-sends no step here: its summary says so)."""
@@ -89,3 +89,9 @@ def test_in_process_records_the_graphs_messages(tmp_path: Path) -> None:
     assert recorded.keys() == expected.keys()
     for topic in expected:
         assert recorded[topic] == expected[topic], topic
+    # `hawkeye analyze` reads the in-process bag as it reads the graph's.
+    from hawkeye_eval.analyze import analyze
+
+    offline = analyze(tmp_path / "bag", tmp_path / "analysis")
+    for key in offline.keys() - NOT_COMPARED - {"stepping_wall_time_s"}:
+        assert offline[key] == alone[key], key

@@ -16,6 +16,7 @@ from std_msgs.msg import Header
 from conftest import spin_until
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
+from hawkeye_common.diagnostics import RUN_COMPLETE
 from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
 from hawkeye_perception.detector_node import DetectorNode
 from hawkeye_sim.camera_node import CameraNode
@@ -145,7 +146,7 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
         spin_until(executor, lambda: k * dt_ns in done, on_idle=lambda: state(k))
     diag = DiagnosticArray()
     diag.header.stamp = cv.to_stamp(steps * dt_ns)
-    diag.status = [DiagnosticStatus(name="sim: run complete", values=[
+    diag.status = [DiagnosticStatus(name=RUN_COMPLETE, values=[
         KeyValue(key="steps", value=str(steps)), KeyValue(key="sim_time_s", value="50.0"),
         KeyValue(key="stale_commands", value="0"), KeyValue(key="resent_steps", value="0"),
         KeyValue(key="pacing", value="lockstep"), KeyValue(key="wall_time_s", value="12.5")])]

@@ -16,6 +16,7 @@ from rclpy.serialization import serialize_message
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
+from hawkeye_common.diagnostics import RUN_COMPLETE
 from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_common.scene import CameraConfig
 from hawkeye_eval.analyze import analyze, main
@@ -106,7 +107,7 @@ def _write_bag(path: Path, d: dict[str, np.ndarray]) -> None:
             if k == 12:
                 step(k, k * DT_NS)  # a re-sent step repeats identical data
         final = (K - 1) * DT_NS
-        status = DiagnosticStatus(name="sim: run complete",
+        status = DiagnosticStatus(name=RUN_COMPLETE,
                                   values=[KeyValue(key=key, value=val) for key, val in REPORT.items()])
         diag = DiagnosticArray(status=[status])
         diag.header.stamp = cv.to_stamp(final)

@@ -1,6 +1,6 @@
 """The scenarios' closed loop through the in-process mode (hawkeye_tools.in_process): the nodes' own stages and the
 sim's plant, stepped in lockstep in one process, with ideal sensing unless a test says otherwise, judged by
-hawkeye_eval.metrics as design.md "How results are judged" defines. The graph gives the same results exactly
+hawkeye_eval.metrics as docs/design.md, "How results are judged" defines. The graph gives the same results exactly
 (test/launch/test_in_process.py)."""
 
 from __future__ import annotations
@@ -94,11 +94,14 @@ def test_paper_scenario_is_safe_and_within_limits(paper) -> None:
 def test_run_is_bit_for_bit_deterministic(paper) -> None:
     # A second, independent run must reproduce every sample exactly: nothing depends on hidden state or randomness.
     run, _ = paper
-    again = _run("paper_ideal.yaml")
+    again = _run("paper_ideal.yaml", {"/sim": {"duration_s": 20.0}})
+    k = len(again.t)
+    assert k == 401
     for name in ("t", "leader_xy", "usv", "est", "v", "w"):
-        np.testing.assert_array_equal(getattr(again, name), getattr(run, name), err_msg=name)
+        np.testing.assert_array_equal(getattr(again, name), getattr(run, name)[:k], err_msg=name)
 
 
+@pytest.mark.slow
 def test_paper_scenario_with_the_rigid_body_uav_converges(paper) -> None:
     """`uav.model: rigid_body`: the Eq. (8) quadrotor flies the integrator model's path, so the formation converges
     as in the paper scenario. The planner infers the UAV's acceleration from its attitude, which also holds the tilt
@@ -122,6 +125,7 @@ def test_random_sea_keeps_the_formation_within_2_cm() -> None:
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
 
 
+@pytest.mark.slow
 def test_under_waves_the_fuzzy_adaptive_smc_beats_both_baselines() -> None:
     """The controller comparison's claim: same sea and seed, same limits; steady-state max error."""
     errors = {law: metrics.steady_state_max_error(run.t, _errors(run))

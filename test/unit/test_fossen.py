@@ -53,6 +53,7 @@ def test_straight_run_settles_at_the_commanded_speed() -> None:
     assert 12.0 < pose[0, 0] < 15.0  # about 1.5 m/s for 10 s, less the start
 
 
+@pytest.mark.slow
 def test_full_thrust_reaches_the_top_speed() -> None:
     usvs = FossenUsvs(CFG, 1)
     _run(usvs, np.zeros((1, 3)), 10.0, 0.0, 60.0)  # more than it can do: both propellers saturate
@@ -72,6 +73,7 @@ def test_turn_rate_is_limited_by_the_propellers() -> None:
     assert 0.2 < r_max < 0.5  # about 20 deg/s: a real hull turns far slower than the paper's 10 rad/s limit
 
 
+@pytest.mark.slow
 def test_a_hull_without_sway_force_drifts_with_the_water() -> None:
     usvs = FossenUsvs(CFG, 1)
     pose = np.array([[0.0, 0.0, math.pi / 2]])  # facing +y; the current runs along +x, across the hull
@@ -91,6 +93,7 @@ def test_bad_config_names_the_key() -> None:
     assert err.value.key == "thrust_astern_max_n"
 
 
+@pytest.mark.slow
 def test_a_steady_force_pushes_the_hull_to_the_speed_where_damping_balances_it() -> None:
     usvs = FossenUsvs(CFG, 1)
     pose = np.array([[0.0, 0.0, 0.0]])
@@ -108,6 +111,7 @@ def _run_force(usvs: FossenUsvs, pose: np.ndarray, force: np.ndarray, seconds: f
     return pose
 
 
+@pytest.mark.slow
 def test_a_hull_without_sway_force_rides_the_orbital_motion_of_a_beam_sea_in_full() -> None:
     """A small body in long waves moves with the water (the long-wave limit of its first-order wave force): a hull
     across a regular wave, propellers idle, sways with the water's orbital velocity. On damping alone it would lag

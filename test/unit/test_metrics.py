@@ -129,7 +129,7 @@ def test_physical_bound_zero_when_starting_in_slot() -> None:
 
 
 def test_physical_bound_paper_scenario_ideal_reference() -> None:
-    # design.md: max_i T_i = 30.26 s against the ideal reference (t, sin t) with the default slots and starts.
+    # The paper's case: max_i T_i = 30.26 s against the ideal reference (t, sin t) with the default slots and starts.
     t = np.arange(0.0, 40.0, 1e-3)
     leader = np.stack([t, np.sin(t)], axis=1)
     slots = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])
