@@ -19,7 +19,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from hawkeye_common import conversions as cv
 from hawkeye_common.config import Params
 from hawkeye_common.stage import Answer, Logger, Port, Stage
-from hawkeye_common.stage_node import StageNode, run_stage
+from hawkeye_common.stage_node import run_stage
 from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_common.usv import ControlPointConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig
@@ -64,11 +64,6 @@ class ControllerStage(Stage):
             return Answer([ack.twist, ack])
         return Answer([ack.twist, ack],
                       lambda: [cv.vector_stamped(stamp_ns, getattr(out, key)) for key in CONTROLLER_STATE])
-
-
-class ControllerNode(StageNode):
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(ControllerStage, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:

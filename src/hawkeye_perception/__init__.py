@@ -1,1 +1,1 @@
-"""Hawk-eye perception: camera model (Eq. 1-5), colour detector and its node."""
+"""Hawk-eye perception: the colour detector (pixels to poses through the camera model of Eq. 1-5) and its node."""

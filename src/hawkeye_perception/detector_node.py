@@ -20,7 +20,7 @@ from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_common.config import Params, param, require
 from hawkeye_common.scene import AppearanceConfig, CameraConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
-from hawkeye_common.stage_node import StageNode, run_stage
+from hawkeye_common.stage_node import run_stage
 from hawkeye_perception.detector import ColourDetector, DetectorConfig
 
 
@@ -77,11 +77,6 @@ class DetectorStage(Stage):
             pose = None if det is None else (det.x, det.y, det.yaw)
             reports.append(cv.pose_stamped(stamp_ns, pose))
         return Answer(reports)
-
-
-class DetectorNode(StageNode):
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(DetectorStage, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:

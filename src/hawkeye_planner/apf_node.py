@@ -20,7 +20,7 @@ from hawkeye_common import topics
 from hawkeye_common.config import Params
 from hawkeye_common.flight_plan import FlightPlanConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
-from hawkeye_common.stage_node import StageNode, run_stage
+from hawkeye_common.stage_node import run_stage
 from hawkeye_common.usv import ControlPointConfig, UsvLimits
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
@@ -58,11 +58,6 @@ class PlannerStage(Stage):
             return None
         refs = self.core.step(stamp_ns, uav, poses)
         return Answer([cv.reference_msg(ref, topics.usv_name(i + 1)) for i, ref in enumerate(refs)])
-
-
-class PlannerNode(StageNode):
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(PlannerStage, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,1 +1,2 @@
-"""Simulated world: UAV (Eq. 9) and USV (Eq. 6-7) plants, hawk-eye renderer, sim, camera and ideal-sensor nodes."""
+"""The simulated world: UAV (Eq. 8-9) and USV (Eq. 6-7, or the Otter's dynamics) plants in the sea, the hawk-eye
+camera's renderer, and the sim, camera and ideal-sensor nodes."""

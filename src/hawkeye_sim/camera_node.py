@@ -17,7 +17,7 @@ from hawkeye_common import topics
 from hawkeye_common.config import Params
 from hawkeye_common.scene import AppearanceConfig, CameraConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
-from hawkeye_common.stage_node import StageNode, run_stage
+from hawkeye_common.stage_node import run_stage
 from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig
 from hawkeye_sim.sea import RandomSea, SeaConfig
 
@@ -56,11 +56,6 @@ class CameraStage(Stage):
         info = cv.camera_info_msg(stamp_ns, OPTICAL_FRAME, intr.width_px, intr.height_px, intr.fx, intr.fy,
                                   intr.cx, intr.cy)
         return Answer([info, cv.image_msg(stamp_ns, OPTICAL_FRAME, rgb)])
-
-
-class CameraNode(StageNode):
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(CameraStage, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:

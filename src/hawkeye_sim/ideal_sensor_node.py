@@ -16,7 +16,7 @@ from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import Params, param, require
 from hawkeye_common.stage import Answer, Logger, Port, Stage
-from hawkeye_common.stage_node import StageNode, run_stage
+from hawkeye_common.stage_node import run_stage
 
 
 @dataclass(frozen=True)
@@ -38,11 +38,6 @@ class IdealSensorStage(Stage):
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         return Answer([cv.pose_stamped(stamp_ns, cv.odometry_pose2d(msgs[i])) for i in range(len(self.outputs))])
-
-
-class IdealSensorNode(StageNode):
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(IdealSensorStage, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,22 +17,15 @@ from hawkeye_common.flight_plan import FlightPlanConfig
 from hawkeye_sim.uav import UavConfig
 
 
-def error_propagator(cfg: UavConfig, dt: float) -> np.ndarray:
-    """exp(A dt) (4, 4) of the tracking error's dynamics, state [e, e', e'', e'''], by scaling and squaring of the
-    exponential's Taylor series."""
+def error_propagator(cfg: UavConfig, dt: float, substeps: int = 1024) -> np.ndarray:
+    """exp(A dt) (4, 4) of the tracking error's dynamics (state: the error and its first three derivatives), as the
+    product of `substeps` fourth-order Taylor steps (what RK4 does to a linear ODE): its truncation error is far
+    below rounding."""
     a = np.zeros((4, 4))
     a[0, 1] = a[1, 2] = a[2, 3] = 1.0
     a[3] = [-cfg.r1, -cfg.r2, -cfg.r3, -cfg.r4]
-    m = a * dt
-    squarings = max(0, math.ceil(math.log2(max(np.abs(m).sum(axis=0).max(), 1e-300))) + 1)
-    m = m / 2.0 ** squarings
-    term, phi = np.eye(4), np.eye(4)
-    for k in range(1, 20):
-        term = term @ m / k
-        phi = phi + term
-    for _ in range(squarings):
-        phi = phi @ phi
-    return phi
+    h, eye = a * (dt / substeps), np.eye(4)
+    return np.linalg.matrix_power(eye + h @ (eye + h @ (eye + h @ (eye + h / 4.0) / 3.0) / 2.0), substeps)
 
 
 class UavModel:

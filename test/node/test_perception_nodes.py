@@ -15,11 +15,12 @@ from std_msgs.msg import Header
 
 from conftest import spin_until
 from hawkeye_common import conversions as cv
+from hawkeye_common.stage_node import StageNode
 from hawkeye_common import topics
 from hawkeye_common.diagnostics import RUN_COMPLETE
 from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
-from hawkeye_perception.detector_node import DetectorNode
-from hawkeye_sim.camera_node import CameraNode
+from hawkeye_perception.detector_node import DetectorStage
+from hawkeye_sim.camera_node import CameraStage
 from hawkeye_eval.evaluator_node import EvaluatorNode
 
 TRUTH = np.array([[-20.0, -2.5, 0.0], [-12.3, 7.52, 0.4], [-20.0, -7.5, -0.3], [-18.77, 2.5, 3.0]])
@@ -36,7 +37,7 @@ def _gt(stamp_ns: int, i: int, pose) -> Odometry:
 
 
 def test_camera_renders_the_truth_and_the_detector_finds_it(ros_context, executor):
-    camera, detector = CameraNode(context=ros_context), DetectorNode(context=ros_context)
+    camera, detector = StageNode(CameraStage, context=ros_context), StageNode(DetectorStage, context=ros_context)
     driver = rclpy.create_node("driver", context=ros_context)
     for n in (camera, detector, driver):
         executor.add_node(n)
@@ -75,7 +76,7 @@ def test_camera_renders_the_truth_and_the_detector_finds_it(ros_context, executo
 def _detector_rig(ros_context, executor):
     """A detector node and a driver with image, camera_info and UAV odometry publishers; the list the driver
     collects USV 1's pose reports in."""
-    detector = DetectorNode(context=ros_context)
+    detector = StageNode(DetectorStage, context=ros_context)
     driver = rclpy.create_node("driver", context=ros_context)
     for n in (detector, driver):
         executor.add_node(n)
@@ -189,9 +190,10 @@ def test_camera_and_detector_with_the_harsh_camera_options(ros_context, executor
     render = dict(wave_texture_contrast=1.0, sun_azimuth_rad=-math.pi / 2, sun_elevation_rad=1.0,
                   glint_peak_dn=1000.0, noise_std_dn=2.0, exposure_s=0.01)
     sea = dict(spectrum="jonswap", hs_m=0.5, tp_s=3.0, direction_rad=0.5)
-    camera = CameraNode(context=ros_context, parameter_overrides=[Parameter(k, value=v) for k, v in render.items()]
-                        + [Parameter(f"sea.{k}", value=v) for k, v in sea.items()])
-    detector = DetectorNode(context=ros_context, parameter_overrides=[
+    camera = StageNode(CameraStage, context=ros_context,
+                       parameter_overrides=[Parameter(k, value=v) for k, v in render.items()]
+                       + [Parameter(f"sea.{k}", value=v) for k, v in sea.items()])
+    detector = StageNode(DetectorStage, context=ros_context, parameter_overrides=[
         Parameter("detector.local_sea", value=True), Parameter("detector.reject_glint", value=True),
         Parameter("detector.min_area_ratio", value=0.9)])
     driver = rclpy.create_node("driver", context=ros_context)
@@ -235,4 +237,4 @@ def test_camera_node_names_a_bad_realism_parameter(ros_context):
     for key, value in (("exposure_s", -0.01), ("occluder_polygon_m", [0.0, 0.0, 1.0, 0.0, 1.0]),
                        ("surface_step_px", 0)):
         with pytest.raises(ConfigError, match=key):
-            CameraNode(context=ros_context, parameter_overrides=[Parameter(key, value=value)])
+            StageNode(CameraStage, context=ros_context, parameter_overrides=[Parameter(key, value=value)])

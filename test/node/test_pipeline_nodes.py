@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 import math
 
 import numpy as np
@@ -14,12 +15,13 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from conftest import spin_until
 from hawkeye_common import conversions as cv
+from hawkeye_common.stage_node import StageNode
 from hawkeye_common import topics
 from hawkeye_common.config import ConfigError
 from hawkeye_common.topics import STATE_QOS
-from hawkeye_control.controller_node import ControllerNode
-from hawkeye_planner.apf_node import PlannerNode
-from hawkeye_sim.ideal_sensor_node import IdealSensorNode
+from hawkeye_control.controller_node import ControllerStage
+from hawkeye_planner.apf_node import PlannerStage
+from hawkeye_sim.ideal_sensor_node import IdealSensorStage
 from hawkeye_sim.sim_node import SimNode
 
 SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])
@@ -46,7 +48,7 @@ def _uav(stamp_ns: int, xy=(0.0, 0.0), vel=(0.0, 0.0)) -> Odometry:
 
 
 def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, executor):
-    ctrl = ControllerNode(context=ros_context, namespace="/usv_1",
+    ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1",
                           parameter_overrides=[Parameter("lookahead_m", value=0.3)])
     driver = rclpy.create_node("driver", context=ros_context)
     executor.add_node(ctrl)
@@ -91,7 +93,7 @@ def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, ex
 
 
 def test_planner_publishes_a_reference_per_usv(ros_context, executor):
-    planner = PlannerNode(context=ros_context, parameter_overrides=[Parameter("lookahead_m", value=0.3)])
+    planner = StageNode(PlannerStage, context=ros_context, parameter_overrides=[Parameter("lookahead_m", value=0.3)])
     driver = rclpy.create_node("driver", context=ros_context)
     executor.add_node(planner)
     executor.add_node(driver)
@@ -120,7 +122,7 @@ def test_planner_publishes_a_reference_per_usv(ros_context, executor):
 
 
 def test_ideal_sensor_republishes_ground_truth_as_pose_reports(ros_context, executor):
-    node = IdealSensorNode(context=ros_context)
+    node = StageNode(IdealSensorStage, context=ros_context)
     driver = rclpy.create_node("driver", context=ros_context)
     executor.add_node(node)
     executor.add_node(driver)
@@ -224,13 +226,13 @@ def test_sim_with_the_rigid_body_uav_publishes_its_true_attitude(ros_context, ex
 
 
 @pytest.mark.parametrize("factory,key,value", [
-    (ControllerNode, "delta", 0.5),
-    (ControllerNode, "wave_filter.damping", 1.5),
-    (PlannerNode, "crab_time_constant_s", -1.0),
+    (partial(StageNode, ControllerStage), "delta", 0.5),
+    (partial(StageNode, ControllerStage), "wave_filter.damping", 1.5),
+    (partial(StageNode, PlannerStage), "crab_time_constant_s", -1.0),
     (SimNode, "pacing", "fast"),
     (SimNode, "uav.model", "quadrotor"),
     (SimNode, "uav.inertia_kgm2", [0.02, 0.02]),
-    (PlannerNode, "formation.adjacency", [0] * 25),
+    (partial(StageNode, PlannerStage), "formation.adjacency", [0] * 25),
 ])
 def test_bad_parameter_stops_startup_naming_the_key(ros_context, factory, key, value):
     with pytest.raises(ConfigError) as info:
@@ -238,7 +240,8 @@ def test_bad_parameter_stops_startup_naming_the_key(ros_context, factory, key, v
     assert key.split(".")[-1] in str(info.value)
 
 
-@pytest.mark.parametrize("factory,ns", [(ControllerNode, "/usv_1"), (PlannerNode, None)])
+@pytest.mark.parametrize("factory,ns", [(partial(StageNode, ControllerStage), "/usv_1"),
+                                        (partial(StageNode, PlannerStage), None)])
 def test_control_path_subscribes_to_no_ground_truth(ros_context, factory, ns):
     kwargs = {"namespace": ns} if ns else {}
     node = factory(context=ros_context, **kwargs)
