@@ -164,7 +164,8 @@ class InProcessGraph:
         gt, pose = [f"/{topics.ground_truth(i + 1)}" for i in range(n)], [f"/{topics.pose(i + 1)}" for i in range(n)]
         ack, cmd = [f"/{topics.ack(i + 1)}" for i in range(n)], [f"/{topics.cmd_vel(i + 1)}" for i in range(n)]
         uav_odom = f"/{topics.UAV_ODOM}"
-        rejected = dropped = 0
+        rejected = 0
+        evaluator = get_logger("evaluator")
         start = time.monotonic()
         try:
             while True:
@@ -189,8 +190,8 @@ class InProcessGraph:
                     tables.take_ack(i, bus[ack[i]])
                     try:
                         tables.take_pose(i, bus[pose[i]])
-                    except MessageError:
-                        dropped += 1
+                    except MessageError as exc:  # as the evaluator node
+                        evaluator.warning(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
                 if self.sim_cfg.is_last(stamp):
                     break
                 for i in range(n):
