@@ -107,12 +107,12 @@ def test_a_node_stuck_after_sigint_has_its_stack_logged_then_is_terminated(capsy
     from hawkeye_tools.bringup import Child, Launcher
 
     # Stands in for a node stuck in its shutdown: it ignores SIGINT and dumps its stack on the launcher's signal.
-    stuck = ("import faulthandler, signal, time\n"
+    stuck = ("import faulthandler, signal, threading\n"
              "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
              f"faulthandler.register({int(STACK_DUMP_SIGNAL)})\n"
              "print('ready', flush=True)\n"
              "def wait_in_shutdown():\n"
-             "    time.sleep(60)\n"
+             "    threading.Event().wait(60)\n"
              "wait_in_shutdown()\n")
     child = Child("stuck", [sys.executable, "-c", stuck])
     launcher = Launcher([child])
