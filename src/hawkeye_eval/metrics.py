@@ -12,6 +12,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from hawkeye_common.kinematics import wrap_angle
+
 DEFAULT_BANDS_M: tuple[float, ...] = (0.005, 0.01, 0.02, 0.05)
 
 
@@ -205,11 +207,6 @@ def rms_position_error(est_xy: ArrayLike, true_xy: ArrayLike) -> float:
     if not np.any(ok):
         return math.nan
     return float(np.sqrt(np.mean(np.sum((est[ok] - true[ok]) ** 2, axis=1))))
-
-
-def wrap_angle(a: ArrayLike) -> np.ndarray:
-    """Angle(s) in rad wrapped to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
 
 
 def rms_heading_error(est_yaw: ArrayLike, true_yaw: ArrayLike) -> float:

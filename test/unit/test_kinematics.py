@@ -82,8 +82,8 @@ def test_straight_line_and_zero_dt() -> None:
 
 def test_yaw_wraps_to_half_open_interval() -> None:
     np.testing.assert_allclose(
-        wrap_angle([math.pi, -math.pi, 1.5 * math.pi, -0.5, 7.0]),
-        [math.pi, math.pi, -0.5 * math.pi, -0.5, 7.0 - 2 * math.pi],
+        wrap_angle([math.pi, -math.pi, 1.5 * math.pi, -0.5, 7.0, 3 * math.pi]),
+        [math.pi, math.pi, -0.5 * math.pi, -0.5, 7.0 - 2 * math.pi, math.pi],
         atol=1e-15,
     )
     out = step_unicycle(np.array([[0.0, 0.0, 3.0]]), np.array([0.0]), np.array([1.0]), 1.0)

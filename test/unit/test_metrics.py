@@ -188,11 +188,6 @@ def test_rms_heading_error_wraps_around() -> None:
     assert metrics.rms_heading_error(est, true) == pytest.approx(math.sqrt((0.2**2 + 0.1**2 + 0.2**2) / 3.0))
 
 
-def test_wrap_angle_range_is_half_open() -> None:
-    got = metrics.wrap_angle([math.pi, -math.pi, 3 * math.pi, 0.5])
-    np.testing.assert_allclose(got, [math.pi, math.pi, math.pi, 0.5], rtol=0, atol=1e-12)
-
-
 def test_steady_state_rms_effort_and_chattering_against_hand_values() -> None:
     from hawkeye_eval.metrics import chattering, control_effort, steady_state_rms_error
 
