@@ -14,6 +14,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from hawkeye_common import topics
 from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.rotations import rotation_zyx as rotation_from_euler  # body -> world, ZYX (shared with the cores)
@@ -194,6 +195,7 @@ def camera_intrinsics(msg: CameraInfo) -> CameraIntrinsics:
 
 # --- planner -> controller reference ----------------------------------------------------------------------------
 REFERENCE_JOINTS = ("control_point", "slot", "intercept")
+NEIGHBOUR_JOINT, OBSTACLE_JOINT = "neighbour", "obstacle"  # "<usv>/neighbour/<other>", "<usv>/obstacle/<other>"
 
 
 def _transform(xy: np.ndarray) -> Transform:
@@ -210,6 +212,8 @@ def _twist(vxy: np.ndarray) -> Twist:
 
 
 def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
+    """The reference as one trajectory point: joints `<usv>/control_point`, `<usv>/slot`, `<usv>/intercept` (when
+    known), then `<usv>/neighbour/<other>` and `<usv>/obstacle/<other>` (hull centres)."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = to_stamp(ref.stamp_ns)
     msg.header.frame_id = WORLD_FRAME
@@ -221,19 +225,43 @@ def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
     if known:
         point.transforms.append(_transform(ref.intercept))
         point.velocities.append(_twist(np.zeros(2)))
+    for kind, xy, ids in ((NEIGHBOUR_JOINT, ref.neighbours, ref.neighbour_ids),
+                          (OBSTACLE_JOINT, ref.obstacles, ref.obstacle_ids)):
+        if len(xy) != len(ids):
+            raise ValueError(f"{len(xy)} {kind} positions for {len(ids)} {kind} indices")
+        msg.joint_names += [f"{usv_name}/{kind}/{topics.usv_name(i + 1)}" for i in ids]
+        point.transforms += [_transform(p) for p in xy]
+        point.velocities += [_twist(np.zeros(2)) for _ in ids]
     msg.points = [point]
     return msg
 
 
 def reference(msg: MultiDOFJointTrajectory) -> Reference:
-    n = len(msg.points[0].transforms) if len(msg.points) == 1 else 0
-    if len(msg.points) != 1 or n not in (2, 3) or len(msg.points[0].velocities) != n:
-        raise MessageError("reference must hold one point with 2 or 3 transforms and as many velocities "
-                           f"({', '.join(REFERENCE_JOINTS)})")
-    pt = msg.points[0]
-    arr = np.array([[pt.transforms[k].translation.x, pt.transforms[k].translation.y,
-                     pt.velocities[k].linear.x, pt.velocities[k].linear.y] for k in range(n)])
+    """The Reference of a reference message (reference_msg); MessageError if it is malformed."""
+    point = msg.points[0] if len(msg.points) == 1 else None
+    n = len(msg.joint_names)
+    if point is None or len(point.transforms) != n or len(point.velocities) != n or n < 2:
+        raise MessageError("reference must hold one point with as many transforms and velocities as joint names "
+                           f"({', '.join(REFERENCE_JOINTS)}, then neighbours and obstacles)")
+    kinds = [name.split("/")[1] if name.count("/") >= 1 else "" for name in msg.joint_names]
+    if kinds[:2] != list(REFERENCE_JOINTS[:2]):
+        raise MessageError(f"reference joints must start with {REFERENCE_JOINTS[0]} and {REFERENCE_JOINTS[1]}, got "
+                           f"{msg.joint_names[:2]}")
+    arr = np.array([[tf.translation.x, tf.translation.y, tw.linear.x, tw.linear.y]
+                    for tf, tw in zip(point.transforms, point.velocities)])
     if not np.all(np.isfinite(arr)):
         raise MessageError("reference holds non-finite values")
-    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 2:], arr[1, :2], arr[1, 2:],
-                     arr[2, :2] if n == 3 else None)
+    unknown = sorted(set(kinds) - {*REFERENCE_JOINTS, NEIGHBOUR_JOINT, OBSTACLE_JOINT})
+    if unknown:
+        raise MessageError(f"reference joints of unknown kinds {unknown}")
+    kinds_a = np.array(kinds)
+    intercept = arr[2, :2] if n > 2 and kinds[2] == REFERENCE_JOINTS[2] else None
+    try:
+        ids = [topics.usv_index(name.rpartition("/")[2]) if kind in (NEIGHBOUR_JOINT, OBSTACLE_JOINT) else -1
+               for name, kind in zip(msg.joint_names, kinds)]
+    except ValueError as exc:
+        raise MessageError(f"reference joint names: {exc}") from None
+    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 2:], arr[1, :2], arr[1, 2:], intercept,
+                     arr[kinds_a == NEIGHBOUR_JOINT, :2], arr[kinds_a == OBSTACLE_JOINT, :2],
+                     tuple(i for i, k in zip(ids, kinds) if k == NEIGHBOUR_JOINT),
+                     tuple(i for i, k in zip(ids, kinds) if k == OBSTACLE_JOINT))

@@ -3,7 +3,7 @@ messages and back, so the pure cores never see a message."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -33,7 +33,9 @@ class Reference:
     `point`/`velocity`: where the controlled point (l ahead of the hull centre) must be and the feed-forward
     velocity for it (leader motion minus the APF gradient, Eq. 35); `slot`/`slot_velocity`: the formation slot
     P_A + delta_i itself, for inspection and evaluation; `intercept`: where the control point can meet its reference
-    soonest at full speed (a third joint, absent when unknown).
+    soonest at full speed (a third joint, absent when unknown). `neighbours` (K, 2): the hull centres of the other
+    USVs seen near this one, which keep clear of it as it keeps clear of them; `obstacles` (M, 2): where USVs not seen
+    were last seen, which this one keeps clear of alone; `neighbour_ids`, `obstacle_ids`: their 0-based indices.
     """
 
     stamp_ns: int
@@ -42,3 +44,7 @@ class Reference:
     slot: np.ndarray
     slot_velocity: np.ndarray
     intercept: np.ndarray | None = None
+    neighbours: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    neighbour_ids: tuple[int, ...] = ()
+    obstacle_ids: tuple[int, ...] = ()

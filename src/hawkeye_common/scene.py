@@ -9,6 +9,7 @@ import numpy as np
 from hawkeye_common.config import ConfigError, param, require, require_positive
 from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation
 from hawkeye_common.appearance import DEFAULT_HULL_COLOURS, DEFAULT_SEA_RGB, HullAppearance
+from hawkeye_common.usv import HullConfig
 
 
 @dataclass(frozen=True)
@@ -46,8 +47,6 @@ class AppearanceConfig:
     marker_rgb: tuple[int, ...] = param([255, 255, 255], "colour of the bow patch that makes heading observable",
                                         "rgb8")
     sea_rgb: tuple[int, ...] = param(list(DEFAULT_SEA_RGB), "colour of the calm sea", "rgb8")
-    hull_length_m: float = param(2.0, "hull length", "m")
-    hull_beam_m: float = param(1.0, "hull beam", "m")
     marker_fraction: float = param(0.3, "fraction of the hull length, from the bow, covered by the marker")
 
     def __post_init__(self) -> None:
@@ -62,12 +61,12 @@ class AppearanceConfig:
         except ValueError as exc:
             raise ConfigError("hull_rgb", str(exc)) from None
 
-    def hulls(self, n: int | None = None) -> tuple[HullAppearance, ...]:
-        """Appearance of USV 1..n (all configured ones if n is None)."""
+    def hulls(self, n: int | None = None, hull: HullConfig = HullConfig()) -> tuple[HullAppearance, ...]:
+        """Appearance of USV 1..n (all configured ones if n is None) with hulls of size `hull`."""
         rgb = np.asarray(self.hull_rgb, int).reshape(-1, 3)
         if n is not None:
             if n > len(rgb):
                 raise ConfigError("hull_rgb", f"colours for {len(rgb)} USVs, but {n} USVs are simulated")
             rgb = rgb[:n]
-        return tuple(HullAppearance(tuple(int(c) for c in row), tuple(self.marker_rgb), self.hull_length_m,
-                                    self.hull_beam_m, self.marker_fraction) for row in rgb)
+        return tuple(HullAppearance(tuple(int(c) for c in row), tuple(self.marker_rgb), hull.length_m, hull.beam_m,
+                                    self.marker_fraction) for row in rgb)

@@ -27,6 +27,14 @@ def usv_name(i: int) -> str:
     return f"usv_{i}"
 
 
+def usv_index(name: str) -> int:
+    """The 0-based index of the USV named `name` (usv_name(i) -> i - 1); ValueError for another name."""
+    prefix, _, number = name.partition("_")
+    if prefix != "usv" or not number.isdigit() or int(number) < 1:
+        raise ValueError(f"'{name}' is not a USV's name (usv_1, usv_2, ...)")
+    return int(number) - 1
+
+
 def ground_truth(i: int) -> str:
     return f"{usv_name(i)}/ground_truth/odom"
 

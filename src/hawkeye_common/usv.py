@@ -1,16 +1,65 @@
-"""What every stage knows of a USV: its command limits and the control point ahead of its hull centre.
+"""What every stage knows of a USV: its hull, its command limits, the control point ahead of its hull centre, and
+how far the USVs keep apart.
 
-The sim applies the limits, the controllers saturate their commands at them and the planner plans the approach at
-v_max; the planner plans for the control point and the controllers steer it (T of Eq. 7)."""
+The camera draws the hull and the detector expects it; the sim applies the limits, the controllers saturate their
+commands at them and the planner plans the approach at v_max; the planner plans for the control point and the
+controllers steer it (T of Eq. 7); the planner tells each controller which USVs are near and the controller keeps
+clear of them (hawkeye_control.safety)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from hawkeye_common.config import param, require, require_finite, require_positive
+
+
+@dataclass(frozen=True)
+class HullConfig:
+    """The hull seen from above: a rectangle."""
+
+    length_m: float = param(2.0, "hull length", "m")
+    beam_m: float = param(1.0, "hull beam", "m")
+
+    def __post_init__(self) -> None:
+        require_finite(self, "length_m", "beam_m")
+        require_positive(self, "length_m", "beam_m")
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """How the USVs keep clear of each other (hawkeye_control.safety)."""
+
+    margin_m: float = param(0.5, "the controllers keep hull centres at least the hull length (hull.length_m) plus "
+                            "this apart", "m")
+    barrier_rate: float = param(4.0, "rate gamma of the control barrier on each pair's distance: its margin over "
+                                "the safety distance shrinks by at most gamma dt a step", "1/s")
+    avoid_range_m: float = param(3.5, "USVs whose hull centres are closer than this steer round each other, to "
+                                 "starboard (keep it below the least distance between slots, so that a formation "
+                                 "does not steer)", "m")
+    avoid_speed_mps: float = param(1.0, "largest sideways speed of that steering, at the safety distance", "m/s")
+    avoid_angle_rad: float = param(1.0, "the steering pushes away from the other USV turned this far "
+                                   "counter-clockwise: both of a head-on pair pass to starboard", "rad")
+    neighbour_range_m: float = param(6.0, "the planner tells each USV of the others whose hull centres are closer "
+                                     "than this", "m")
+
+    def __post_init__(self) -> None:
+        require_finite(self, "margin_m", "barrier_rate", "avoid_range_m", "avoid_speed_mps", "avoid_angle_rad",
+                       "neighbour_range_m")
+        require_positive(self, "barrier_rate", "avoid_range_m", "neighbour_range_m")
+        require(self.margin_m >= 0.0, "margin_m", f"must be >= 0, got {self.margin_m}")
+        require(self.avoid_speed_mps >= 0.0, "avoid_speed_mps", f"must be >= 0, got {self.avoid_speed_mps}")
+        require(0.0 <= self.avoid_angle_rad < 0.5 * math.pi, "avoid_angle_rad",
+                f"must be in [0, pi/2), got {self.avoid_angle_rad}")
+        require(self.neighbour_range_m >= self.avoid_range_m, "neighbour_range_m",
+                f"must be >= avoid_range_m = {self.avoid_range_m}, got {self.neighbour_range_m}")
+
+    def distance_m(self, hull: HullConfig) -> float:
+        """The least distance between hull centres that the controllers keep, m."""
+        return hull.length_m + self.margin_m
 
 
 @dataclass(frozen=True)

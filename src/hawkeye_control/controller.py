@@ -4,7 +4,10 @@ speed and turn-rate command.
 The pose it acts on comes from the PosePredictor (the estimate, wave-filtered when the wave filter is on; while the
 USV is unseen, its dead-reckoned pose for at most `predict_horizon_s`; then none, and the USV is stopped with its
 controller state held). The control law (the fuzzy adaptive terminal SMC or a baseline) turns pose and reference into
-(v, w); the wave filter's surge compensation then comes off v.
+(v, w); near other USVs the command steers round them (hawkeye_control.safety.steer); the wave filter's surge
+compensation then comes off v; last, v is bounded so that no pair of hulls comes closer than the safety distance
+(hawkeye_control.safety.brake). Both safety parts act on the hull's pose as the camera saw it (the planner's view of
+it, which the neighbours' controllers share), the predicted one while unseen.
 """
 
 from __future__ import annotations
@@ -15,11 +18,15 @@ from enum import Enum
 import numpy as np
 
 from hawkeye_common.interfaces import Reference
-from hawkeye_common.usv import ControlPointConfig, UsvLimits
+from hawkeye_common.usv import ControlPointConfig, HullConfig, SafetyConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig, FsmcOutput
 from hawkeye_control.prediction import LossConfig, PosePredictor
+from hawkeye_control.safety import brake, steer
 from hawkeye_control.wave_filter import WaveFilterConfig
+
+# The first frame's command holds for a frame period not known yet: the barrier takes the sim's default step.
+FIRST_FRAME_PERIOD_S = 0.05
 
 
 class Sighting(Enum):
@@ -45,8 +52,10 @@ class UsvController:
     """State: the control law's, the predictor's and the stamp of the previous frame (the step length dt)."""
 
     def __init__(self, fsmc: FsmcConfig, law: ControlLawConfig, limits: UsvLimits, point: ControlPointConfig,
-                 loss: LossConfig, wave: WaveFilterConfig) -> None:
-        self.limits = limits
+                 loss: LossConfig, wave: WaveFilterConfig, safety: SafetyConfig = SafetyConfig(),
+                 hull: HullConfig = HullConfig()) -> None:
+        self.limits, self.safety = limits, safety
+        self.safety_distance_m = safety.distance_m(hull)
         self.law = make_controller(fsmc, law, limits, point.lookahead_m)
         self.predictor = PosePredictor(loss, wave)
         self._prev_stamp: int | None = None
@@ -60,7 +69,16 @@ class UsvController:
         if pose is None:
             return Command(0.0, 0.0, None, Sighting.LOST)
         out = self.law.step(dt, pose, ref.point, ref.velocity, ref.intercept)
-        v = self.predictor.compensated_speed(out.v, self.limits.v_min_mps, self.limits.v_max_mps,
+        v, w = out.v, out.w
+        seen = np.asarray(estimate, dtype=float) if estimate is not None else pose
+        others = np.concatenate([ref.neighbours, ref.obstacles])
+        if len(others):
+            push = steer(seen, others, self.safety, self.safety_distance_m)
+            if np.any(push != 0.0):
+                v, w, _ = self.law.command(self.law.velocity_of(pose, v, w) + push, pose, None)
+        v = self.predictor.compensated_speed(v, self.limits.v_min_mps, self.limits.v_max_mps,
                                              saturated=out.saturated)
-        self.predictor.commanded(v, out.w)
-        return Command(v, out.w, out, Sighting.SEEN if estimate is not None else Sighting.PREDICTED)
+        v = brake(v, w, seen, ref.neighbours, ref.obstacles, self.safety, self.safety_distance_m, self.limits,
+                  dt if dt > 0.0 else FIRST_FRAME_PERIOD_S)
+        self.predictor.commanded(v, w)
+        return Command(v, w, out, Sighting.SEEN if estimate is not None else Sighting.PREDICTED)

@@ -21,7 +21,7 @@ from hawkeye_common.config import Params
 from hawkeye_common.stage import Answer, Logger, Port, Stage
 from hawkeye_common.stage_node import run_stage
 from hawkeye_common.topics import CONTROLLER_STATE
-from hawkeye_common.usv import ControlPointConfig, UsvLimits
+from hawkeye_common.usv import ControlPointConfig, HullConfig, SafetyConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig
 from hawkeye_control.controller import Sighting, UsvController
 from hawkeye_control.fsmc import FsmcConfig
@@ -37,7 +37,8 @@ class ControllerStage(Stage):
         self.logger = logger
         self.core = UsvController(params.config(FsmcConfig), params.config(ControlLawConfig),
                                   params.config(UsvLimits), params.config(ControlPointConfig),
-                                  params.config(LossConfig), params.config(WaveFilterConfig, "wave_filter."))
+                                  params.config(LossConfig), params.config(WaveFilterConfig, "wave_filter."),
+                                  params.config(SafetyConfig, "safety."), params.config(HullConfig, "hull."))
         self.inputs = {"pose": Port("pose", PoseStamped), "reference": Port("reference", MultiDOFJointTrajectory)}
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.outputs = [Port("cmd_vel", Twist), Port("lockstep/ack", TwistStamped)]

@@ -81,6 +81,11 @@ class PointController:
         """World position of the point `lookahead_m` ahead of the hull centre."""
         return control_point(pose, self.lookahead_m)
 
+    def velocity_of(self, pose: np.ndarray, v: float, w: float) -> np.ndarray:
+        """World velocity (2,) in m/s of the control point under (v m/s, w rad/s): T(theta) [v, w] (Eq. 7)."""
+        c, s, l = np.cos(pose[2]), np.sin(pose[2]), self.lookahead_m
+        return np.array([c * v - s * l * w, s * v + c * l * w])
+
     def command(self, u: np.ndarray, pose: np.ndarray, intercept: np.ndarray | None) -> tuple[float, float, bool]:
         """(v, w, saturated) realising the world velocity u (m/s) of the control point as far as the limits allow.
 

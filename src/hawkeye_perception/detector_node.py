@@ -20,6 +20,7 @@ from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_common.config import Params, param, require
 from hawkeye_common.scene import AppearanceConfig, CameraConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
+from hawkeye_common.usv import HullConfig
 from hawkeye_common.stage_node import run_stage
 from hawkeye_perception.detector import ColourDetector, DetectorConfig
 
@@ -44,7 +45,7 @@ class DetectorStage(Stage):
         self.look = params.config(AppearanceConfig, "appearance.")
         self.det_cfg = params.config(DetectorConfig, "detector.")
         n = self.cfg.n_usv
-        self.hulls = self.look.hulls(n)
+        self.hulls = self.look.hulls(n, params.config(HullConfig, "hull."))
         self.detector: ColourDetector | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self.missing = [0] * n

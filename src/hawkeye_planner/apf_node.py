@@ -21,7 +21,7 @@ from hawkeye_common.config import Params
 from hawkeye_common.flight_plan import FlightPlanConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
 from hawkeye_common.stage_node import run_stage
-from hawkeye_common.usv import ControlPointConfig, UsvLimits
+from hawkeye_common.usv import ControlPointConfig, SafetyConfig, UsvLimits
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_planner.planner import FormationPlanner, PlannerConfig
@@ -37,7 +37,7 @@ class PlannerStage(Stage):
         apf = params.config(ApfConfig, "apf.")
         self.core = FormationPlanner(params.config(PlannerConfig), self.formation, apf,
                                      params.config(FlightPlanConfig, "flight_plan."), params.config(UsvLimits),
-                                     params.config(ControlPointConfig))
+                                     params.config(ControlPointConfig), params.config(SafetyConfig, "safety."))
         n = self.formation.n_usv
         self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry), **{i: Port(topics.pose(i + 1), PoseStamped)
                                                                  for i in range(n)}}

@@ -29,7 +29,7 @@ from hawkeye_common.config import param, require, require_nonnegative, require_p
 from hawkeye_common.flight_plan import FlightPlanConfig
 from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.kinematics import wrap_angle
-from hawkeye_common.usv import ControlPointConfig, UsvLimits, control_point
+from hawkeye_common.usv import ControlPointConfig, SafetyConfig, UsvLimits, control_point
 from hawkeye_planner.apf import ApfConfig, apf_gradient
 from hawkeye_planner.formation import FormationConfig, slot_positions
 
@@ -82,8 +82,9 @@ class FormationPlanner:
 
     def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig,
                  plan: FlightPlanConfig = FlightPlanConfig(), limits: UsvLimits = UsvLimits(),
-                 point: ControlPointConfig = ControlPointConfig()) -> None:
+                 point: ControlPointConfig = ControlPointConfig(), safety: SafetyConfig = SafetyConfig()) -> None:
         self.cfg, self.formation, self.apf, self.flight_plan = cfg, formation, apf, plan
+        self.neighbour_range_m = safety.neighbour_range_m
         self.v_max_mps, self.lookahead_m = limits.v_max_mps, point.lookahead_m
         adj = formation.adjacency_matrix[1:, 1:].astype(bool)
         self._mask = None if cfg.repulsion == "all_visible" else (adj | adj.T)
@@ -101,11 +102,21 @@ class FormationPlanner:
         self._prev_stamp = stamp_ns
         out = self.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, usv_poses, dt)
         intercepts = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses)
+        seen = np.all(np.isfinite(usv_poses), axis=1)
+        where = np.where(seen[:, None], usv_poses[:, :2], self._last_seen)  # this frame's, else the last seen
+        known = np.all(np.isfinite(where), axis=1)
         refs = []
         for i in range(len(usv_poses)):
             # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
             vel = out.velocity[i] if np.all(np.isfinite(out.velocity[i])) else out.slot_velocity[i]
-            refs.append(Reference(stamp_ns, out.point[i], vel, out.slot[i], out.slot_velocity[i], intercepts[i]))
+            near = np.zeros(len(usv_poses), dtype=bool)
+            if known[i]:
+                near = known & (np.hypot(*(where - where[i]).T) < self.neighbour_range_m)
+                near[i] = False
+            neighbours, obstacles = np.flatnonzero(near & seen), np.flatnonzero(near & ~seen)
+            refs.append(Reference(stamp_ns, out.point[i], vel, out.slot[i], out.slot_velocity[i], intercepts[i],
+                                  where[neighbours], where[obstacles], tuple(int(j) for j in neighbours),
+                                  tuple(int(j) for j in obstacles)))
         return refs
 
     def plan(self, leader_xy: np.ndarray, leader_vel: np.ndarray, leader_acc: np.ndarray,

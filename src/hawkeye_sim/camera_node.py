@@ -17,6 +17,7 @@ from hawkeye_common import topics
 from hawkeye_common.config import Params
 from hawkeye_common.scene import AppearanceConfig, CameraConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
+from hawkeye_common.usv import HullConfig
 from hawkeye_common.stage_node import run_stage
 from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig
 from hawkeye_sim.sea import RandomSea, SeaConfig
@@ -36,7 +37,8 @@ class CameraStage(Stage):
         # The same sea as the sim's (set the camera's sea.* as the sim's): the waves the camera sees.
         sea = RandomSea(params.config(SeaConfig, "sea."))
         n = self.cfg.n_usv
-        self.sim = CameraSimulator(self.cfg, self.camera, look.hulls(n), tuple(look.sea_rgb), sea)
+        self.sim = CameraSimulator(self.cfg, self.camera, look.hulls(n, params.config(HullConfig, "hull.")),
+                                   tuple(look.sea_rgb), sea)
         self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry), **{i: Port(topics.ground_truth(i + 1), Odometry)
                                                                  for i in range(n)}}
         self.outputs = [Port(topics.CAMERA_INFO, CameraInfo), Port(topics.IMAGE, Image, topics.IMAGE_QOS)]

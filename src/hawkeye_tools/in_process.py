@@ -220,6 +220,7 @@ class InProcessGraph:
 
 
 def run_in_process(scenario: Path, overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                   bag_dir: Path | None = None, tap: Tap | None = None) -> InProcessResult:
-    """`InProcessGraph(scenario, overrides, bag_dir, tap).run()`."""
-    return InProcessGraph(scenario, overrides, bag_dir, tap).run()
+                   bag_dir: Path | None = None, tap: Tap | None = None,
+                   log_level: str | None = None) -> InProcessResult:
+    """`InProcessGraph(scenario, overrides, bag_dir, tap, log_level).run()`."""
+    return InProcessGraph(scenario, overrides, bag_dir, tap, log_level).run()

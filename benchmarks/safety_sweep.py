@@ -1,0 +1,78 @@
+"""Safety and convergence over generated scenarios: the minimum hull-centre separation and the convergence time over
+the physical bound, in the in-process mode with ideal sensing.
+
+Scenario k (k = 0 .. COUNT - 1) is `hawkeye config generate --seed FIRST_SEED + k` with N and the shape taken in
+turn from --usvs and --shapes. Each runs in process for 1.6 T + 20 s (T: the generator's estimate of the slowest
+USV's physical bound), so that convergence times up to 1.6 T are measured; printed per scenario: N, shape, the least
+distance between hull centres, and t_c / T (the convergence time to +/-0.005 m over the physical bound from the
+run's own UAV path; inf if later than 1.6 T); then the distribution of both per N, and the scenarios that miss
+2.0 m or 1.1 T.
+
+    .venv/bin/python benchmarks/safety_sweep.py [--count 200] [--usvs 4 6 8] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from hawkeye_tools.in_process import run_in_process
+from hawkeye_tools.scenario_generator import HOLD_S, SHAPES, generate, write
+
+MIN_SEPARATION_M = 2.0
+MAX_BOUND_RATIO = 1.1
+
+
+def run_one(job: tuple[int, int, str, str]) -> tuple[int, int, str, float, float]:
+    """(seed, N, shape, min separation m, t_c / bound: inf when it does not converge) of one generated scenario."""
+    seed, n, shape, tmp = job
+    path = Path(tmp) / f"scenario_{seed}.yaml"
+    scenario = generate(seed, n, shape)
+    write(scenario, path)
+    metrics = run_in_process(path, {"/sim": {"duration_s": float(math.ceil(1.6 * scenario.bound_s + HOLD_S))}},
+                             log_level="error").metrics
+    t_c, bound = metrics["convergence_times_s"]["0.005"], metrics["physical_bound_s"]
+    return seed, n, shape, metrics["min_separation_m"], (t_c / bound if t_c is not None else float("inf"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--count", type=int, default=200)
+    parser.add_argument("--first-seed", type=int, default=1)
+    parser.add_argument("--usvs", type=int, nargs="+", default=[4, 6, 8])
+    parser.add_argument("--shapes", nargs="+", choices=SHAPES, default=list(SHAPES))
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args(argv)
+    combos = list(itertools.product(args.usvs, args.shapes))
+    start = time.monotonic()
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.jobs) as pool:
+        jobs = [(args.first_seed + k, *combos[k % len(combos)], tmp) for k in range(args.count)]
+        results = []
+        for seed, n, shape, sep, ratio in pool.map(run_one, jobs):
+            results.append((seed, n, shape, sep, ratio))
+            print(f"seed {seed:4d}  N {n}  {shape:6s}  min separation {sep:6.3f} m  t_c / T {ratio:6.3f}", flush=True)
+    print(f"{len(results)} scenarios in {time.monotonic() - start:.0f} s")
+    for n in args.usvs:
+        sep = np.array([r[3] for r in results if r[1] == n])
+        ratio = np.array([r[4] for r in results if r[1] == n])
+        if sep.size == 0:
+            continue
+        q = [0, 5, 50, 95, 100]
+        print(f"N = {n} ({sep.size} scenarios): min separation m (min/5%/median/95%/max) "
+              f"{' / '.join(f'{v:.3f}' for v in np.percentile(sep, q))}; t_c / T "
+              f"{' / '.join(f'{v:.3f}' for v in np.percentile(ratio, q, method='closest_observation'))}")
+    failed = [r for r in results if r[3] < MIN_SEPARATION_M or r[4] > MAX_BOUND_RATIO]
+    print(f"{len(failed)} of {len(results)} miss {MIN_SEPARATION_M} m or {MAX_BOUND_RATIO} T: "
+          + ", ".join(f"seed {r[0]} (N {r[1]} {r[2]}: {r[3]:.2f} m, {r[4]:.3f})" for r in failed[:30]))
+    return 0 if not failed else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

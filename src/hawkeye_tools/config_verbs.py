@@ -1,0 +1,23 @@
+"""`hawkeye config ...`: verbs that work on scenario params files (no ROS graph).
+
+    hawkeye config generate --seed S [--usvs N] [--shape v|line|ring|grid|random] [-o FILE]
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+VERBS = {"generate": "hawkeye_tools.scenario_generator"}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] not in VERBS:
+        print(f"usage: hawkeye config {{{','.join(VERBS)}}} ...\n{__doc__.splitlines()[2].strip()}", file=sys.stderr)
+        return 2 if not argv or argv[0] not in ("-h", "--help") else 0
+    return importlib.import_module(VERBS[argv[0]]).main(argv[1:])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
