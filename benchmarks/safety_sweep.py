@@ -8,7 +8,7 @@ distance between hull centres, and t_c / T (the convergence time to +/-0.005 m o
 run's own UAV path; inf if later than 1.6 T); then the distribution of both per N, and the scenarios that miss
 2.0 m or 1.1 T.
 
-    .venv/bin/python benchmarks/safety_sweep.py [--count 200] [--usvs 4 6 8] [--jobs 2]
+    .venv/bin/python benchmarks/safety_sweep.py [--count 200] [--usvs 4 6 8] [--jobs 2] [--set safety.horizon_s=5]
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
 from hawkeye_tools.in_process import run_in_process
 from hawkeye_tools.scenario_generator import HOLD_S, SHAPES, generate, write
@@ -30,14 +32,14 @@ MIN_SEPARATION_M = 2.0
 MAX_BOUND_RATIO = 1.1
 
 
-def run_one(job: tuple[int, int, str, str]) -> tuple[int, int, str, float, float]:
+def run_one(job: tuple[int, int, str, str, dict[str, Any]]) -> tuple[int, int, str, float, float]:
     """(seed, N, shape, min separation m, t_c / bound: inf when it does not converge) of one generated scenario."""
-    seed, n, shape, tmp = job
+    seed, n, shape, tmp, shared = job
     path = Path(tmp) / f"scenario_{seed}.yaml"
     scenario = generate(seed, n, shape)
     write(scenario, path)
-    metrics = run_in_process(path, {"/sim": {"duration_s": float(math.ceil(1.6 * scenario.bound_s + HOLD_S))}},
-                             log_level="error").metrics
+    overrides = {"/sim": {"duration_s": float(math.ceil(1.6 * scenario.bound_s + HOLD_S))}, "/**": shared}
+    metrics = run_in_process(path, overrides, log_level="error").metrics
     t_c, bound = metrics["convergence_times_s"]["0.005"], metrics["physical_bound_s"]
     return seed, n, shape, metrics["min_separation_m"], (t_c / bound if t_c is not None else float("inf"))
 
@@ -49,11 +51,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--usvs", type=int, nargs="+", default=[4, 6, 8])
     parser.add_argument("--shapes", nargs="+", choices=SHAPES, default=list(SHAPES))
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a parameter of every node (YAML value), over the generated scenario's")
     args = parser.parse_args(argv)
+    shared = {}
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--set takes NAME=VALUE, got {item!r}")
+        shared[name] = yaml.safe_load(value)
     combos = list(itertools.product(args.usvs, args.shapes))
     start = time.monotonic()
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.jobs) as pool:
-        jobs = [(args.first_seed + k, *combos[k % len(combos)], tmp) for k in range(args.count)]
+        jobs = [(args.first_seed + k, *combos[k % len(combos)], tmp, shared) for k in range(args.count)]
         results = []
         for seed, n, shape, sep, ratio in pool.map(run_one, jobs):
             results.append((seed, n, shape, sep, ratio))

@@ -195,25 +195,35 @@ def camera_intrinsics(msg: CameraInfo) -> CameraIntrinsics:
 
 # --- planner -> controller reference ----------------------------------------------------------------------------
 REFERENCE_JOINTS = ("control_point", "slot", "intercept")
-NEIGHBOUR_JOINT, OBSTACLE_JOINT = "neighbour", "obstacle"  # "<usv>/neighbour/<other>", "<usv>/obstacle/<other>"
+# Then "<usv>/hull" (its own hull state), "<usv>/<role>/<other>" (hull states of the neighbours, by this USV's
+# share of avoiding each), "<usv>/obstacle/<other>".
+HULL_JOINT, OBSTACLE_JOINT = "hull", "obstacle"
+NEIGHBOUR_ROLES = {"neighbour": 0.5, "give_way": 1.0, "stand_on": 0.0}
 
 
-def _transform(xy: np.ndarray) -> Transform:
+def _transform(xy: np.ndarray, yaw: float | None = None) -> Transform:
     t = Transform()
     t.translation.x, t.translation.y = float(xy[0]), float(xy[1])
-    t.rotation.w = 1.0
+    if yaw is None:
+        t.rotation.w = 1.0
+    else:
+        t.rotation = quaternion_from_euler(0.0, 0.0, float(yaw))
     return t
 
 
-def _twist(vxy: np.ndarray) -> Twist:
+def _twist(vxy: np.ndarray, yaw_rate: float = 0.0) -> Twist:
     t = Twist()
     t.linear.x, t.linear.y = float(vxy[0]), float(vxy[1])
+    t.angular.z = float(yaw_rate)
     return t
 
 
 def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
     """The reference as one trajectory point: joints `<usv>/control_point`, `<usv>/slot`, `<usv>/intercept` (when
-    known), then `<usv>/neighbour/<other>` and `<usv>/obstacle/<other>` (hull centres)."""
+    known), `<usv>/hull` (its own hull state, when seen), then one per neighbour, `<usv>/neighbour/<other>`,
+    `<usv>/give_way/<other>` or `<usv>/stand_on/<other>` by its share (hull states: pose in the transform, velocity
+    and yaw rate in the twist), and `<usv>/obstacle/<other>` (hull centres). ValueError for a share that is none of
+    the roles'."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = to_stamp(ref.stamp_ns)
     msg.header.frame_id = WORLD_FRAME
@@ -225,13 +235,24 @@ def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
     if known:
         point.transforms.append(_transform(ref.intercept))
         point.velocities.append(_twist(np.zeros(2)))
-    for kind, xy, ids in ((NEIGHBOUR_JOINT, ref.neighbours, ref.neighbour_ids),
-                          (OBSTACLE_JOINT, ref.obstacles, ref.obstacle_ids)):
-        if len(xy) != len(ids):
-            raise ValueError(f"{len(xy)} {kind} positions for {len(ids)} {kind} indices")
-        msg.joint_names += [f"{usv_name}/{kind}/{topics.usv_name(i + 1)}" for i in ids]
-        point.transforms += [_transform(p) for p in xy]
-        point.velocities += [_twist(np.zeros(2)) for _ in ids]
+    if ref.own is not None:
+        msg.joint_names.append(f"{usv_name}/{HULL_JOINT}")
+        point.transforms.append(_transform(ref.own[:2], ref.own[2]))
+        point.velocities.append(_twist(ref.own[3:5], ref.own[5]))
+    if (len(ref.neighbours) != len(ref.neighbour_ids) or len(ref.neighbours) != len(ref.shares)
+            or len(ref.obstacles) != len(ref.obstacle_ids)):
+        raise ValueError("a neighbour or obstacle without its index, or a neighbour without its share")
+    role_of = {share: role for role, share in NEIGHBOUR_ROLES.items()}
+    unknown = sorted({float(x) for x in ref.shares} - set(role_of))
+    if unknown:
+        raise ValueError(f"neighbour shares {unknown} are none of {NEIGHBOUR_ROLES}")
+    msg.joint_names += [f"{usv_name}/{role_of[float(x)]}/{topics.usv_name(i + 1)}"
+                        for i, x in zip(ref.neighbour_ids, ref.shares)]
+    point.transforms += [_transform(s[:2], s[2]) for s in ref.neighbours]
+    point.velocities += [_twist(s[3:5], s[5]) for s in ref.neighbours]
+    msg.joint_names += [f"{usv_name}/{OBSTACLE_JOINT}/{topics.usv_name(i + 1)}" for i in ref.obstacle_ids]
+    point.transforms += [_transform(p) for p in ref.obstacles]
+    point.velocities += [_twist(np.zeros(2)) for _ in ref.obstacle_ids]
     msg.points = [point]
     return msg
 
@@ -242,26 +263,35 @@ def reference(msg: MultiDOFJointTrajectory) -> Reference:
     n = len(msg.joint_names)
     if point is None or len(point.transforms) != n or len(point.velocities) != n or n < 2:
         raise MessageError("reference must hold one point with as many transforms and velocities as joint names "
-                           f"({', '.join(REFERENCE_JOINTS)}, then neighbours and obstacles)")
+                           f"({', '.join(REFERENCE_JOINTS)}, then the hull, neighbours and obstacles)")
     kinds = [name.split("/")[1] if name.count("/") >= 1 else "" for name in msg.joint_names]
     if kinds[:2] != list(REFERENCE_JOINTS[:2]):
         raise MessageError(f"reference joints must start with {REFERENCE_JOINTS[0]} and {REFERENCE_JOINTS[1]}, got "
                            f"{msg.joint_names[:2]}")
-    arr = np.array([[tf.translation.x, tf.translation.y, tw.linear.x, tw.linear.y]
-                    for tf, tw in zip(point.transforms, point.velocities)])
-    if not np.all(np.isfinite(arr)):
-        raise MessageError("reference holds non-finite values")
-    unknown = sorted(set(kinds) - {*REFERENCE_JOINTS, NEIGHBOUR_JOINT, OBSTACLE_JOINT})
+    unknown = sorted(set(kinds) - {*REFERENCE_JOINTS, HULL_JOINT, *NEIGHBOUR_ROLES, OBSTACLE_JOINT})
     if unknown:
         raise MessageError(f"reference joints of unknown kinds {unknown}")
+    states = [kind == HULL_JOINT or kind in NEIGHBOUR_ROLES for kind in kinds]
+    arr = np.array([[tf.translation.x, tf.translation.y,
+                     euler_from_quaternion(tf.rotation)[2] if state else 0.0,
+                     tw.linear.x, tw.linear.y, tw.angular.z]
+                    for tf, tw, state in zip(point.transforms, point.velocities, states)])
+    if not np.all(np.isfinite(arr)):
+        raise MessageError("reference holds non-finite values")
     kinds_a = np.array(kinds)
     intercept = arr[2, :2] if n > 2 and kinds[2] == REFERENCE_JOINTS[2] else None
+    own = arr[kinds_a == HULL_JOINT]
+    if len(own) > 1:
+        raise MessageError("reference holds more than one hull joint")
     try:
-        ids = [topics.usv_index(name.rpartition("/")[2]) if kind in (NEIGHBOUR_JOINT, OBSTACLE_JOINT) else -1
+        ids = [topics.usv_index(name.rpartition("/")[2]) if kind in NEIGHBOUR_ROLES or kind == OBSTACLE_JOINT else -1
                for name, kind in zip(msg.joint_names, kinds)]
     except ValueError as exc:
         raise MessageError(f"reference joint names: {exc}") from None
-    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 2:], arr[1, :2], arr[1, 2:], intercept,
-                     arr[kinds_a == NEIGHBOUR_JOINT, :2], arr[kinds_a == OBSTACLE_JOINT, :2],
-                     tuple(i for i, k in zip(ids, kinds) if k == NEIGHBOUR_JOINT),
-                     tuple(i for i, k in zip(ids, kinds) if k == OBSTACLE_JOINT))
+    neighbour = np.isin(kinds_a, list(NEIGHBOUR_ROLES))
+    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 3:5], arr[1, :2], arr[1, 3:5], intercept,
+                     own=own[0] if len(own) else None, neighbours=arr[neighbour],
+                     shares=np.array([NEIGHBOUR_ROLES[k] for k in kinds_a[neighbour]]),
+                     obstacles=arr[kinds_a == OBSTACLE_JOINT, :2],
+                     neighbour_ids=tuple(i for i, k in zip(ids, neighbour) if k),
+                     obstacle_ids=tuple(i for i, k in zip(ids, kinds) if k == OBSTACLE_JOINT))

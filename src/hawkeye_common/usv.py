@@ -37,25 +37,26 @@ class SafetyConfig:
                             "this apart", "m")
     barrier_rate: float = param(4.0, "rate gamma of the control barrier on each pair's distance: its margin over "
                                 "the safety distance shrinks by at most gamma dt a step", "1/s")
-    avoid_range_m: float = param(3.5, "USVs whose hull centres are closer than this steer round each other, to "
-                                 "starboard (keep it below the least distance between slots, so that a formation "
-                                 "does not steer)", "m")
-    avoid_speed_mps: float = param(1.0, "largest sideways speed of that steering, at the safety distance", "m/s")
-    avoid_angle_rad: float = param(1.0, "the steering pushes away from the other USV turned this far "
-                                   "counter-clockwise: both of a head-on pair pass to starboard", "rad")
-    neighbour_range_m: float = param(6.0, "the planner tells each USV of the others whose hull centres are closer "
-                                     "than this", "m")
+    horizon_s: float = param(3.0, "each USV changes its velocity as little as keeps it clear of every other for "
+                             "this long (reciprocal velocity obstacles)", "s")
+    starboard_bias_rad: float = param(0.3, "while it avoids another USV, a USV takes the velocity nearest its law's "
+                                      "turned this far clockwise: of two ways round the same, it goes to starboard, "
+                                      "which breaks symmetric deadlocks", "rad")
+    give_way_s: float = param(2.0, "of two USVs in each other's way, one whose way to its slot is shorter by more "
+                              "than this (in time at full speed) gives way and the other stands on; else they share "
+                              "the avoiding", "s")
+    neighbour_range_m: float = param(12.0, "the planner tells each USV of the others whose hull centres are closer "
+                                     "than this (at least the safety distance plus the two USVs' closing at full "
+                                     "speed over horizon_s, or a threat is seen late)", "m")
 
     def __post_init__(self) -> None:
-        require_finite(self, "margin_m", "barrier_rate", "avoid_range_m", "avoid_speed_mps", "avoid_angle_rad",
+        require_finite(self, "margin_m", "barrier_rate", "horizon_s", "starboard_bias_rad", "give_way_s",
                        "neighbour_range_m")
-        require_positive(self, "barrier_rate", "avoid_range_m", "neighbour_range_m")
+        require_positive(self, "barrier_rate", "horizon_s", "neighbour_range_m")
+        require(self.give_way_s >= 0.0, "give_way_s", f"must be >= 0, got {self.give_way_s}")
         require(self.margin_m >= 0.0, "margin_m", f"must be >= 0, got {self.margin_m}")
-        require(self.avoid_speed_mps >= 0.0, "avoid_speed_mps", f"must be >= 0, got {self.avoid_speed_mps}")
-        require(0.0 <= self.avoid_angle_rad < 0.5 * math.pi, "avoid_angle_rad",
-                f"must be in [0, pi/2), got {self.avoid_angle_rad}")
-        require(self.neighbour_range_m >= self.avoid_range_m, "neighbour_range_m",
-                f"must be >= avoid_range_m = {self.avoid_range_m}, got {self.neighbour_range_m}")
+        require(0.0 <= self.starboard_bias_rad < 0.5 * math.pi, "starboard_bias_rad",
+                f"must be in [0, pi/2), got {self.starboard_bias_rad}")
 
     def distance_m(self, hull: HullConfig) -> float:
         """The least distance between hull centres that the controllers keep, m."""

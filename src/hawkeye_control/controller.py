@@ -4,10 +4,11 @@ speed and turn-rate command.
 The pose it acts on comes from the PosePredictor (the estimate, wave-filtered when the wave filter is on; while the
 USV is unseen, its dead-reckoned pose for at most `predict_horizon_s`; then none, and the USV is stopped with its
 controller state held). The control law (the fuzzy adaptive terminal SMC or a baseline) turns pose and reference into
-(v, w); near other USVs the command steers round them (hawkeye_control.safety.steer); the wave filter's surge
-compensation then comes off v; last, v is bounded so that no pair of hulls comes closer than the safety distance
-(hawkeye_control.safety.brake). Both safety parts act on the hull's pose as the camera saw it (the planner's view of
-it, which the neighbours' controllers share), the predicted one while unseen.
+(v, w); when that velocity of the control point would bring it too near another USV within the safety horizon, the
+nearest velocity that does not replaces it (hawkeye_control.safety.orca); the wave filter's surge compensation then
+comes off v; last, v is bounded so that no pair of hulls comes closer than the safety distance
+(hawkeye_control.safety.brake). Both safety parts act on the hull states the camera saw (the planner's view, which
+the neighbours' controllers share); while this USV is unseen, the barrier acts on its predicted pose.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from hawkeye_common.usv import ControlPointConfig, HullConfig, SafetyConfig, Usv
 from hawkeye_control.baselines import ControlLawConfig, make_controller
 from hawkeye_control.fsmc import FsmcConfig, FsmcOutput
 from hawkeye_control.prediction import LossConfig, PosePredictor
-from hawkeye_control.safety import brake, steer
+from hawkeye_control.safety import brake, orca
 from hawkeye_control.wave_filter import WaveFilterConfig
 
 # The first frame's command holds for a frame period not known yet: the barrier takes the sim's default step.
@@ -70,14 +71,15 @@ class UsvController:
             return Command(0.0, 0.0, None, Sighting.LOST)
         out = self.law.step(dt, pose, ref.point, ref.velocity, ref.intercept)
         v, w = out.v, out.w
-        seen = np.asarray(estimate, dtype=float) if estimate is not None else pose
-        others = np.concatenate([ref.neighbours, ref.obstacles])
-        if len(others):
-            push = steer(seen, others, self.safety, self.safety_distance_m)
-            if np.any(push != 0.0):
-                v, w, _ = self.law.command(self.law.velocity_of(pose, v, w) + push, pose, None)
+        if ref.own is not None and (len(ref.neighbours) or len(ref.obstacles)):
+            clear = orca(self.law.velocity_of(pose, v, w), ref.own, ref.neighbours, ref.shares, ref.obstacles,
+                         self.safety, self.safety_distance_m, self.law.lookahead_m,
+                         dt if dt > 0.0 else FIRST_FRAME_PERIOD_S, self.limits.v_max_mps)
+            if clear is not None:
+                v, w, _ = self.law.command(clear, pose, None)
         v = self.predictor.compensated_speed(v, self.limits.v_min_mps, self.limits.v_max_mps,
                                              saturated=out.saturated)
+        seen = ref.own[:3] if ref.own is not None else pose
         v = brake(v, w, seen, ref.neighbours, ref.obstacles, self.safety, self.safety_distance_m, self.limits,
                   dt if dt > 0.0 else FIRST_FRAME_PERIOD_S)
         self.predictor.commanded(v, w)

@@ -78,13 +78,21 @@ def convergence_times(
     return {format(b, "g"): convergence_time(t, errors, b, min_tail_s) for b in bands}
 
 
-def physical_bound(
-    t: ArrayLike, leader_xy: ArrayLike, slots: ArrayLike, p0: ArrayLike, v_max_mps: float = 1.5
-) -> np.ndarray:
-    """Earliest time (s, on the clock of `t`) each USV could reach its moving slot at speed v_max_mps, shape (N,).
+STAY_STEP_S = 0.05  # the sampling of the leader's path on which physical_bound checks that a slot can be kept
 
-    T_i = min{t : |p_A(t) + delta_i - p_i(0)| <= v_max (t - t[0])}, with p_i(0) = p0[i] the position at t[0]; the
-    crossing is interpolated linearly between samples. NaN where the slot is never within reach."""
+
+def physical_bound(
+    t: ArrayLike, leader_xy: ArrayLike, slots: ArrayLike, p0: ArrayLike, v_max_mps: float = 1.5,
+    band_m: float = 0.005, window_s: float = 30.0
+) -> np.ndarray:
+    """Earliest time (s, on the clock of `t`) from which each USV, at speed v_max_mps, could be in its moving slot
+    and stay within band_m of it, shape (N,).
+
+    T_i = min{t >= t_stay : |p_A(t) + delta_i - p_i(0)| <= v_max (t - t[0])}, with p_i(0) = p0[i] the position at
+    t[0]; the crossing is interpolated linearly between samples. A USV within band_m of its slot at times a < b has
+    moved |p_A(b) - p_A(a)| - 2 band_m at least, so no USV stays in its band over [a, b] when that exceeds
+    v_max (b - a): t_stay is the earliest sample from which no pair of times within window_s of each other does (the
+    same for every slot, as they move with the leader). NaN where the slot is never within reach."""
     ta = _times(t)
     p_a = np.asarray(leader_xy, dtype=float)
     delta = np.asarray(slots, dtype=float)
@@ -96,16 +104,29 @@ def physical_bound(
     if not v_max_mps > 0.0:
         raise ValueError(f"v_max_mps must be > 0, got {v_max_mps!r}")
     elapsed = ta - ta[0]
-    # g_i(t) = distance still to cover minus reachable radius; T_i is its first zero crossing.
+    # outrun[a]: the leader outruns v_max between sample a and a later one within the window, on samples about
+    # STAY_STEP_S apart (fewer pairs checked can only make t_stay earlier: the bound stays a bound).
+    stride = max(1, int(round(STAY_STEP_S / float(np.median(np.diff(ta))))) if ta.size > 1 else 1)
+    ts, ps = ta[::stride], p_a[::stride]
+    outrun = np.zeros(ts.size, dtype=bool)
+    for lag in range(1, ts.size):
+        span = ts[lag:] - ts[:-lag]
+        if span.min() > window_s:
+            break
+        chord = np.linalg.norm(ps[lag:] - ps[:-lag], axis=1)
+        outrun[:-lag] |= (chord - v_max_mps * span > 2.0 * band_m) & (span <= window_s)
+    last = np.flatnonzero(outrun)
+    k_stay = (int(last[-1]) + 1) * stride if last.size else 0
+    # g_i(t) = distance still to cover minus reachable radius; T_i is its first zero crossing from t_stay on.
     g = np.linalg.norm(p_a[:, None, :] + delta[None, :, :] - start[None, :, :], axis=2) - v_max_mps * elapsed[:, None]
     out = np.full(delta.shape[0], np.nan)
     for i in range(delta.shape[0]):
-        hits = np.flatnonzero(g[:, i] <= 0.0)
+        hits = np.flatnonzero(g[k_stay:, i] <= 0.0) + k_stay
         if hits.size == 0:
             continue
         k = int(hits[0])
-        if k == 0:
-            out[i] = ta[0]
+        if k == k_stay:
+            out[i] = ta[k]
             continue
         g0, g1 = g[k - 1, i], g[k, i]
         out[i] = ta[k - 1] + (ta[k] - ta[k - 1]) * g0 / (g0 - g1)

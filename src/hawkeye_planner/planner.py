@@ -17,6 +17,12 @@ A hull that cannot move sideways (a dynamic plant in a cross current) holds its 
 slot path; with r = s + l t_hat its centre then sits l sin(beta) to the side of the slot. With
 `crab_time_constant_s` > 0 the reference is r = s + l R(beta_bar) t_hat, beta_bar the low-passed difference between
 the USV's heading estimate and the slot path's direction, so that the centre comes back onto the slot.
+
+For keeping clear (hawkeye_control.safety), each reference also carries the hull states the camera gave: the USV's
+own and those of the others within `neighbour_range_m`, with the USV's share of each pair's avoiding. Of a pair, the
+USV with the shorter way to go (in time at v_max to where it meets its reference) by more than `give_way_s` gives
+way, and sees the other (the stand-on USV, which does not avoid it) going where it means to go; else they share the
+avoiding. USVs out of view are obstacles where they were last seen.
 """
 
 from __future__ import annotations
@@ -84,7 +90,7 @@ class FormationPlanner:
                  plan: FlightPlanConfig = FlightPlanConfig(), limits: UsvLimits = UsvLimits(),
                  point: ControlPointConfig = ControlPointConfig(), safety: SafetyConfig = SafetyConfig()) -> None:
         self.cfg, self.formation, self.apf, self.flight_plan = cfg, formation, apf, plan
-        self.neighbour_range_m = safety.neighbour_range_m
+        self.neighbour_range_m, self.give_way_s = safety.neighbour_range_m, safety.give_way_s
         self.v_max_mps, self.lookahead_m = limits.v_max_mps, point.lookahead_m
         adj = formation.adjacency_matrix[1:, 1:].astype(bool)
         self._mask = None if cfg.repulsion == "all_visible" else (adj | adj.T)
@@ -92,6 +98,7 @@ class FormationPlanner:
         self._last_seen = np.full((formation.n_usv, 2), np.nan)
         self._crab = np.zeros(formation.n_usv)
         self._prev_stamp: int | None = None
+        self._prev_poses = np.full((formation.n_usv, 3), np.nan)  # the estimates of the previous frame
         self._tau = np.arange(0.0, cfg.intercept_horizon_s, cfg.intercept_step_s)  # the search's times ahead, s
 
     def step(self, stamp_ns: int, uav: UavObservation, usv_poses: np.ndarray) -> list[Reference]:
@@ -102,22 +109,50 @@ class FormationPlanner:
         self._prev_stamp = stamp_ns
         out = self.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, usv_poses, dt)
         intercepts = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses)
+        states = self._hull_states(usv_poses, dt)
         seen = np.all(np.isfinite(usv_poses), axis=1)
         where = np.where(seen[:, None], usv_poses[:, :2], self._last_seen)  # this frame's, else the last seen
         known = np.all(np.isfinite(where), axis=1)
+        # Of a pair in each other's way, the USV with the longer way to go (soonest meeting at v_max) stands on and
+        # the other, which has time to spare, gives way: the formation's convergence waits for the last.
+        cp = control_point(np.where(seen[:, None], usv_poses, 0.0), self.lookahead_m)
+        meet = np.where(np.all(np.isfinite(intercepts), axis=1)[:, None], intercepts, out.point)
+        gap = meet - cp
+        to_go = np.hypot(*gap.T) / self.v_max_mps
+        # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
+        feed = np.where(np.all(np.isfinite(out.velocity), axis=1)[:, None], out.velocity, out.slot_velocity)
+        # The stand-on USV keeps its course and speed: the way it means to go, not the way it goes (it may be held
+        # back by the one that gives way), at v_max while on its way.
+        intended = np.where((to_go > self.give_way_s)[:, None],
+                            gap * (self.v_max_mps / np.maximum(np.hypot(*gap.T), 1e-9))[:, None], feed)
+        standing = np.column_stack([states[:, :3], intended, np.zeros(len(states))])
         refs = []
         for i in range(len(usv_poses)):
-            # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
-            vel = out.velocity[i] if np.all(np.isfinite(out.velocity[i])) else out.slot_velocity[i]
             near = np.zeros(len(usv_poses), dtype=bool)
             if known[i]:
                 near = known & (np.hypot(*(where - where[i]).T) < self.neighbour_range_m)
                 near[i] = False
             neighbours, obstacles = np.flatnonzero(near & seen), np.flatnonzero(near & ~seen)
-            refs.append(Reference(stamp_ns, out.point[i], vel, out.slot[i], out.slot_velocity[i], intercepts[i],
-                                  where[neighbours], where[obstacles], tuple(int(j) for j in neighbours),
-                                  tuple(int(j) for j in obstacles)))
+            lead = to_go[neighbours] - to_go[i]
+            shares = np.where(lead > self.give_way_s, 1.0, np.where(lead < -self.give_way_s, 0.0, 0.5))
+            others = np.where((shares == 1.0)[:, None], standing[neighbours], states[neighbours])
+            refs.append(Reference(stamp_ns, out.point[i], feed[i], out.slot[i], out.slot_velocity[i], intercepts[i],
+                                  own=states[i] if seen[i] else None, neighbours=others, shares=shares,
+                                  obstacles=where[obstacles], neighbour_ids=tuple(int(j) for j in neighbours),
+                                  obstacle_ids=tuple(int(j) for j in obstacles)))
         return refs
+
+    def _hull_states(self, usv_poses: np.ndarray, dt: float) -> np.ndarray:
+        """(N, 6) [x, y, yaw, vx, vy, yaw rate] of each USV: its estimate, and its velocity from this frame's and the
+        previous frame's estimates (0 when it was not seen in both)."""
+        rate = np.zeros((len(usv_poses), 3))
+        both = np.all(np.isfinite(usv_poses), axis=1) & np.all(np.isfinite(self._prev_poses), axis=1)
+        if dt > 0.0 and np.any(both):
+            change = usv_poses[both] - self._prev_poses[both]
+            change[:, 2] = wrap_angle(change[:, 2])
+            rate[both] = change / dt
+        self._prev_poses = usv_poses.copy()
+        return np.column_stack([usv_poses, rate])
 
     def plan(self, leader_xy: np.ndarray, leader_vel: np.ndarray, leader_acc: np.ndarray,
              usv_poses: np.ndarray, dt: float = 0.0) -> PlanOutput:

@@ -279,6 +279,44 @@ def test_reference_with_intercept_round_trips_as_a_third_joint() -> None:
     assert len(msg2.joint_names) == 2 and cv.reference(msg2).intercept is None
 
 
+def _keeping_clear_reference() -> cv.Reference:
+    return cv.Reference(5, np.array([1.0, 2.0]), np.array([0.5, 0.0]), np.array([0.7, 2.0]), np.array([0.5, 0.0]),
+                        own=np.array([0.9, 2.0, 0.25, 0.5, 0.1, -0.2]),
+                        neighbours=np.array([[4.0, 2.0, 3.0, -1.0, 0.0, 0.1], [0.0, -3.0, -1.5, 0.0, 1.2, 0.0],
+                                             [-3.0, 2.5, 0.0, 0.3, 0.3, 0.0]]),
+                        shares=np.array([0.5, 1.0, 0.0]), obstacles=np.array([[9.0, 9.0]]), neighbour_ids=(0, 2, 3),
+                        obstacle_ids=(5,))
+
+
+def test_keeping_clear_round_trips_as_hull_neighbour_and_obstacle_joints() -> None:
+    ref = _keeping_clear_reference()
+    msg = cv.reference_msg(ref, "usv_2")
+    assert msg.joint_names == ["usv_2/control_point", "usv_2/slot", "usv_2/hull", "usv_2/neighbour/usv_1",
+                               "usv_2/give_way/usv_3", "usv_2/stand_on/usv_4", "usv_2/obstacle/usv_6"]
+    back = cv.reference(msg)
+    np.testing.assert_allclose(back.own, ref.own, atol=1e-12)
+    np.testing.assert_allclose(back.neighbours, ref.neighbours, atol=1e-12)
+    np.testing.assert_array_equal(back.shares, ref.shares)
+    np.testing.assert_array_equal(back.obstacles, ref.obstacles)
+    assert back.neighbour_ids == (0, 2, 3) and back.obstacle_ids == (5,)
+
+
+def test_a_share_that_is_no_role_is_refused() -> None:
+    ref = _keeping_clear_reference()
+    with pytest.raises(ValueError, match="shares"):
+        cv.reference_msg(cv.Reference(**{**vars(ref), "shares": np.array([0.5, 0.7, 0.0])}), "usv_2")
+
+
+def test_a_reference_with_an_unknown_joint_kind_is_malformed() -> None:
+    msg = cv.reference_msg(_keeping_clear_reference(), "usv_2")
+    msg.joint_names[3] = "usv_2/friend/usv_1"
+    with pytest.raises(cv.MessageError, match="unknown kinds"):
+        cv.reference(msg)
+    msg.joint_names[3] = "usv_2/neighbour/boat_1"
+    with pytest.raises(cv.MessageError, match="joint names"):
+        cv.reference(msg)
+
+
 def test_odometry_rates2d_turns_the_body_twist_back_to_the_world() -> None:
     msg = cv.odometry(5, "usv_1/base_link", np.array([1.0, 2.0, 0.0]), (0.0, 0.0, 1.1), np.array([0.7, -0.4, 0.0]),
                       np.array([0.0, 0.0, 0.3]))

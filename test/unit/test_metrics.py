@@ -128,6 +128,19 @@ def test_physical_bound_zero_when_starting_in_slot() -> None:
     assert got[0] == 0.0
 
 
+def test_physical_bound_waits_until_the_slot_can_be_kept() -> None:
+    # The leader runs at 2 m/s for its first 10 s, then at 1 m/s. A USV starting 6 m ahead meets its slot at
+    # 1.71 s (|2 t - 6| = 1.5 t) but cannot keep it before 10 s; one starting in it falls behind and catches up when
+    # 1.5 t = 20 + (t - 10), at 20 s; one starting 10 m behind would at 40 s, after the record's end.
+    t = np.arange(0.0, 40.0, 0.01)
+    x = np.where(t < 10.0, 2.0 * t, 20.0 + (t - 10.0))
+    leader = np.column_stack([x, np.zeros_like(t)])
+    got = metrics.physical_bound(t, leader, np.zeros((3, 2)), np.array([[6.0, 0.0], [0.0, 0.0], [-10.0, 0.0]]))
+    assert got[0] == pytest.approx(10.0, abs=0.06)
+    assert got[1] == pytest.approx(20.0, abs=1e-6)
+    assert np.isnan(got[2])
+
+
 def test_physical_bound_paper_scenario_ideal_reference() -> None:
     # The paper's case: max_i T_i = 30.26 s against the ideal reference (t, sin t) with the default slots and starts.
     t = np.arange(0.0, 40.0, 1e-3)

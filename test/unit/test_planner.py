@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
+from hawkeye_common.interfaces import UavObservation
 from hawkeye_common.usv import ControlPointConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
@@ -284,3 +285,48 @@ def test_feedforward_lead_predicts_the_slot_velocity() -> None:
     lead = _planner(1.0, feedforward_lead_s=0.4).plan(leader, vel, acc, poses)
     np.testing.assert_allclose(lead.velocity - lag.velocity, np.tile(0.4 * acc, (4, 1)), rtol=0, atol=1e-14)
     np.testing.assert_array_equal(lead.point, lag.point)
+
+
+def _uav_at(leader: np.ndarray) -> UavObservation:
+    return UavObservation(0, np.array([leader[0], leader[1], 30.0]), np.zeros(3), (0.0, 0.0, 0.0))
+
+
+def test_each_usv_hears_of_the_others_near_it_with_their_roles() -> None:
+    planner = _planner(0.1, use_flight_plan=False)
+    leader = np.zeros(2)
+    poses = np.column_stack([leader + SLOTS, np.zeros(4)])  # all in their slots...
+    poses[1, :2] = poses[3, :2] + [-4.0, 0.0]  # ... but USV 2, 4 m behind USV 4, far from its slot
+    first = planner.step(0, _uav_at(leader), poses)
+    moved = poses.copy()
+    moved[1, 0] += 0.05
+    refs = planner.step(50_000_000, _uav_at(leader), moved)  # a frame later: USV 2 moved 5 cm, at 1 m/s
+    assert first[0].neighbour_ids == (1, 2, 3)  # within neighbour_range_m (12 m) of USV 1, none of them in view lost
+    near_4 = refs[3]
+    np.testing.assert_array_equal(near_4.own[:3], moved[3])
+    np.testing.assert_allclose(near_4.own[3:], 0.0, atol=1e-12)
+    k = near_4.neighbour_ids.index(1)
+    # USV 4 has no way to go, USV 2 has 10 m: USV 4 gives way, and avoids where USV 2 means to go (at v_max to its
+    # slot), not just where it is going.
+    assert near_4.shares[k] == 1.0
+    to_slot = (leader + SLOTS[1]) - moved[1, :2]
+    np.testing.assert_allclose(near_4.neighbours[k, 3:5], 1.5 * to_slot / np.hypot(*to_slot), rtol=1e-3)
+    near_2 = refs[1]
+    k2 = near_2.neighbour_ids.index(3)
+    assert near_2.shares[k2] == 0.0  # and USV 2 stands on, seeing USV 4 as it is
+    np.testing.assert_array_equal(near_2.neighbours[k2], [*moved[3], 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(near_2.own[3:5], [1.0, 0.0], atol=1e-9)  # its velocity from the two frames
+    # USVs 1 and 3, both in their slots, share the avoiding.
+    assert refs[0].shares[refs[0].neighbour_ids.index(2)] == 0.5
+
+
+def test_a_usv_out_of_view_is_an_obstacle_where_it_was_last_seen() -> None:
+    planner = _planner(0.1, use_flight_plan=False)
+    leader = np.zeros(2)
+    poses = np.column_stack([leader + SLOTS, np.zeros(4)])
+    planner.step(0, _uav_at(leader), poses)
+    lost = poses.copy()
+    lost[3] = np.nan
+    refs = planner.step(50_000_000, _uav_at(leader), lost)
+    assert refs[3].own is None
+    assert 3 not in refs[0].neighbour_ids and refs[0].obstacle_ids == (3,)
+    np.testing.assert_array_equal(refs[0].obstacles, [poses[3, :2]])

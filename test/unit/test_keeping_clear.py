@@ -1,0 +1,30 @@
+"""Keeping clear over generated scenarios, closed loop in process with ideal sensing (a sample of
+benchmarks/safety_sweep.py's): whatever the shape, the starts and the headings, no two hull centres come closer
+than 2.0 m."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hawkeye_tools.in_process import run_in_process
+from hawkeye_tools.scenario_generator import HOLD_S, SHAPES, generate, write
+
+pytestmark = pytest.mark.slow
+
+MIN_SEPARATION_M = 2.0
+
+
+@settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(1000, 10**6), n=st.sampled_from([4, 6, 8]), shape=st.sampled_from(SHAPES))
+def test_generated_scenarios_keep_their_hulls_apart(seed: int, n: int, shape: str, tmp_path: Path) -> None:
+    scenario = generate(seed, n, shape)
+    path = tmp_path / f"scenario_{seed}.yaml"
+    write(scenario, path)
+    duration = float(math.ceil(1.1 * scenario.bound_s + HOLD_S))
+    metrics = run_in_process(path, {"/sim": {"duration_s": duration}}, log_level="error").metrics
+    assert metrics["min_separation_m"] >= MIN_SEPARATION_M, (seed, n, shape)
