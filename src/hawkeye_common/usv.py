@@ -39,6 +39,8 @@ class SafetyConfig:
                                 "the safety distance shrinks by at most gamma dt a step", "1/s")
     horizon_s: float = param(3.0, "each USV changes its velocity as little as keeps it clear of every other for "
                              "this long (reciprocal velocity obstacles)", "s")
+    passing_margin_m: float = param(0.4, "the velocity obstacles keep hull centres this much further apart than the "
+                                    "barrier does, so that USVs passing each other are not braked", "m")
     starboard_bias_rad: float = param(0.3, "while it avoids another USV, a USV takes the velocity nearest its law's "
                                       "turned this far clockwise: of two ways round the same, it goes to starboard, "
                                       "which breaks symmetric deadlocks", "rad")
@@ -50,9 +52,10 @@ class SafetyConfig:
                                      "speed over horizon_s, or a threat is seen late)", "m")
 
     def __post_init__(self) -> None:
-        require_finite(self, "margin_m", "barrier_rate", "horizon_s", "starboard_bias_rad", "give_way_s",
-                       "neighbour_range_m")
+        require_finite(self, "margin_m", "barrier_rate", "horizon_s", "passing_margin_m", "starboard_bias_rad",
+                       "give_way_s", "neighbour_range_m")
         require_positive(self, "barrier_rate", "horizon_s", "neighbour_range_m")
+        require(self.passing_margin_m >= 0.0, "passing_margin_m", f"must be >= 0, got {self.passing_margin_m}")
         require(self.give_way_s >= 0.0, "give_way_s", f"must be >= 0, got {self.give_way_s}")
         require(self.margin_m >= 0.0, "margin_m", f"must be >= 0, got {self.margin_m}")
         require(0.0 <= self.starboard_bias_rad < 0.5 * math.pi, "starboard_bias_rad",

@@ -117,9 +117,11 @@ def orca(pref: np.ndarray, own: np.ndarray, neighbours: np.ndarray, shares: np.n
     for state, share in zip(neighbours, shares):
         if share > 0.0:
             q, u = control_point_state(state, lookahead_m)
-            lines.append(_orca_line(q - p, v - u, distance_m + 2.0 * lookahead_m, cfg.horizon_s, dt, v, share))
+            lines.append(_orca_line(q - p, v - u, distance_m + cfg.passing_margin_m + 2.0 * lookahead_m, cfg.horizon_s,
+                                    dt, v, share))
     for centre in obstacles:
-        lines.append(_orca_line(centre - p, v, distance_m + lookahead_m, cfg.horizon_s, dt, v, 1.0))
+        lines.append(_orca_line(centre - p, v, distance_m + cfg.passing_margin_m + lookahead_m, cfg.horizon_s, dt, v,
+                                1.0))
     if not lines or all(_det(d, q - pref) <= 0.0 for q, d in lines):
         return None
     c, s = math.cos(cfg.starboard_bias_rad), math.sin(cfg.starboard_bias_rad)

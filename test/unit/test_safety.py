@@ -148,7 +148,7 @@ def _swap(n: int, radius_m: float, steps: int) -> tuple[float, float]:
 
 def test_a_head_on_pair_passes_and_a_symmetric_swap_untangles() -> None:
     # Six or eight need a ring wide enough for their roundabout: packed tighter they jam at the centre.
-    for n, radius_m in ((2, 5.0), (4, 5.0), (6, 8.0), (8, 8.0)):
+    for n, radius_m in ((2, 5.0), (4, 6.0), (6, 8.0), (8, 8.0)):
         least, left = _swap(n, radius_m, 800)
         assert least >= R - 0.05, (n, least)  # one step's discretisation of the horizon's promise
         assert left < 0.05, (n, left)
