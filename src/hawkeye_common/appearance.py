@@ -13,8 +13,13 @@ import numpy as np
 
 RGB = tuple[int, int, int]
 
-# Four well separated hull colours (red, green, yellow, magenta) against the default sea, white bow markers.
-DEFAULT_HULL_COLOURS: tuple[RGB, ...] = ((220, 40, 40), (40, 200, 60), (235, 205, 30), (210, 60, 210))
+# Eight hull colours the colour detector tells apart at its default thresholds, against the default sea and the
+# white bow markers: red, green, yellow, magenta (the paper scenarios' four), cyan, blue, spring green, rose. The
+# last four were searched for the largest margin by which every colour a hull shows (its body, its marker and the
+# mixes of each with the sea and with each other along its edges) stays out of every other hull's seeds; the
+# margins are in docs/experiments/hull-identities.md.
+DEFAULT_HULL_COLOURS: tuple[RGB, ...] = ((220, 40, 40), (40, 200, 60), (235, 205, 30), (210, 60, 210),
+                                         (60, 255, 255), (60, 15, 255), (0, 251, 154), (232, 0, 131))
 DEFAULT_SEA_RGB: RGB = (28, 72, 118)
 
 
@@ -57,7 +62,7 @@ class HullAppearance:
 
 
 def default_hulls(count: int = 4) -> tuple[HullAppearance, ...]:
-    """`count` hulls (at most 4) in DEFAULT_HULL_COLOURS with white bow markers."""
+    """`count` hulls (at most len(DEFAULT_HULL_COLOURS)) in DEFAULT_HULL_COLOURS with white bow markers."""
     if not 0 < count <= len(DEFAULT_HULL_COLOURS):
         raise ValueError(f"default_hulls supports 1..{len(DEFAULT_HULL_COLOURS)} hulls, got {count}")
     return tuple(HullAppearance(body_rgb=c) for c in DEFAULT_HULL_COLOURS[:count])

@@ -8,7 +8,7 @@ import numpy as np
 
 from hawkeye_common.config import ConfigError, param, require, require_positive
 from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation
-from hawkeye_common.appearance import DEFAULT_HULL_COLOURS, DEFAULT_SEA_RGB, HullAppearance
+from hawkeye_common.appearance import DEFAULT_HULL_COLOURS, DEFAULT_SEA_RGB, RGB, HullAppearance
 from hawkeye_common.usv import HullConfig
 
 
@@ -43,7 +43,8 @@ class CameraConfig:
 @dataclass(frozen=True)
 class AppearanceConfig:
     hull_rgb: tuple[int, ...] = param([c for rgb in DEFAULT_HULL_COLOURS for c in rgb],
-                                      "body colours of USV 1..N, flattened [r, g, b, ...]", "rgb8")
+                                      "body colours of USV 1..N, flattened [r, g, b, ...]; USVs beyond those listed "
+                                      "take the default colours not listed, in order", "rgb8")
     marker_rgb: tuple[int, ...] = param([255, 255, 255], "colour of the bow patch that makes heading observable",
                                         "rgb8")
     sea_rgb: tuple[int, ...] = param(list(DEFAULT_SEA_RGB), "colour of the calm sea", "rgb8")
@@ -61,12 +62,19 @@ class AppearanceConfig:
         except ValueError as exc:
             raise ConfigError("hull_rgb", str(exc)) from None
 
+    def body_colours(self, n: int | None = None) -> tuple[RGB, ...]:
+        """Body colours of USV 1..n (the listed ones if n is None): those listed, then the default colours not
+        listed, in order. ConfigError when n is more than both give."""
+        listed = [tuple(int(c) for c in self.hull_rgb[k:k + 3]) for k in range(0, len(self.hull_rgb), 3)]
+        if n is None or n <= len(listed):
+            return tuple(listed[:n])
+        extra = [rgb for rgb in DEFAULT_HULL_COLOURS if rgb not in listed][:n - len(listed)]
+        if len(listed) + len(extra) < n:
+            raise ConfigError("hull_rgb", f"{n} USVs, but {len(listed)} colours are listed and {len(extra)} more "
+                                          f"defaults are left: list a colour for each USV")
+        return tuple(listed + extra)
+
     def hulls(self, n: int | None = None, hull: HullConfig = HullConfig()) -> tuple[HullAppearance, ...]:
-        """Appearance of USV 1..n (all configured ones if n is None) with hulls of size `hull`."""
-        rgb = np.asarray(self.hull_rgb, int).reshape(-1, 3)
-        if n is not None:
-            if n > len(rgb):
-                raise ConfigError("hull_rgb", f"colours for {len(rgb)} USVs, but {n} USVs are simulated")
-            rgb = rgb[:n]
-        return tuple(HullAppearance(tuple(int(c) for c in row), tuple(self.marker_rgb), hull.length_m, hull.beam_m,
-                                    self.marker_fraction) for row in rgb)
+        """Appearance of USV 1..n (the listed ones if n is None; see body_colours) with hulls of size `hull`."""
+        return tuple(HullAppearance(rgb, tuple(self.marker_rgb), hull.length_m, hull.beam_m, self.marker_fraction)
+                     for rgb in self.body_colours(n))

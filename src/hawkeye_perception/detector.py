@@ -44,6 +44,9 @@ _MIN_AXIS_RATIO = 1.3
 # Marker fraction from which a pixel counts as white for glint rejection: a glint of 30 rgb8 units over the sea
 # unmixes to about 0.17 marker, the marker's own anti-aliased edge to anything in (0, 1].
 _WHITE_FRACTION = 0.3
+# Hull fraction from which a pixel joins another hull's region when this hull's support leaves it out: sea pixels
+# with sensor noise unmix to a few hundredths, a hull's faint edge (which one pixel's growth takes) to anything.
+_CLAIM_FRACTION = 0.3
 
 
 def _centroid(weights: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
@@ -57,7 +60,8 @@ class DetectorConfig:
 
     min_area_px: float = param(4.0, "smallest seed component, and smallest hull area, taken as a USV", "px")
     colour_tolerance: float = param(
-        60.0, "largest RGB distance of a pixel from the sea/body/marker mixtures of a USV", "rgb8 units"
+        40.0, "largest RGB distance of a pixel from the sea/body/marker mixtures of a USV (at 40, the eight default "
+        "hull colours are told apart)", "rgb8 units"
     )
     min_body_fraction: float = param(0.5, "smallest body fraction of a seed pixel (separates hulls from sea)")
     min_fraction: float = param(
@@ -80,9 +84,9 @@ class DetectorConfig:
                                "sun glints on the water; a hull such a patch reaches into is measured by its body "
                                "alone (bow from the track's heading) or reported missing (a neighbour's marker "
                                "touching it counts as a glint too)")
-    min_area_ratio: float = param(0.0, "smallest hull area seen, on the water, as a fraction of length x beam: a "
-                                  "hull partly hidden (by an occluder) gives a biased centroid, so below this it "
-                                  "is reported missing (0 = off)")
+    min_area_ratio: float = param(0.9, "smallest hull area seen, on the water, as a fraction of length x beam: a "
+                                  "hull partly hidden (by an occluder or another hull) gives a biased centroid, so "
+                                  "below this it is reported missing (0 = off)")
 
     def __post_init__(self) -> None:
         require_positive(self, "min_area_px", "colour_tolerance", "max_jump_m", "min_marker_area_px")
@@ -103,6 +107,90 @@ class DetectorConfig:
             "roi_margin_px",
             f"must be an integer >= 0, got {self.roi_margin_px!r}",
         )
+
+
+def is_seed(colours: np.ndarray, body_rgb: Sequence[float], sea_rgb: Sequence[float], tolerance: float,
+            min_body_fraction: float) -> np.ndarray:
+    """Mask of colours (K, 3) the detector seeds a hull of body colour `body_rgb` on sea `sea_rgb` with: within
+    `tolerance` of the segment sea -> body, at least `min_body_fraction` of the way to the body."""
+    d = np.subtract(body_rgb, sea_rgb, dtype=np.float64)
+    q = np.asarray(colours, dtype=np.float64) - np.asarray(sea_rgb, dtype=np.float64)
+    t = (q @ d) / float(d @ d)
+    off = q - np.clip(t, 0.0, 1.0)[:, None] * d
+    return (t >= min_body_fraction) & (np.einsum("ij,ij->i", off, off) <= tolerance**2)
+
+
+def seed_distance(colours: np.ndarray, body_rgb: Sequence[float], sea_rgb: Sequence[float], tolerance: float,
+                  min_body_fraction: float) -> np.ndarray:
+    """RGB distance of each colour (K, 3) from the set is_seed accepts (0 inside it): how far from a seed."""
+    d = np.subtract(body_rgb, sea_rgb, dtype=np.float64)
+    length = float(np.linalg.norm(d))
+    q = np.asarray(colours, dtype=np.float64) - np.asarray(sea_rgb, dtype=np.float64)
+    t = (q @ d) / (length * length)
+    radial = np.linalg.norm(q - t[:, None] * d, axis=1)  # from the sea -> body line
+    beyond = np.maximum(np.linalg.norm(q - d, axis=1) - tolerance, 0.0)  # past the body: a ball around it
+    along = np.maximum(radial - tolerance, 0.0)  # the cylinder around the segment's seed part
+    short = np.hypot((min_body_fraction - t) * length, along)  # before it: to the disc at min_body_fraction
+    return np.where(t >= 1.0, beyond, np.where(t >= min_body_fraction, along, short))
+
+
+# Mixing fractions sampled along each edge a hull shows: 1/256 steps, the resolution of rgb8 coverage.
+_EDGE_FRACTIONS = np.linspace(0.0, 1.0, 257)[:, None]
+
+
+def hull_colours(hull: HullAppearance, sea_rgb: Sequence[int], own: bool = False
+                 ) -> list[tuple[bool, str, np.ndarray]]:
+    """The colours (K, 3) of a hull's pixels, as (marker?, what, colours): its bow marker and the marker's edge on
+    the sea (a glint shows those too), and unless `own`, its body, the body's edge on the sea and the boundary
+    between body and marker. A hull's own seeds must take none of the marker's, another hull's none of these; a
+    corner, where sea, body and marker meet in one pixel, is too small for a seed component."""
+    sea = np.asarray(tuple(sea_rgb), dtype=np.float64)
+    body, marker = np.asarray(hull.body_rgb, float), np.asarray(hull.marker_rgb, float)
+    f = _EDGE_FRACTIONS
+    out = [(True, "the bow marker or its edge on the sea", sea + f * (marker - sea))]
+    if not own:
+        out += [(False, "the body", body[None, :]), (False, "the body's edge on the sea", sea + f * (body - sea)),
+                (False, "the boundary of body and bow marker", body + f * (marker - body))]
+    return out
+
+
+def check_colours(hulls: Sequence[HullAppearance], sea_rgb: Sequence[int], tolerance: float,
+                  min_body_fraction: float) -> None:
+    """ValueError naming the first hull whose body, marker and the sea are too close to collinear to unmix, or the
+    first two the detector cannot tell apart: a colour one shows (hull_colours) seeds the other. Hulls are named
+    usv_1.. in order."""
+    sea = np.asarray(tuple(sea_rgb), dtype=np.float64)
+    for i, hull in enumerate(hulls):
+        a = np.column_stack((np.subtract(hull.body_rgb, sea), np.subtract(hull.marker_rgb, sea)))
+        sigma_min = float(np.linalg.svd(a, compute_uv=False)[-1])
+        if sigma_min < 0.5 * tolerance:
+            raise ValueError(f"usv_{i + 1}: sea {tuple(sea_rgb)}, body {hull.body_rgb} and marker {hull.marker_rgb} "
+                             f"are too close to collinear to unmix (smallest singular value {sigma_min:.1f} < "
+                             f"colour_tolerance / 2)")
+    for i, hull in enumerate(hulls):
+        for j, other in enumerate(hulls):
+            for marker, what, colours in hull_colours(other, sea_rgb, own=i == j):
+                if not is_seed(colours, hull.body_rgb, sea, tolerance, min_body_fraction).any():
+                    continue
+                pair = f"the bow marker {other.marker_rgb}" if marker else f"usv_{j + 1} {other.body_rgb}"
+                owner = "" if marker else f"usv_{j + 1}: "
+                raise ValueError(f"usv_{i + 1} {hull.body_rgb} and {pair} cannot be told apart at detector "
+                                 f"colour_tolerance {tolerance:g} and min_body_fraction {min_body_fraction:g} "
+                                 f"({owner}{what} would be taken for usv_{i + 1}'s body); choose colours farther "
+                                 f"apart (the defaults are told apart) or a smaller colour_tolerance")
+
+
+def colour_margins(hulls: Sequence[HullAppearance], sea_rgb: Sequence[int], tolerance: float,
+                   min_body_fraction: float) -> np.ndarray:
+    """(N, N) RGB distance by which the colours hull j shows (hull_colours; its marker's only, on the diagonal) stay
+    out of hull i's seeds, row i, column j: 0 where check_colours refuses them."""
+    n = len(hulls)
+    out = np.zeros((n, n))
+    for i, hull in enumerate(hulls):
+        for j, other in enumerate(hulls):
+            colours = np.concatenate([c for _, _, c in hull_colours(other, sea_rgb, own=i == j)])
+            out[i, j] = float(seed_distance(colours, hull.body_rgb, sea_rgb, tolerance, min_body_fraction).min())
+    return out
 
 
 @dataclass(frozen=True)
@@ -168,28 +256,15 @@ class ColourDetector:
         if self._sea.shape != (3,) or np.any(self._sea < 0) or np.any(self._sea > 255):
             raise ValueError(f"sea_rgb must be 3 values in [0, 255], got {sea_rgb!r}")
         tol = self.config.colour_tolerance
+        check_colours(self.hulls, tuple(sea_rgb), tol, self.config.min_body_fraction)
         self._body_dir: list[np.ndarray] = []  # b_i - s
         self._unmix: list[np.ndarray] = []  # pseudo-inverse of [b_i - s, m_i - s], (2, 3)
         self._mix: list[np.ndarray] = []  # [b_i - s, m_i - s], (3, 2)
-        for i, hull in enumerate(self.hulls):
+        for hull in self.hulls:
             a = np.column_stack((np.subtract(hull.body_rgb, self._sea), np.subtract(hull.marker_rgb, self._sea)))
-            sigma_min = float(np.linalg.svd(a, compute_uv=False)[-1])
-            if sigma_min < 0.5 * tol:
-                raise ValueError(
-                    f"hull {i}: sea {tuple(sea_rgb)}, body {hull.body_rgb} and marker {hull.marker_rgb} are too"
-                    f" close to collinear to unmix (smallest singular value {sigma_min:.1f} < colour_tolerance / 2)"
-                )
             self._mix.append(a)
             self._unmix.append(np.linalg.pinv(a))
             self._body_dir.append(a[:, 0].copy())
-        for i, hull in enumerate(self.hulls):
-            for j, other in enumerate(self.hulls):
-                for name, colour in (("body", other.body_rgb), ("marker", other.marker_rgb)):
-                    if (j != i or name == "marker") and self._is_seed(i, np.asarray([colour], float))[0]:
-                        raise ValueError(
-                            f"the {name} colour {colour} of hull {j} would be taken for the body {hull.body_rgb} of"
-                            f" hull {i}: choose more distinct colours or a smaller colour_tolerance"
-                        )
         # Seeds are at least min_body_fraction |b - s| - tol from the sea in RGB, so at least that / sqrt(3) in
         # the largest channel: a cheap box test around the sea colour discards the water before per-USV tests.
         reach = min(self.config.min_body_fraction * float(np.linalg.norm(d)) for d in self._body_dir) - tol
@@ -210,12 +285,8 @@ class ColourDetector:
 
     def _is_seed(self, i: int, colours: np.ndarray) -> np.ndarray:
         """Mask of colours (K, 3) that are sea/body mixes of hull i with at least min_body_fraction body."""
-        d = self._body_dir[i]
-        q = colours - self._sea
-        t = (q @ d) / float(d @ d)
-        off = q - np.clip(t, 0.0, 1.0)[:, None] * d
-        near = np.einsum("ij,ij->i", off, off) <= self.config.colour_tolerance**2
-        return (t >= self.config.min_body_fraction) & near
+        return is_seed(colours, self.hulls[i].body_rgb, self._sea, self.config.colour_tolerance,
+                       self.config.min_body_fraction)
 
     def _balance(self, image: np.ndarray) -> np.ndarray:
         """The image with each channel scaled so that its median (of every 4th pixel each way) is the sea colour;
@@ -247,26 +318,99 @@ class ColourDetector:
         else:
             not_sea = cv2.bitwise_not(cv2.inRange(image, *self._sea_box))
         image_f = image.astype(np.float32)
+        seeds = [self._seeds(i, image, image_f, not_sea) for i in range(len(self.hulls))]
         results: list[Detection | None] = []
-        for i in range(len(self.hulls)):
-            # Seeds are at least min_body_fraction of the way to the body along b - s: a cheap float32 projection
-            # (with a margin below that bound) leaves few pixels for the exact test.
-            t = cv2.transform(image_f, self._seed_projection[i])
-            near = cv2.bitwise_and(not_sea, cv2.compare(t, self.config.min_body_fraction - 1e-3, cv2.CMP_GE))
-            points = cv2.findNonZero(near)
-            if points is None:
-                rows = cols = np.zeros(0, dtype=np.intp)
-            else:
-                points = points.reshape(-1, 2)  # (x, y) = (column, row); OpenCV 4 adds a middle axis, 5 does not
-                cols, rows = points[:, 0].astype(np.intp), points[:, 1].astype(np.intp)
-            colours = image[rows, cols].astype(np.float64)
-            seeds = self._is_seed(i, colours) if rows.size else np.zeros(0, dtype=bool)
+        for i, (rows, cols) in enumerate(seeds):
             detection = None
-            if np.any(seeds):
-                detection = self._detect_one(i, image, rows[seeds], cols[seeds], cam_pos, R_wc)
+            if rows.size:
+                detection = self._detect_one(i, image, rows, cols, cam_pos, R_wc, seeds)
             self._update_track(i, detection)
             results.append(detection)
         return results
+
+    def _seeds(self, i: int, image: np.ndarray, image_f: np.ndarray, not_sea: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and columns of the seed pixels of hull i in the (balanced) image, in 8-connected components of at
+        least min_area_px (a lone pixel of another mix, a corner where sea, body and marker meet, is no hull)."""
+        # Seeds are at least min_body_fraction of the way to the body along b - s: a cheap float32 projection
+        # (with a margin below that bound) leaves few pixels for the exact test.
+        t = cv2.transform(image_f, self._seed_projection[i])
+        near = cv2.bitwise_and(not_sea, cv2.compare(t, self.config.min_body_fraction - 1e-3, cv2.CMP_GE))
+        points = cv2.findNonZero(near)
+        if points is None:
+            empty = np.zeros(0, dtype=np.intp)
+            return empty, empty
+        points = points.reshape(-1, 2)  # (x, y) = (column, row); OpenCV 4 adds a middle axis, 5 does not
+        cols, rows = points[:, 0].astype(np.intp), points[:, 1].astype(np.intp)
+        keep = self._is_seed(i, image[rows, cols].astype(np.float64))
+        rows, cols = rows[keep], cols[keep]
+        if rows.size == 0:
+            return rows, cols
+        r_min, c_min = int(rows.min()), int(cols.min())
+        mask = np.zeros((int(rows.max()) - r_min + 1, int(cols.max()) - c_min + 1), dtype=np.uint8)
+        mask[rows - r_min, cols - c_min] = 1
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        large = stats[labels[rows - r_min, cols - c_min], cv2.CC_STAT_AREA] >= self.config.min_area_px
+        return rows[large], cols[large]
+
+    def _claimed(self, i: int, seeds: Sequence[tuple[np.ndarray, np.ndarray]], image: np.ndarray, sea: np.ndarray,
+                 box: tuple[int, int, int, int], reach: int) -> tuple[np.ndarray, np.ndarray]:
+        """Masks over the patch `box` (r0, r1, c0, c1) of the pixels that belong to other hulls rather than to hull
+        i (each other hull's pixels grown by one pixel, its faint anti-aliased edge, where they are not hull i's),
+        and of the white that hull i shares with a touching neighbour.
+
+        A hull's blob is the 8-connected region of pixels its colours explain (against `sea`) with at least
+        _CLAIM_FRACTION of hull that holds its seeds: body, bow patch and the boundary between them. Hulls apart
+        by a few pixels of sea have disjoint blobs. Touching ones share the pixels both explain: the white of their
+        bow patches stays hull i's (its rectangle sorts out a neighbour's), anything hull i takes for more body
+        than marker goes to the neighbour (the mixes along its edge, which would tilt hull i's axis). A
+        neighbour's seeds up to `reach` px outside the patch count, so that its bow patch in the patch is claimed
+        while its body is not in it.
+        """
+        r0, r1, c0, c1 = box
+        claimed = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+        shared = np.zeros_like(claimed)
+        for j in range(len(self.hulls)):
+            if j == i:
+                continue
+            rows, cols = seeds[j]
+            near = (rows >= r0 - reach) & (rows < r1 + reach) & (cols >= c0 - reach) & (cols < c1 + reach)
+            if not near.any():
+                continue
+            rows, cols = rows[near], cols[near]
+            # Both blobs are found in the patch and hull j's seeds' box together, then cut back to the patch.
+            b0, b1 = min(r0, int(rows.min())), max(r1, int(rows.max()) + 1)
+            d0, d1 = min(c0, int(cols.min())), max(c1, int(cols.max()) + 1)
+            q = image[b0:b1, d0:d1].astype(np.float64) - sea
+            theirs, _ = self._blob(j, (rows, cols), q, sea, b0, d0)
+            ours, f = self._blob(i, seeds[i], q, sea, b0, d0)
+            white = f[..., 1] >= f[..., 0]
+            ours &= ~theirs | white
+            grown = (cv2.dilate((theirs & ~ours).astype(np.uint8), _KERNEL_3X3) > 0) & ~ours
+            claimed |= grown[r0 - b0:r1 - b0, c0 - d0:c1 - d0]
+            shared |= (ours & theirs)[r0 - b0:r1 - b0, c0 - d0:c1 - d0]
+        return claimed, shared
+
+    def _blob(self, j: int, seeds: tuple[np.ndarray, np.ndarray], q: np.ndarray, sea: np.ndarray, r0: int, c0: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """Hull j's blob (see _claimed) over a box (q: its colours minus `sea`; rows r0.., columns c0..; empty
+        without seeds there), and the box's fractions (H, W, 2) of body and marker in hull j's colours."""
+        rows, cols = seeds
+        h, w = q.shape[:2]
+        hull = self.hulls[j]
+        mix = np.column_stack((np.subtract(hull.body_rgb, sea), np.subtract(hull.marker_rgb, sea)))
+        f = q @ np.linalg.pinv(mix).T
+        inside = (rows >= r0) & (rows < r0 + h) & (cols >= c0) & (cols < c0 + w)
+        if not inside.any():
+            return np.zeros((h, w), dtype=bool), f
+        rows, cols = rows[inside] - r0, cols[inside] - c0
+        resid = q - f @ mix.T
+        blob = (np.einsum("ijk,ijk->ij", resid, resid) <= self.config.colour_tolerance**2) & (
+            np.clip(f, 0.0, 1.0).sum(axis=2) >= _CLAIM_FRACTION)
+        blob[rows, cols] = True
+        _, labels = cv2.connectedComponents(blob.astype(np.uint8), connectivity=8)
+        held = np.unique(labels[rows, cols])
+        return np.isin(labels, held[held > 0]), f
 
     def _update_track(self, i: int, detection: Detection | None) -> None:
         track = self._tracks[i]
@@ -310,7 +454,8 @@ class ColourDetector:
         return candidates[best] if dist[best] <= self.config.max_jump_m else None
 
     def _detect_one(
-        self, i: int, image: np.ndarray, rows: np.ndarray, cols: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray
+        self, i: int, image: np.ndarray, rows: np.ndarray, cols: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray,
+        seeds: Sequence[tuple[np.ndarray, np.ndarray]],
     ) -> Detection | None:
         candidates, labels, r_min, c_min = self._candidates(rows, cols, cam_pos, R_wc)
         if not candidates:
@@ -344,6 +489,10 @@ class ColourDetector:
         over = total > 1.0
         f[over] /= total[over, None]
         total = np.minimum(total, 1.0)
+        # A close neighbour's body may unmix as a mix of this hull's colours, and its bow patch usually has this
+        # hull's marker colour; sensor noise on the water between them can join either to this hull's support.
+        claimed, shared = self._claimed(i, seeds, image, sea, (r0, r1, c0, c1), grow)
+        explained &= ~claimed
         support = (explained & (total >= max(cfg.min_fraction, 1e-12))).astype(np.uint8)
         _, regions = cv2.connectedComponents(support, connectivity=8)
         seed_mask = np.zeros(support.shape, dtype=bool)
@@ -370,7 +519,7 @@ class ColourDetector:
         w_body = np.where(region, f[..., 0], 0.0)
         w_marker = np.where(region, f[..., 1], 0.0)
         strip, touched = self._hull_strip(i, w_body * cell_area, w_marker * cell_area, cell_area, gx, gy, region,
-                                          f[..., 1] if cfg.reject_glint else None)
+                                          f[..., 1] if cfg.reject_glint else None, shared & region)
         if touched is not None:
             return self._from_body(i, touched, cam_pos, R_wc, float(np.median(cell_area[region])))
         if strip is not None:
@@ -383,6 +532,11 @@ class ColourDetector:
         if cfg.min_area_ratio > 0.0 and self._seen_area_m2(w_hull, cell_area) < (
                 cfg.min_area_ratio * hull.length_m * hull.beam_m):
             return None  # partly hidden: its centroid would be biased towards the part still seen
+        # A hull covered by another may still show its full area in white: the other's bow patch lies where its
+        # own was. Its body colour is unique, so its body's area tells.
+        if cfg.min_area_ratio > 0.0 and self._seen_area_m2(w_body, cell_area) < (
+                cfg.min_area_ratio * (1.0 - hull.marker_fraction) * hull.length_m * hull.beam_m):
+            return None
         u_grid = np.arange(c0, c1, dtype=np.float64) + 0.5
         v_grid = np.arange(r0, r1, dtype=np.float64) + 0.5
         u = float(u_grid @ w_hull.sum(axis=0)) / area
@@ -464,16 +618,20 @@ class ColourDetector:
         gy: np.ndarray,
         region: np.ndarray,
         marker_fraction: np.ndarray | None = None,
+        shared: np.ndarray | None = None,
     ) -> tuple[np.ndarray | None, _BodyAxis | None]:
         """Mask of the pixels that can belong to hull i given its body's position and long axis (None when the
-        body is too close to isotropic for an axis), and the body's axis if a glint touches the hull (else None).
+        body is too close to isotropic for an axis), and the body's axis if a glint or a neighbour's white touches
+        the hull (else None).
 
         Markers usually share one colour, so a touching neighbour's marker joins the support region; the body
         colour is unique, and the body's principal axis tells where this hull's marker can be. None when the
         body is too close to isotropic for an axis. With marker_fraction (glint rejection), white patches that
         reach beyond the hull's rectangle in either orientation are glints: those in the slack band around it are
         left out; one reaching into it may hide or mimic the bow patch, and the body's axis is returned instead of
-        a mask. The bow is the end whose marker window holds more marker.
+        a mask. The bow is the end whose marker window holds more marker. White `shared` with a touching
+        neighbour (ColourDetector._claimed) that reaches into the rectangle is taken as such a glint: the bow
+        patches of the two may have run together, and which white is whose is unknown.
         """
         hull = self.hulls[i]
         # With any of the options for a harsh scene, moments of the body's core (pixels at least half body) and
@@ -503,8 +661,17 @@ class ColourDetector:
         # Relative to the body centroid the hull spans [-(1 - mf) L / 2, (1 + mf) L / 2] along the axis.
         half_l, shift = 0.5 * hull.length_m, 0.5 * hull.marker_fraction * hull.length_m
         keep = in_beam
+        # Only marker within the hull's reach from its body, either way round, votes for the bow: a close
+        # neighbour's bow patch just beyond this hull's stern would outweigh its own with its longer lever.
+        reach = np.abs(along) <= half_l + shift + slack
+        if shared is not None and np.any(shared & (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= half_l
+                                                                                            + shift)):
+            clean = np.where(shared | ~in_beam, 0.0, marker)
+            ends = np.abs(along) >= half_l - shift - slack
+            return None, _BodyAxis(bx, by, axis.copy(), total, float(clean[ends & (along > 0.0)].sum()),
+                                   float(clean[ends & (along < 0.0)].sum()))
         if marker_fraction is None:
-            if (marker * along * in_beam).sum() < 0.0:
+            if (marker * along * (in_beam & reach)).sum() < 0.0:
                 along = -along  # the marker is at the bow: point the axis at it
         else:
             # A bow patch lies inside the hull's rectangle; a white patch reaching out of it (either orientation)
@@ -522,7 +689,7 @@ class ColourDetector:
                 return None, _BodyAxis(bx, by, axis.copy(), total, float(clean[ends & (along > 0.0)].sum()),
                                        float(clean[ends & (along < 0.0)].sum()))
             keep = in_beam & ~glint
-            window = np.abs(along) >= half_l - shift - slack  # where either end's bow patch would be
+            window = (np.abs(along) >= half_l - shift - slack) & reach  # where either end's bow patch would be
             if (marker * keep * window * along).sum() < 0.0:
                 along = -along
         return keep & (along >= -half_l + shift - slack) & (along <= half_l + shift + slack), None

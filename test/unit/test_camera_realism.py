@@ -87,13 +87,16 @@ def test_defaults_render_exactly_the_paper_image() -> None:
 
 def test_hulls_on_a_wave_textured_sea() -> None:
     """Waves of Hs 0.5 m, Tp 3 s shaded by a 66 deg sun, 2 units of noise: with the local sea colour every hull is
-    found within 1 cm in every frame (4 mm measured); against the configured flat colour some are off by 4 cm."""
+    found within 1 cm in every frame (4 mm measured); against the configured flat colour the default detector's
+    moments of the body's core (min_area_ratio > 0) do as well, and without them some are off by 4 cm."""
     times = np.arange(20.0, 30.0, 0.5)
     render = dict(WAVY, noise_std_dn=2.0)
     local = run(render, DetectorConfig(local_sea=True), times)
     assert missing(local) == 0 and errors(local).max() < 0.01
     flat = run(render, None, times)
-    assert errors(flat).max() > 0.03
+    assert missing(flat) == 0 and errors(flat).max() < 0.01
+    whole = run(render, DetectorConfig(min_area_ratio=0.0), times)
+    assert errors(whole).max() > 0.03
 
 
 def test_glints_never_become_hulls_nor_bias_them() -> None:
@@ -135,16 +138,16 @@ def test_motion_blur_is_measured_at_mid_exposure() -> None:
 
 
 def test_a_partly_hidden_hull_is_reported_missing_not_biased() -> None:
-    """A hull sliding under a footbridge deck (4 m above the water) in 5 cm steps: with min_area_ratio 0.9 it is
-    within 6 cm or missing, and missing once 15 % of it is hidden; without the check, the centroid of the part
-    still seen is reported, up to 40 cm off. (The grey deck unmixes to about 0.3 of the red body, so the pixel row
-    next to the hull pulls the centroid by up to 5 cm: measured 4 cm with the stern at the deck's edge.)"""
+    """A hull sliding under a footbridge deck (4 m above the water) in 5 cm steps: with min_area_ratio 0.9 (the
+    default) it is within 6 cm or missing, and missing once 15 % of it is hidden; without the check, the centroid of
+    the part still seen is reported, up to 40 cm off. (The grey deck unmixes to about 0.3 of the red body, so the
+    pixel row next to the hull pulls the centroid by up to 5 cm: measured 4 cm with the stern at the deck's edge.)"""
     deck = dict(occluder_polygon_m=(1.0, -40.0, 3.0, -40.0, 3.0, 40.0, 1.0, 40.0), occluder_height_m=4.0)
     cam = np.array([3.0, -2.0, 30.0])
     edge = cam[0] + (1.0 - cam[0]) * 30.0 / 26.0  # where the deck starts to hide the water, seen from the camera
     sim = CameraSimulator(RenderConfig(**deck), CAMERA, HULLS[:1], DEFAULT_SEA_RGB, SEA)
-    checked = ColourDetector(CAMERA.intrinsics, HULLS[:1], DEFAULT_SEA_RGB, DetectorConfig(min_area_ratio=0.9))
-    unchecked = ColourDetector(CAMERA.intrinsics, HULLS[:1], DEFAULT_SEA_RGB)
+    checked = ColourDetector(CAMERA.intrinsics, HULLS[:1], DEFAULT_SEA_RGB)
+    unchecked = ColourDetector(CAMERA.intrinsics, HULLS[:1], DEFAULT_SEA_RGB, DetectorConfig(min_area_ratio=0.0))
     worst_unchecked = 0.0
     for hidden_m in np.arange(0.0, 1.6, 0.05):
         state = np.array([[edge - 1.0 + hidden_m, cam[1] + 3.0, math.pi]])  # stern first under the deck

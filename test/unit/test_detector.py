@@ -110,7 +110,8 @@ def test_hull_cut_by_the_border() -> None:
     found = detect(states, camera_rotation())
     assert found[0] is None and found[1] is None  # a truncated centroid is biased: not reported by default
     assert found[2] is not None and found[3] is not None
-    lenient = ColourDetector(INTR, HULLS, SEA, DetectorConfig(reject_truncated=False))
+    # Partly seen, it is also under min_area_ratio: both checks off to see what would be reported.
+    lenient = ColourDetector(INTR, HULLS, SEA, DetectorConfig(reject_truncated=False, min_area_ratio=0.0))
     cut = detect(states, camera_rotation(), lenient)
     assert cut[0] is not None
     # Only the part inside the image (the back 1.5 m, 0.1 m of bow marker) is measured: its centre is 0.25 m west.
@@ -119,16 +120,22 @@ def test_hull_cut_by_the_border() -> None:
 
 
 def test_touching_hulls_of_different_colours_are_both_found() -> None:
+    """Two hulls seen apart, then side by side touching, their white bow patches run together: each is measured by
+    its body alone, the bow from its track, within 4 cm. Seen touching without a track, which white is whose is
+    unknown, and a hull whose own patch is lost in the shared white is reported missing, never misplaced."""
     yaw = 0.3
     states = np.array([[CAM[0] + 0.3, CAM[1] + 0.2, yaw], [0.0, 0.0, yaw], [CAM[0] + 15.0, CAM[1], 0.0],
                        [CAM[0] - 15.0, CAM[1], 0.0]])
-    states[1, :2] = states[0, :2] + HULLS[0].beam_m * np.array([-math.sin(yaw), math.cos(yaw)])
-    found = detect(states, camera_rotation())
-    for det, state in zip(found[:2], states[:2]):
-        assert det is not None
-        # The shared white markers touch; the body-axis strip keeps each hull's own (about 4 cm, 0.08 rad).
-        assert math.hypot(det.x - state[0], det.y - state[1]) < 0.08
-        assert angle_error(det.yaw, state[2]) < 0.15
+    side = HULLS[0].beam_m * np.array([-math.sin(yaw), math.cos(yaw)])
+    detector = ColourDetector(INTR, HULLS, SEA)
+    states[1, :2] = states[0, :2] + 3.0 * side
+    assert all(d is not None for d in detect(states, camera_rotation(), detector))
+    states[1, :2] = states[0, :2] + side
+    for found in (detect(states, camera_rotation(), detector), detect(states, camera_rotation())):
+        for det, state in zip(found[:2], states[:2]):
+            assert det is None or math.hypot(det.x - state[0], det.y - state[1]) < 0.04
+            assert det is None or angle_error(det.yaw, state[2]) < 0.05
+    assert all(d is not None for d in detect(states, camera_rotation(), detector)[:2])
 
 
 def test_track_continuity_ignores_a_far_decoy() -> None:
@@ -182,7 +189,7 @@ def test_validation() -> None:
         DetectorConfig(max_jump_m=0.0)
     with pytest.raises(ConfigError, match="min_body_fraction"):
         DetectorConfig(min_body_fraction=1.5)
-    with pytest.raises(ValueError, match="would be taken for the body"):
+    with pytest.raises(ValueError, match=r"usv_1 \(220, 40, 40\) and usv_2 \(225, 45, 40\) cannot be told apart"):
         ColourDetector(INTR, [HullAppearance((220, 40, 40)), HullAppearance((225, 45, 40))], SEA)
     with pytest.raises(ValueError, match="collinear"):
         # Marker on the sea -> body line: body and marker fractions cannot be told apart.
@@ -216,13 +223,14 @@ def test_an_unknown_gimbal_residual_misplaces_hulls_by_altitude_times_angle() ->
 
 def test_white_balance_calibrates_out_the_light_and_survives_sensor_noise() -> None:
     """A warm, dim light ([0.85, 0.75, 0.6] per channel) and 2 rgb8 units of noise: the frame's median gives the
-    light back, so the hulls are found within 3 mm; without the calibration a hull is lost and others are misplaced
-    by up to 30 cm."""
+    light back, so the hulls are found within 3 mm; without the calibration half of them are lost in every frame and
+    the others misplaced by up to 4 cm."""
     from hawkeye_sim.sensor import expose
 
     rng = np.random.default_rng(11)
     balanced = ColourDetector(INTR, HULLS, SEA)
     fixed = ColourDetector(INTR, HULLS, SEA, DetectorConfig(white_balance=False))
+    uncalibrated: list[float] = []
     for k in range(3):
         states = random_layout(rng, half_extent_m=25.0)
         clean = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(), states)
@@ -233,8 +241,9 @@ def test_white_balance_calibrates_out_the_light_and_survives_sensor_noise() -> N
             assert det is not None and math.hypot(det.x - state[0], det.y - state[1]) < 0.005
             assert angle_error(det.yaw, state[2]) < 0.05
         found = fixed.detect(image, CAM, camera_rotation())
-        errors = [math.hypot(det.x - state[0], det.y - state[1]) for det, state in zip(found, states) if det]
-        assert None in found and max(errors) > 0.1  # a hull lost, another misplaced by over 10 cm
+        uncalibrated += [math.hypot(det.x - state[0], det.y - state[1]) for det, state in zip(found, states) if det]
+        assert None in found  # a hull lost
+    assert max(uncalibrated) > 0.02  # and others misplaced by centimetres
     # Under the configured light, calibrating changes nothing at all.
     states = random_layout(rng, half_extent_m=25.0)
     clean = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(), states)
