@@ -214,6 +214,12 @@ class _StopRequest:
         self.requested = True
 
 
+def params_files(args: Iterable[str]) -> list[str]:
+    """The files a node's command line passes with `--params-file`, in order."""
+    args = list(args)
+    return [args[k + 1] for k in range(len(args) - 1) if args[k] == "--params-file"]
+
+
 def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = None) -> int:
     """Build the node with `factory`, announce it, and spin it until it finishes or the process is asked to stop.
 
@@ -225,7 +231,8 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
     # rclpy's own handlers would shut the context down at the first signal, before the final report.
-    rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
+    args = sys.argv if argv is None else argv
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: HawkeyeNode | None = None
     code = EXIT_OK
     try:
@@ -246,7 +253,9 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
-        print(f"[{name}] configuration error: {exc}", file=sys.stderr, flush=True)
+        files = params_files(args)
+        where = f" (params file {', '.join(files)})" if files else ""
+        print(f"[{name}] configuration error: {exc}{where}", file=sys.stderr, flush=True)
         code = EXIT_CONFIG
     finally:
         if node is not None:

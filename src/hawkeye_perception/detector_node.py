@@ -17,12 +17,13 @@ from sensor_msgs.msg import CameraInfo, Image
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.camera_model import CameraIntrinsics
-from hawkeye_common.config import Params, param, require
+from hawkeye_common.appearance import HullAppearance
+from hawkeye_common.config import ConfigError, Params, param, require
 from hawkeye_common.scene import AppearanceConfig, CameraConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
 from hawkeye_common.usv import HullConfig
 from hawkeye_common.stage_node import run_stage
-from hawkeye_perception.detector import ColourDetector, DetectorConfig
+from hawkeye_perception.detector import ColourDetector, DetectorConfig, check_colours
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,33 @@ class DetectorNodeConfig:
         require(self.n_usv >= 1, "n_usv", "must be >= 1")
 
 
+@dataclass(frozen=True)
+class DetectorHulls:
+    """What the detector node reads from its parameters about the hulls: their number, appearance and thresholds."""
+
+    node: DetectorNodeConfig
+    look: AppearanceConfig
+    hulls: tuple[HullAppearance, ...]
+    detector: DetectorConfig
+
+
+def detector_hulls(params: Params) -> DetectorHulls:
+    """The hulls the detector looks for and its thresholds, as its node reads them from `params` (each parameter
+    once). ConfigError naming appearance.hull_rgb when there are too few colours or the detector cannot tell two
+    hulls apart. Needs no camera, so that the node's start-up and the launcher check a scenario with it before any
+    frame arrives."""
+    node = params.config(DetectorNodeConfig)
+    look = params.config(AppearanceConfig, "appearance.")
+    det_cfg = params.config(DetectorConfig, "detector.")
+    try:
+        hulls = look.hulls(node.n_usv, params.config(HullConfig, "hull."))
+        check_colours(hulls, tuple(look.sea_rgb), det_cfg.colour_tolerance, det_cfg.min_body_fraction)
+    except ValueError as exc:  # ConfigError too: its key is AppearanceConfig's own, without the prefix
+        message = str(exc).split(": ", 1)[1] if isinstance(exc, ConfigError) else str(exc)
+        raise ConfigError("appearance.hull_rgb", message) from None
+    return DetectorHulls(node, look, hulls, det_cfg)
+
+
 class DetectorStage(Stage):
     name = "detector"
     latest_only = True
@@ -40,12 +68,10 @@ class DetectorStage(Stage):
     def __init__(self, params: Params, logger: Logger) -> None:
         super().__init__()
         self.logger = logger
-        self.cfg = params.config(DetectorNodeConfig)
+        setup = detector_hulls(params)
+        self.cfg, self.look, self.hulls, self.det_cfg = setup.node, setup.look, setup.hulls, setup.detector
         self.camera = params.config(CameraConfig, "camera.")
-        self.look = params.config(AppearanceConfig, "appearance.")
-        self.det_cfg = params.config(DetectorConfig, "detector.")
         n = self.cfg.n_usv
-        self.hulls = self.look.hulls(n, params.config(HullConfig, "hull."))
         self.detector: ColourDetector | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self.missing = [0] * n

@@ -8,8 +8,9 @@ scenario file is an ordinary ROS 2 params file; its `/bringup` section (ignored 
 to run (`camera` or `ideal`) and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
 SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. `--in-process`
 runs the same stages in this one process instead, in lockstep and without DDS (hawkeye_tools.in_process), with the
-same results; it records only with `--bag`. Exit status: 0 on a complete run, 1 if a node failed, 2 on a bad
-scenario file, 130 when interrupted.
+same results; it records only with `--bag`. Before any node starts, a camera scenario's hull colours are checked
+as the detector checks them at start-up. Exit status: 0 on a complete run, 1 if a node failed, 2 on a bad scenario
+file (hull colours the detector cannot tell apart included), 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -29,11 +30,12 @@ from pathlib import Path
 
 import yaml
 
-from hawkeye_common.config import ConfigError
+from hawkeye_common.config import ConfigError, MappingParams
 from hawkeye_common.dds import default_environment
 from hawkeye_common.node_main import STACK_DUMP_SIGNAL
-from hawkeye_common.scenario import ScenarioError, load_scenario
+from hawkeye_common.scenario import ScenarioError, load_scenario, parameters_of, read_params_file
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
+from hawkeye_perception.detector_node import detector_hulls
 from hawkeye_tools.bag_tools import BagInfo, read_info
 from hawkeye_tools.scenario_nodes import scenario_nodes
 
@@ -89,6 +91,14 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
     if bag_dir is not None:
         out["/recorder"] = {"output": str(bag_dir)}
     return {name: {"ros__parameters": params} for name, params in out.items()}
+
+
+def check_perception(config: Path, bringup: dict) -> None:
+    """The detector node's start-up check (detector_hulls) on the parameters that node takes from the scenario, so
+    that hull colours it cannot tell apart stop the launch before any node starts. ConfigError naming the key."""
+    if bringup.get("perception", "camera") != "camera":
+        return
+    detector_hulls(MappingParams(parameters_of("/detector", [read_params_file(config)])))
 
 
 def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, overrides_file: Path,
@@ -267,7 +277,7 @@ def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | Non
         graph = InProcessGraph(args.config, overrides, bag_dir, log_level=args.log_level)
         result = graph.run()
     except ConfigError as exc:
-        print(f"[bringup] configuration error: {exc}", file=sys.stderr)
+        print(f"[bringup] configuration error in {args.config}: {exc}", file=sys.stderr)
         return 2
     except InProcessError as exc:
         print(f"[bringup] FAILED: {exc}", file=sys.stderr, flush=True)
@@ -284,8 +294,12 @@ def main(argv: list[str] | None = None) -> int:
     args.config = args.config.resolve()
     try:
         bringup, shared = load_scenario(args.config)
+        check_perception(args.config, bringup)
     except ScenarioError as exc:
         print(f"[bringup] {exc}", file=sys.stderr)
+        return 2
+    except ConfigError as exc:
+        print(f"[bringup] configuration error in {args.config}: {exc}", file=sys.stderr)
         return 2
     run_dir = ROOT / "results" / args.config.stem
     summary_path = (args.summary or run_dir / "summary.json").resolve()

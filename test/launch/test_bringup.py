@@ -129,3 +129,20 @@ def test_a_node_stuck_after_sigint_has_its_stack_logged_then_is_terminated(capsy
     assert child.proc.wait(timeout=5) == -15  # SIGTERM ended it
     assert "[bringup] stuck still running 0.5 s after SIGINT; where each is stuck:" in out
     assert "in wait_in_shutdown" in out and out.index("in wait_in_shutdown") < out.index("sending SIGTERM")
+
+
+def test_the_detector_node_alone_refuses_inseparable_colours_at_start_up(tmp_path):
+    """Started by hand on a params file whose usv_4 is nearly usv_1's red: exit 2 and one line naming the two
+    hulls, the key and the file, no traceback (the check runs before the node waits for a frame)."""
+    cfg = yaml.safe_load((ROOT / "config" / "paper.yaml").read_text())
+    cfg["/**"]["ros__parameters"]["appearance.hull_rgb"] = [220, 40, 40, 40, 200, 60, 235, 205, 30, 225, 45, 40]
+    path = tmp_path / "bad_colours.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    env = {**os.environ, "ROS_DOMAIN_ID": "152", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    proc = subprocess.run([sys.executable, "-m", "hawkeye_perception.detector_node", "--ros-args", "--params-file",
+                           str(path)], cwd=ROOT, capture_output=True, text=True, timeout=60, env=env)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "appearance.hull_rgb" in lines[0] and str(path) in lines[0]
+    assert "usv_1 (220, 40, 40) and usv_4 (225, 45, 40) cannot be told apart" in lines[0]
