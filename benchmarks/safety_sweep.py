@@ -1,8 +1,9 @@
 """Safety and convergence over generated scenarios: the minimum hull-centre separation and the convergence time over
 the physical bound, in the in-process mode with ideal sensing.
 
-Scenario k (k = 0 .. COUNT - 1) is `hawkeye config generate --seed FIRST_SEED + k` with N and the shape taken in
-turn from --usvs and --shapes. Each runs in process for 1.6 T + 20 s (T: the generator's estimate of the slowest
+Scenario s is `hawkeye config generate --seed s` with N and the shape taken in turn from --usvs and --shapes
+(seed s takes combination (s - 1) mod the number of combinations), for s = FIRST_SEED .. FIRST_SEED + COUNT - 1 or
+the --seeds given. Each runs in process for 1.6 T + 20 s (T: the generator's estimate of the slowest
 USV's physical bound), so that convergence times up to 1.6 T are measured; printed per scenario: N, shape, the least
 distance between hull centres, and t_c / T (the convergence time to +/-0.005 m over the physical bound from the
 run's own UAV path; inf if later than 1.6 T); then the distribution of both per N, and the scenarios that miss
@@ -50,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--first-seed", type=int, default=1)
     parser.add_argument("--usvs", type=int, nargs="+", default=[4, 6, 8])
     parser.add_argument("--shapes", nargs="+", choices=SHAPES, default=list(SHAPES))
+    parser.add_argument("--seeds", type=int, nargs="+", help="these seeds instead of --first-seed and --count")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="a parameter of every node (YAML value), over the generated scenario's")
@@ -63,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     combos = list(itertools.product(args.usvs, args.shapes))
     start = time.monotonic()
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.jobs) as pool:
-        jobs = [(args.first_seed + k, *combos[k % len(combos)], tmp, shared) for k in range(args.count)]
+        seeds = args.seeds or range(args.first_seed, args.first_seed + args.count)
+        jobs = [(seed, *combos[(seed - 1) % len(combos)], tmp, shared) for seed in seeds]
         results = []
         for seed, n, shape, sep, ratio in pool.map(run_one, jobs):
             results.append((seed, n, shape, sep, ratio))

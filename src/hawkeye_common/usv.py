@@ -44,9 +44,10 @@ class SafetyConfig:
     starboard_bias_rad: float = param(0.3, "while it avoids another USV, a USV takes the velocity nearest its law's "
                                       "turned this far clockwise: of two ways round the same, it goes to starboard, "
                                       "which breaks symmetric deadlocks", "rad")
-    give_way_s: float = param(2.0, "of two USVs in each other's way, one whose way to its slot is shorter by more "
-                              "than this (in time at full speed) gives way and the other stands on; else they share "
-                              "the avoiding", "s")
+    give_way_s: float = param(2.0, "of two USVs that come near, the one with the shorter way to its slot (in time "
+                              "at full speed) gives way and the other stands on, until the giver's way is longer "
+                              "than the other's by more than this; a USV with less way to go than this is in its "
+                              "slot, and keeps to it", "s")
     neighbour_range_m: float = param(12.0, "the planner tells each USV of the others whose hull centres are closer "
                                      "than this (at least the safety distance plus the two USVs' closing at full "
                                      "speed over horizon_s, or a threat is seen late)", "m")

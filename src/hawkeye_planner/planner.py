@@ -19,10 +19,12 @@ slot path; with r = s + l t_hat its centre then sits l sin(beta) to the side of 
 the USV's heading estimate and the slot path's direction, so that the centre comes back onto the slot.
 
 For keeping clear (hawkeye_control.safety), each reference also carries the hull states the camera gave: the USV's
-own and those of the others within `neighbour_range_m`, with the USV's share of each pair's avoiding. Of a pair, the
-USV with the shorter way to go (in time at v_max to where it meets its reference) by more than `give_way_s` gives
-way, and sees the other (the stand-on USV, which does not avoid it) going where it means to go; else they share the
-avoiding. USVs out of view are obstacles where they were last seen.
+own and those of the others within `neighbour_range_m`, with the USV's share of each pair's avoiding. Of a pair that
+comes within that range, the USV with the shorter way to go (in time at v_max to where it meets its reference) gives
+way, and sees the other (the stand-on USV, which does not avoid it) going where it means to go. The pair keeps these
+roles until the giver has more way to go than the other by `give_way_s`: two USVs that shared the avoiding, or that
+swapped roles whenever their ways to go crossed, were seen to sail side by side for tens of seconds, each blocking
+the other's way (docs/experiments/keeping-clear.md). USVs out of view are obstacles where they were last seen.
 """
 
 from __future__ import annotations
@@ -100,6 +102,8 @@ class FormationPlanner:
         self._prev_stamp: int | None = None
         self._prev_poses = np.full((formation.n_usv, 3), np.nan)  # the estimates of the previous frame
         self._tau = np.arange(0.0, cfg.intercept_horizon_s, cfg.intercept_step_s)  # the search's times ahead, s
+        # _gives[i, j]: USV i gives way to USV j (a pair near each other has exactly one giver; neither when apart).
+        self._gives = np.zeros((formation.n_usv, formation.n_usv), dtype=bool)
 
     def step(self, stamp_ns: int, uav: UavObservation, usv_poses: np.ndarray) -> list[Reference]:
         """Every USV's reference for the frame of `stamp_ns` (ns) from the UAV's own state (its ground projection is
@@ -126,21 +130,35 @@ class FormationPlanner:
         intended = np.where((to_go > self.give_way_s)[:, None],
                             gap * (self.v_max_mps / np.maximum(np.hypot(*gap.T), 1e-9))[:, None], feed)
         standing = np.column_stack([states[:, :3], intended, np.zeros(len(states))])
+        near = known[:, None] & known[None, :] & (
+            np.linalg.norm(where[:, None, :] - where[None, :, :], axis=2) < self.neighbour_range_m)
+        np.fill_diagonal(near, False)
+        self._update_roles(to_go, near & seen[:, None] & seen[None, :])
         refs = []
         for i in range(len(usv_poses)):
-            near = np.zeros(len(usv_poses), dtype=bool)
-            if known[i]:
-                near = known & (np.hypot(*(where - where[i]).T) < self.neighbour_range_m)
-                near[i] = False
-            neighbours, obstacles = np.flatnonzero(near & seen), np.flatnonzero(near & ~seen)
-            lead = to_go[neighbours] - to_go[i]
-            shares = np.where(lead > self.give_way_s, 1.0, np.where(lead < -self.give_way_s, 0.0, 0.5))
+            neighbours, obstacles = np.flatnonzero(near[i] & seen), np.flatnonzero(near[i] & ~seen)
+            shares = self._gives[i, neighbours].astype(float)
             others = np.where((shares == 1.0)[:, None], standing[neighbours], states[neighbours])
             refs.append(Reference(stamp_ns, out.point[i], feed[i], out.slot[i], out.slot_velocity[i], intercepts[i],
                                   own=states[i] if seen[i] else None, neighbours=others, shares=shares,
                                   obstacles=where[obstacles], neighbour_ids=tuple(int(j) for j in neighbours),
                                   obstacle_ids=tuple(int(j) for j in obstacles)))
         return refs
+
+    def _update_roles(self, to_go: np.ndarray, pairs: np.ndarray) -> None:
+        """Who gives way in each pair of USVs seen near each other (`pairs`, (N, N) symmetric), from their ways to go
+        `to_go` (s): a pair that meets takes the USV with less way to go as the giver (the lower index of equals),
+        and keeps that role until the giver has more way to go than the other by `give_way_s`, so that the roles
+        do not flap while two USVs with about the same way to go pass each other; a pair apart forgets."""
+        lead = to_go[None, :] - to_go[:, None]  # lead[i, j] > 0: j has more way to go than i
+        index = np.arange(len(to_go))
+        first = lead > 0.0
+        first |= (lead == 0.0) & (index[:, None] < index[None, :])
+        new = pairs & ~(self._gives | self._gives.T)
+        flip = pairs & self._gives & (lead < -self.give_way_s)
+        gives = np.where(new, first, self._gives)
+        gives = np.where(flip, False, gives) | (flip.T & pairs)
+        self._gives = gives & pairs
 
     def _hull_states(self, usv_poses: np.ndarray, dt: float) -> np.ndarray:
         """(N, 6) [x, y, yaw, vx, vy, yaw rate] of each USV: its estimate, and its velocity from this frame's and the

@@ -9,7 +9,8 @@ From a base scenario (config/paper_ideal.yaml or config/paper.yaml, by perceptio
 - the starts: random positions inside the camera's view at t = 0 (a margin from its edge), at least 3 m apart, with
   random headings;
 - the topology: a random spanning tree rooted at the leader (node 0), plus a few random edges between USVs;
-- the duration: the physical bound of the slowest USV on the flight plan, with room to converge and 20 s to hold.
+- the duration: the physical bound of the slowest USV on the UAV's path as the sim flies it, with room to converge and
+  20 s to hold.
 Hull identities are the appearance's defaults for N hulls.
 """
 
@@ -30,6 +31,8 @@ from hawkeye_common.scene import CameraConfig
 from hawkeye_common.scenario import read_params_file
 from hawkeye_eval.metrics import physical_bound
 from hawkeye_planner.formation import FormationConfig
+from hawkeye_sim.plant import make_uav
+from hawkeye_sim.uav import UavConfig
 
 ROOT = Path(__file__).resolve().parents[2]
 SHAPES = ("v", "line", "ring", "grid", "random")
@@ -49,7 +52,7 @@ class Generated:
     seed: int
     n_usv: int
     shape: str
-    bound_s: float  # the slowest USV's physical bound on the flight plan, s
+    bound_s: float  # the slowest USV's physical bound on the UAV's path, s
 
 
 def formation_slots(shape: str, n: int, spacing_m: float, rng: np.random.Generator) -> np.ndarray:
@@ -100,6 +103,18 @@ def spanning_tree(n: int, rng: np.random.Generator, extra_edges: int = 2) -> np.
     return a
 
 
+def uav_path(plan: FlightPlanConfig, uav: UavConfig, t: np.ndarray) -> np.ndarray:
+    """The UAV's ground projection (len(t), 2) in m at the times t (s, uniform from 0) as the sim flies it: it
+    lags and then outruns its flight plan after the start, which delays when a slot can be kept (physical_bound)."""
+    model = make_uav(uav, plan)
+    path = np.empty((t.size, 2))
+    for k in range(t.size):
+        path[k] = model.position[:2]
+        if k + 1 < t.size:
+            model.step(float(t[k]), float(t[k + 1] - t[k]))
+    return path
+
+
 def generate(seed: int, n_usv: int, shape: str, spacing_m: float = 5.0, perception: str = "ideal",
              base: Path | None = None) -> Generated:
     """A scenario from `seed`: see the module docstring. ValueError on impossible arguments."""
@@ -123,7 +138,7 @@ def generate(seed: int, n_usv: int, shape: str, spacing_m: float = 5.0, percepti
     formation = FormationConfig(tuple(float(v) for v in slots.ravel()), tuple(int(v) for v in adjacency.ravel()))
     plan = FlightPlanConfig(**{k[len("flight_plan."):]: v for k, v in shared.items() if k.startswith("flight_plan.")})
     t = np.arange(0.0, 600.0, 0.05)
-    leader, _ = plan.track(t)
+    leader = uav_path(plan, UavConfig(**{k[len("uav."):]: v for k, v in sim.items() if k.startswith("uav.")}), t)
     bound = physical_bound(t, leader, formation.slots, starts, float(shared.get("v_max_mps", 1.5)))
     if not np.all(np.isfinite(bound)):
         raise ValueError("a USV cannot reach its slot within 600 s; choose other starts (seed) or slots")
@@ -142,7 +157,7 @@ def generate(seed: int, n_usv: int, shape: str, spacing_m: float = 5.0, percepti
 def write(generated: Generated, path: Path) -> None:
     """The scenario as a ROS 2 params file, with a comment saying how it was made."""
     head = (f"# Generated: seed {generated.seed}, {generated.n_usv} USVs, shape {generated.shape}; the slowest USV's "
-            f"physical bound on the flight plan is {generated.bound_s:.2f} s.\n"
+            f"physical bound on the UAV's path is {generated.bound_s:.2f} s.\n"
             f"# hawkeye config generate --seed {generated.seed} --usvs {generated.n_usv} --shape {generated.shape}\n")
     path.write_text(head + yaml.safe_dump(generated.params, sort_keys=False, default_flow_style=None, width=120))
 

@@ -315,8 +315,32 @@ def test_each_usv_hears_of_the_others_near_it_with_their_roles() -> None:
     assert near_2.shares[k2] == 0.0  # and USV 2 stands on, seeing USV 4 as it is
     np.testing.assert_array_equal(near_2.neighbours[k2], [*moved[3], 0.0, 0.0, 0.0])
     np.testing.assert_allclose(near_2.own[3:5], [1.0, 0.0], atol=1e-9)  # its velocity from the two frames
-    # USVs 1 and 3, both in their slots, share the avoiding.
-    assert refs[0].shares[refs[0].neighbour_ids.index(2)] == 0.5
+    # Of USVs 1 and 3, both in their slots, USV 1 (the lower index of equals) gives way.
+    assert refs[0].shares[refs[0].neighbour_ids.index(2)] == 1.0
+    assert refs[2].shares[refs[2].neighbour_ids.index(0)] == 0.0
+
+
+def test_a_pair_keeps_who_gives_way_until_the_giver_is_far_behind() -> None:
+    """Roles that followed every change in the ways to go would flap while two USVs with about the same way to go
+    pass each other: a pair keeps its roles until the giver has give_way_s (2 s) more way to go than the other."""
+    planner = _planner(0.1, use_flight_plan=False)
+    leader = np.zeros(2)
+    poses = np.column_stack([leader + SLOTS, np.zeros(4)])
+    poses[0, :2] = leader + SLOTS[0] + [-3.0, 0.0]  # USV 1 has 3 m to go, USV 3 4 m: USV 1 gives way
+    poses[2, :2] = leader + SLOTS[2] + [-4.0, 0.0]
+
+    def roles(offset_1_m: float) -> tuple[float, float]:
+        moved = poses.copy()
+        moved[0, :2] = leader + SLOTS[0] + [-offset_1_m, 0.0]
+        refs = planner.step(roles.stamp, _uav_at(leader), moved)
+        roles.stamp += 50_000_000
+        return refs[0].shares[refs[0].neighbour_ids.index(2)], refs[2].shares[refs[2].neighbour_ids.index(0)]
+
+    roles.stamp = 0
+    assert roles(3.0) == (1.0, 0.0)
+    assert roles(6.5) == (1.0, 0.0)  # USV 1 now has 2.5 m (1.7 s) more to go: it still gives way
+    assert roles(7.5) == (0.0, 1.0)  # 3.5 m (2.3 s) more: the roles change
+    assert roles(3.0) == (0.0, 1.0)  # and stay when USV 1 is back ahead by less than 2 s
 
 
 def test_a_usv_out_of_view_is_an_obstacle_where_it_was_last_seen() -> None:

@@ -1,0 +1,73 @@
+# Six USVs into a V behind the UAV (arms at 45 degrees, neighbours 5 m apart), camera in the loop. They start in a
+# column 20 m behind it; the two inner pairs start in each other's lanes, so their paths cross (USV 1 with USV 3 and
+# USV 2 with USV 4), the way ahead of the others. Hull colours are the defaults for six hulls.
+# A ROS 2 params file: each node can also be started by hand with `--ros-args --params-file config/v6_crossing.yaml`.
+/bringup:
+  ros__parameters:
+    perception: camera       # camera | ideal
+    band_m: 0.005            # headline convergence band (paper: +/-0.005 m); the camera reaches it too
+
+/**:
+  ros__parameters:
+    use_sim_time: true
+    n_usv: 6
+    flight_plan.kind: sine   # the UAV's flight plan P_A = (t, sin t), for the sim and the planner
+    flight_plan.amplitude_m: 1.0
+    flight_plan.omega_radps: 1.0
+    formation.slots_m: [-3.536, -3.536, -3.536, 3.536, -7.071, -7.071, -7.071, 7.071,
+                        -10.607, -10.607, -10.607, 10.607]   # x, y of USV 1, 2, ... from the UAV
+    formation.adjacency: [0, 1, 1, 0, 0, 0, 0,
+                          0, 0, 0, 1, 0, 0, 0,
+                          0, 0, 0, 0, 1, 0, 0,
+                          0, 0, 0, 0, 0, 1, 0,
+                          0, 0, 0, 0, 0, 0, 1,
+                          0, 0, 0, 0, 0, 0, 0,
+                          0, 0, 0, 0, 0, 0, 0]
+    v_min_mps: 0.0
+    v_max_mps: 1.5
+    w_max_radps: 10.0
+    lookahead_m: 0.1         # l of T (Eq. 7); see docs/design.md, "Readings of the paper's loose parts"
+    camera.width_px: 512
+    camera.height_px: 512
+    camera.perspective_angle_deg: 100.0
+    camera.near_m: 15.0
+    camera.far_m: 35.0
+    camera.gimbal_stabilised: true
+    appearance.marker_rgb: [255, 255, 255]
+    appearance.sea_rgb: [28, 72, 118]
+
+/sim:
+  ros__parameters:
+    use_sim_time: false      # the sim publishes /clock
+    step_s: 0.05
+    duration_s: 63.0
+    pacing: lockstep
+    lockstep_timeout_s: 1.0   # wall time before an unanswered step is re-sent
+    usv_initial_poses: [-20.0, -7.5, 0.0,
+                        -20.0, 7.5, 0.0,
+                        -20.0, -2.5, 0.0,
+                        -20.0, 2.5, 0.0,
+                        -20.0, -12.5, 0.0,
+                        -20.0, 12.5, 0.0]
+    uav.r1: 0.1
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
+    uav.altitude_m: 30.0
+
+/planner:
+  ros__parameters:
+    apf.a: 0.5
+    apf.b: 5.0
+    apf.c: 0.15
+
+/**/controller:
+  ros__parameters:
+    lambda1: 1.0
+    lambda2: 3.0
+    delta: 3.0
+    alpha: 10.0
+    omega: 50000.0
+    r0: 2.0
+    pi0: 1.0
+    terminal_step_fraction: 1.0   # see docs/design.md, "The terminal term's step limit"
