@@ -33,7 +33,7 @@ class HullConfig:
 class SafetyConfig:
     """How the USVs keep clear of each other (hawkeye_control.safety)."""
 
-    margin_m: float = param(0.5, "the controllers keep hull centres at least the hull length (hull.length_m) plus "
+    margin_m: float = param(0.25, "the controllers keep hull centres at least the hull length (hull.length_m) plus "
                             "this apart", "m")
     barrier_rate: float = param(4.0, "rate gamma of the control barrier on each pair's distance: its margin over "
                                 "the safety distance shrinks by at most gamma dt a step", "1/s")

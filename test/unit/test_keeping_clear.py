@@ -1,6 +1,7 @@
 """Keeping clear over generated scenarios, closed loop in process with ideal sensing (a sample of
 benchmarks/safety_sweep.py's): whatever the shape, the starts and the headings, no two hull centres come closer
-than 2.0 m."""
+than 2.0 m, and no boats lock each other out of their slots: the formation converges within 1.6 times its physical
+bound. (How close to the bound it converges is the benchmark's figure.)"""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from hawkeye_tools.scenario_generator import HOLD_S, SHAPES, generate, write
 pytestmark = pytest.mark.slow
 
 MIN_SEPARATION_M = 2.0
+MAX_BOUND_RATIO = 1.6
 
 
 @settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -25,6 +27,8 @@ def test_generated_scenarios_keep_their_hulls_apart(seed: int, n: int, shape: st
     scenario = generate(seed, n, shape)
     path = tmp_path / f"scenario_{seed}.yaml"
     write(scenario, path)
-    duration = float(math.ceil(1.1 * scenario.bound_s + HOLD_S))
+    duration = float(math.ceil(MAX_BOUND_RATIO * scenario.bound_s + HOLD_S))
     metrics = run_in_process(path, {"/sim": {"duration_s": duration}}, log_level="error").metrics
     assert metrics["min_separation_m"] >= MIN_SEPARATION_M, (seed, n, shape)
+    t_c = metrics["convergence_times_s"]["0.005"]
+    assert t_c is not None and t_c <= MAX_BOUND_RATIO * metrics["physical_bound_s"], (seed, n, shape, t_c)

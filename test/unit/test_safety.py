@@ -12,12 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hawkeye_common.kinematics import step_unicycle
-from hawkeye_common.usv import SafetyConfig, UsvLimits
+from hawkeye_common.usv import HullConfig, SafetyConfig, UsvLimits
 from hawkeye_control.safety import brake, control_point_state, orca
 
 CFG = SafetyConfig()
 LIMITS = UsvLimits()
-D = 2.5  # m, the safety distance of a 2 m hull
+D = HullConfig().length_m + CFG.margin_m  # m, the safety distance (2.25 m for a 2 m hull)
 DT = 0.05
 L = 0.1  # m, the control point's lookahead
 R = D + 2.0 * L  # the control points' distance that keeps the hull centres D apart
@@ -77,7 +77,7 @@ def test_far_apart_nothing_changes() -> None:
 def test_closing_head_on_it_slows_and_stops_short_of_the_safety_distance() -> None:
     pose = np.array([0.0, 0.0, 0.0])
     speeds = [brake(1.5, 0.0, pose, np.array([[x, 0.0]]), np.zeros((0, 2)), CFG, D, LIMITS, DT)
-              for x in (3.3, 3.0, 2.7, D)]
+              for x in (D + 0.8, D + 0.5, D + 0.2, D)]
     assert speeds[0] < 1.5 and all(a > b for a, b in zip(speeds, speeds[1:]))
     assert speeds[-1] == 0.0
     # Moving away from a USV behind it, it is not held back.
