@@ -46,8 +46,8 @@ class SafetyConfig:
                                       "which breaks symmetric deadlocks", "rad")
     give_way_s: float = param(2.0, "of two USVs that come near, the one with the shorter way to its slot (in time "
                               "at full speed) gives way and the other stands on, until the giver's way is longer "
-                              "than the other's by more than this; a USV with less way to go than this is in its "
-                              "slot, and keeps to it", "s")
+                              "than the other's by more than this; one with less way to go than this counts as in "
+                              "its slot, and the giver expects it to keep to it", "s")
     neighbour_range_m: float = param(12.0, "the planner tells each USV of the others whose hull centres are closer "
                                      "than this (at least the safety distance plus the two USVs' closing at full "
                                      "speed over horizon_s, or a threat is seen late)", "m")

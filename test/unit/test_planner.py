@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -328,15 +329,14 @@ def test_a_pair_keeps_who_gives_way_until_the_giver_is_far_behind() -> None:
     poses = np.column_stack([leader + SLOTS, np.zeros(4)])
     poses[0, :2] = leader + SLOTS[0] + [-3.0, 0.0]  # USV 1 has 3 m to go, USV 3 4 m: USV 1 gives way
     poses[2, :2] = leader + SLOTS[2] + [-4.0, 0.0]
+    stamps = itertools.count(0, 50_000_000)
 
     def roles(offset_1_m: float) -> tuple[float, float]:
         moved = poses.copy()
         moved[0, :2] = leader + SLOTS[0] + [-offset_1_m, 0.0]
-        refs = planner.step(roles.stamp, _uav_at(leader), moved)
-        roles.stamp += 50_000_000
+        refs = planner.step(next(stamps), _uav_at(leader), moved)
         return refs[0].shares[refs[0].neighbour_ids.index(2)], refs[2].shares[refs[2].neighbour_ids.index(0)]
 
-    roles.stamp = 0
     assert roles(3.0) == (1.0, 0.0)
     assert roles(6.5) == (1.0, 0.0)  # USV 1 now has 2.5 m (1.7 s) more to go: it still gives way
     assert roles(7.5) == (0.0, 1.0)  # 3.5 m (2.3 s) more: the roles change
