@@ -15,6 +15,8 @@ from hawkeye_perception.detector import ColourDetector, DetectorConfig
 from hawkeye_sim.camera_sim import CameraSimulator, RenderConfig
 from hawkeye_sim.sea import RandomSea, SeaConfig
 
+pytestmark = pytest.mark.slow  # about 40 s of rendering
+
 CAMERA = CameraConfig()
 HULLS = default_hulls(len(DEFAULT_HULL_COLOURS))
 N = len(HULLS)
