@@ -71,16 +71,15 @@ class UsvController:
             return Command(0.0, 0.0, None, Sighting.LOST)
         out = self.law.step(dt, pose, ref.point, ref.velocity, ref.intercept)
         v, w = out.v, out.w
+        step_s = dt if dt > 0.0 else FIRST_FRAME_PERIOD_S
         if ref.own is not None and (len(ref.neighbours) or len(ref.obstacles)):
             clear = orca(self.law.velocity_of(pose, v, w), ref.own, ref.neighbours, ref.shares, ref.obstacles,
-                         self.safety, self.safety_distance_m, self.law.lookahead_m,
-                         dt if dt > 0.0 else FIRST_FRAME_PERIOD_S, self.limits.v_max_mps)
+                         self.safety, self.safety_distance_m, self.law.lookahead_m, step_s, self.limits.v_max_mps)
             if clear is not None:
                 v, w, _ = self.law.command(clear, pose, None)
         v = self.predictor.compensated_speed(v, self.limits.v_min_mps, self.limits.v_max_mps,
                                              saturated=out.saturated)
         seen = ref.own[:3] if ref.own is not None else pose
-        v = brake(v, w, seen, ref.neighbours, ref.obstacles, self.safety, self.safety_distance_m, self.limits,
-                  dt if dt > 0.0 else FIRST_FRAME_PERIOD_S)
+        v = brake(v, w, seen, ref.neighbours, ref.obstacles, self.safety, self.safety_distance_m, self.limits, step_s)
         self.predictor.commanded(v, w)
         return Command(v, w, out, Sighting.SEEN if estimate is not None else Sighting.PREDICTED)

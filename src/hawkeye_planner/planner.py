@@ -122,13 +122,14 @@ class FormationPlanner:
         cp = control_point(np.where(seen[:, None], usv_poses, 0.0), self.lookahead_m)
         meet = np.where(np.all(np.isfinite(intercepts), axis=1)[:, None], intercepts, out.point)
         gap = meet - cp
-        to_go = np.hypot(*gap.T) / self.v_max_mps
+        gap_m = np.hypot(*gap.T)
+        to_go = gap_m / self.v_max_mps
         # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
         feed = np.where(np.all(np.isfinite(out.velocity), axis=1)[:, None], out.velocity, out.slot_velocity)
         # The stand-on USV keeps its course and speed: the way it means to go, not the way it goes (it may be held
         # back by the one that gives way), at v_max while on its way.
         intended = np.where((to_go > self.give_way_s)[:, None],
-                            gap * (self.v_max_mps / np.maximum(np.hypot(*gap.T), 1e-9))[:, None], feed)
+                            gap * (self.v_max_mps / np.maximum(gap_m, 1e-9))[:, None], feed)
         standing = np.column_stack([states[:, :3], intended, np.zeros(len(states))])
         near = known[:, None] & known[None, :] & (
             np.linalg.norm(where[:, None, :] - where[None, :, :], axis=2) < self.neighbour_range_m)

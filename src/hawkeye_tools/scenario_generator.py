@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from hawkeye_common.config import from_params
 from hawkeye_common.flight_plan import FlightPlanConfig
 from hawkeye_common.scene import CameraConfig
 from hawkeye_common.scenario import read_params_file
@@ -129,16 +130,16 @@ def generate(seed: int, n_usv: int, shape: str, spacing_m: float = 5.0, percepti
     shared, sim = params["/**"]["ros__parameters"], params["/sim"]["ros__parameters"]
     rng = np.random.default_rng(seed)
     slots = formation_slots(shape, n_usv, spacing_m, rng)
-    camera = CameraConfig(**{k[len("camera."):]: v for k, v in shared.items() if k.startswith("camera.")})
+    camera = from_params(CameraConfig, shared, "camera.")
     half = 0.5 * camera.intrinsics.width_px * sim.get("uav.altitude_m", 30.0) / camera.intrinsics.fx
     reach = half - VIEW_MARGIN_M
     starts = _scatter(n_usv, START_SPACING_M, rng, low=(-reach, -reach), high=(reach, reach))
     headings = rng.uniform(-math.pi, math.pi, n_usv)
     adjacency = spanning_tree(n_usv, rng)
     formation = FormationConfig(tuple(float(v) for v in slots.ravel()), tuple(int(v) for v in adjacency.ravel()))
-    plan = FlightPlanConfig(**{k[len("flight_plan."):]: v for k, v in shared.items() if k.startswith("flight_plan.")})
+    plan = from_params(FlightPlanConfig, shared, "flight_plan.")
     t = np.arange(0.0, 600.0, 0.05)
-    leader = uav_path(plan, UavConfig(**{k[len("uav."):]: v for k, v in sim.items() if k.startswith("uav.")}), t)
+    leader = uav_path(plan, from_params(UavConfig, sim, "uav."), t)
     bound = physical_bound(t, leader, formation.slots, starts, float(shared.get("v_max_mps", 1.5)))
     if not np.all(np.isfinite(bound)):
         raise ValueError("a USV cannot reach its slot within 600 s; choose other starts (seed) or slots")
