@@ -144,6 +144,31 @@ def min_separation(usv_xy: ArrayLike) -> float:
     return float(np.min(np.linalg.norm(p[:, i, :] - p[:, j, :], axis=2)))
 
 
+def bound_paths(t: ArrayLike, leader_xy: ArrayLike, slots: ArrayLike, p0: ArrayLike, bounds: ArrayLike) -> np.ndarray:
+    """Hull centres (K, N, 2) in m on the paths of the physical bound: each USV in a straight line from p0[i] at
+    t[0], at constant speed, to its slot at its bound bounds[i] (s, on the clock of `t`), then in its slot. Where
+    two of these come closer than the safety distance, a USV must leave its quickest way (or wait), and the
+    formation can converge at its bound only if another USV has the time to spare."""
+    ta = _times(t)
+    p_a = np.asarray(leader_xy, dtype=float)
+    delta = np.asarray(slots, dtype=float)
+    start = np.asarray(p0, dtype=float)
+    end_t = np.asarray(bounds, dtype=float)
+    if p_a.shape != (ta.size, 2):
+        raise ValueError(f"leader_xy must have shape (K={ta.size}, 2), got {p_a.shape}")
+    if delta.ndim != 2 or delta.shape[1] != 2 or start.shape != delta.shape or end_t.shape != delta.shape[:1]:
+        raise ValueError(f"slots, p0 (N, 2) and bounds (N,) must agree, got {delta.shape}, {start.shape} and "
+                         f"{end_t.shape}")
+    if not np.all(np.isfinite(end_t)):
+        raise ValueError(f"bounds must be finite, got {end_t.tolist()}")
+    leader_at_end = np.column_stack([np.interp(end_t, ta, p_a[:, 0]), np.interp(end_t, ta, p_a[:, 1])])
+    span = np.maximum(end_t - ta[0], 1e-12)
+    frac = np.clip((ta[:, None] - ta[0]) / span[None, :], 0.0, 1.0)  # (K, N)
+    on_way = start[None] + frac[..., None] * (leader_at_end + delta - start)[None]
+    in_slot = p_a[:, None, :] + delta[None]
+    return np.where((ta[:, None] < end_t[None, :])[..., None], on_way, in_slot)
+
+
 def max_abs_error_after(t: ArrayLike, errors: ArrayLike, t0: float | None) -> float:
     """Largest |error component| (m) over samples with t >= t0 (s); NaN if t0 is None or no sample qualifies."""
     ta = _times(t)

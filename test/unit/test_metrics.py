@@ -212,3 +212,23 @@ def test_steady_state_rms_effort_and_chattering_against_hand_values() -> None:
     w = np.array([[0.0, 1.0], [2.0, np.nan], [-2.0, 1.0]])
     assert control_effort(v, w) == pytest.approx((1.0 + 1.0 + 5.0 + 4.25 + 5.0) / 5)  # NaN row left out
     assert chattering(w) == pytest.approx((2.0 + 4.0) / 2)  # USV 2's steps around its NaN do not count
+
+
+def test_bound_paths_go_straight_to_each_slot_and_stay() -> None:
+    t = np.arange(0.0, 20.0, 0.5)
+    leader = np.column_stack([t, np.zeros_like(t)])  # 1 m/s along x
+    slots = np.array([[-5.0, 5.0], [-5.0, -5.0]])
+    p0 = np.array([[-5.0, -15.0], [-5.0, 15.0]])  # each starts on the far side: their ways cross
+    bounds = np.array([10.0, 10.0])
+    paths = metrics.bound_paths(t, leader, slots, p0, bounds)
+    assert paths.shape == (t.size, 2, 2)
+    np.testing.assert_allclose(paths[0], p0)
+    k = int(np.flatnonzero(t == 5.0)[0])  # half way: both at the middle of start and slot at 10 s
+    np.testing.assert_allclose(paths[k], [[0.0, -5.0], [0.0, 5.0]], atol=1e-12)
+    late = t >= 10.0
+    np.testing.assert_allclose(paths[late], leader[late][:, None, :] + slots[None], atol=1e-12)
+    assert metrics.min_separation(paths) == pytest.approx(0.0, abs=1e-9)  # both at (2.5, 0) at 7.5 s
+    abreast = metrics.bound_paths(t, leader, slots, np.array([[-5.0, -15.0], [-5.0, -25.0]]), bounds)
+    assert metrics.min_separation(abreast) == pytest.approx(10.0)
+    with pytest.raises(ValueError, match="finite"):
+        metrics.bound_paths(t, leader, slots, p0, np.array([10.0, np.nan]))
