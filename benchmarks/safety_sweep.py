@@ -7,7 +7,7 @@ the --seeds given. Each runs in process for 1.6 T + 20 s (T: the generator's est
 USV's physical bound), so that convergence times up to 1.6 T are measured; printed per scenario: N, shape, the least
 distance between hull centres, t_c / T (the convergence time to +/-0.005 m over the physical bound from the
 run's own UAV path; inf if later than 1.6 T) and the least distance between hull centres on the bound's own paths
-(hawkeye_eval.metrics.bound_paths: below the safety distance, some USV must leave its quickest way); then the
+(hawkeye_eval.metrics.bound_paths: below the safety distance, some USV must leave its path); then the
 distribution of the first two per N, and the scenarios that miss 2.0 m or 1.1 T.
 
     .venv/bin/python benchmarks/safety_sweep.py [--count 200] [--usvs 4 6 8] [--jobs 2] [--set safety.horizon_s=5]

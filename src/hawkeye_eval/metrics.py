@@ -147,7 +147,7 @@ def min_separation(usv_xy: ArrayLike) -> float:
 def bound_paths(t: ArrayLike, leader_xy: ArrayLike, slots: ArrayLike, p0: ArrayLike, bounds: ArrayLike) -> np.ndarray:
     """Hull centres (K, N, 2) in m on the paths of the physical bound: each USV in a straight line from p0[i] at
     t[0], at constant speed, to its slot at its bound bounds[i] (s, on the clock of `t`), then in its slot. Where
-    two of these come closer than the safety distance, a USV must leave its quickest way (or wait), and the
+    two of these come closer than the safety distance, a USV must leave its path (or wait), and the
     formation can converge at its bound only if another USV has the time to spare."""
     ta = _times(t)
     p_a = np.asarray(leader_xy, dtype=float)

@@ -17,7 +17,7 @@ from hawkeye_control.safety import brake, control_point_state, orca
 
 CFG = SafetyConfig()
 LIMITS = UsvLimits()
-D = HullConfig().length_m + CFG.margin_m  # m, the safety distance (2.25 m for a 2 m hull)
+D = CFG.distance_m(HullConfig())  # m, the safety distance (2.25 m for a 2 m hull)
 DT = 0.05
 L = 0.1  # m, the control point's lookahead
 R = D + 2.0 * L  # the control points' distance that keeps the hull centres D apart
