@@ -16,6 +16,10 @@
     flight_plan.kind: sine
     flight_plan.amplitude_m: 2.5
     flight_plan.omega_radps: 0.2
+    uav.r1: 0.1              # the UAV's tracking law (Eq. 10-11), for the sim and the planner
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
     formation.slots_m: [-5.0, -5.0, -10.0, 10.0, -10.0, -10.0, -5.0, 5.0]
     formation.adjacency: [0, 1, 1, 0, 0,
                           0, 0, 1, 1, 0,
@@ -58,10 +62,6 @@
     pacing: lockstep
     lockstep_timeout_s: 1.0   # wall time before an unanswered step is re-sent
     usv_initial_poses: [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0]
-    uav.r1: 0.1
-    uav.r2: 0.6
-    uav.r3: 3.0
-    uav.r4: 2.0
     uav.altitude_m: 30.0
     uav.model: rigid_body    # the quadrotor of Eq. (8) (PX4 X500 parameters), under its cascaded controller
     usv_dynamics: fossen     # fossen.* keep the Otter's parameters (hawkeye_sim/fossen.py)

@@ -12,6 +12,10 @@
     flight_plan.kind: sine   # the UAV's flight plan P_A = (t, sin t), for the sim and the planner
     flight_plan.amplitude_m: 1.0
     flight_plan.omega_radps: 1.0
+    uav.r1: 0.1              # the UAV's tracking law (Eq. 10-11), for the sim and the planner
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
     formation.slots_m: [-5.0, -5.0, -10.0, 10.0, -10.0, -10.0, -5.0, 5.0]
     formation.adjacency: [0, 1, 1, 0, 0,
                           0, 0, 1, 1, 0,
@@ -31,10 +35,6 @@
     pacing: lockstep
     lockstep_timeout_s: 1.0   # wall time before an unanswered step is re-sent
     usv_initial_poses: [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0]
-    uav.r1: 0.1
-    uav.r2: 0.6
-    uav.r3: 3.0
-    uav.r4: 2.0
     uav.altitude_m: 30.0
 
 /planner:
@@ -52,4 +52,4 @@
     omega: 50000.0
     r0: 2.0
     pi0: 1.0
-    terminal_step_fraction: 1.0   # see docs/design.md, "The terminal term's step limit"
+    terminal_step_fraction: 0.5   # see docs/design.md, "The terminal term's step limit"

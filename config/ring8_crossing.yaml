@@ -14,6 +14,10 @@
     flight_plan.kind: sine   # the UAV's flight plan P_A = (t, sin t), for the sim and the planner
     flight_plan.amplitude_m: 1.0
     flight_plan.omega_radps: 1.0
+    uav.r1: 0.1              # the UAV's tracking law (Eq. 10-11), for the sim and the planner
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
     formation.slots_m: [-6.533, 0.0, -4.619, -4.619, 0.0, -6.533, 4.619, -4.619,
                         6.533, 0.0, 4.619, 4.619, 0.0, 6.533, -4.619, 4.619]   # x, y of USV 1, 2, ... from the UAV
     formation.adjacency: [0, 1, 1, 0, 0, 0, 0, 0, 0,
@@ -53,10 +57,6 @@
                         -9.899, 9.899, -0.785,
                         -14.0, 0.0, 0.0,
                         -9.899, -9.899, 0.785]
-    uav.r1: 0.1
-    uav.r2: 0.6
-    uav.r3: 3.0
-    uav.r4: 2.0
     uav.altitude_m: 30.0
 
 /planner:
@@ -74,4 +74,4 @@
     omega: 50000.0
     r0: 2.0
     pi0: 1.0
-    terminal_step_fraction: 1.0   # see docs/design.md, "The terminal term's step limit"
+    terminal_step_fraction: 0.5   # see docs/design.md, "The terminal term's step limit"

@@ -14,6 +14,10 @@
     flight_plan.kind: sine   # the UAV's flight plan P_A = (t, sin t), for the sim and the planner
     flight_plan.amplitude_m: 1.0
     flight_plan.omega_radps: 1.0
+    uav.r1: 0.1              # the UAV's tracking law (Eq. 10-11), for the sim and the planner
+    uav.r2: 0.6
+    uav.r3: 3.0
+    uav.r4: 2.0
     formation.slots_m: [-3.536, -3.536, -3.536, 3.536, -7.071, -7.071, -7.071, 7.071,
                         -10.607, -10.607, -10.607, 10.607]   # x, y of USV 1, 2, ... from the UAV
     formation.adjacency: [0, 1, 1, 0, 0, 0, 0,
@@ -49,10 +53,6 @@
                         -20.0, 2.5, 0.0,
                         -20.0, -12.5, 0.0,
                         -20.0, 12.5, 0.0]
-    uav.r1: 0.1
-    uav.r2: 0.6
-    uav.r3: 3.0
-    uav.r4: 2.0
     uav.altitude_m: 30.0
 
 /planner:
@@ -70,4 +70,4 @@
     omega: 50000.0
     r0: 2.0
     pi0: 1.0
-    terminal_step_fraction: 1.0   # see docs/design.md, "The terminal term's step limit"
+    terminal_step_fraction: 0.5   # see docs/design.md, "The terminal term's step limit"

@@ -1,5 +1,12 @@
-"""The UAV's flight plan, shared by the sim (the UAV tracks it, Eq. 10-11) and the planner (it predicts the slots
-from it to aim each USV's approach): one parameter namespace, `flight_plan.*`."""
+"""The UAV's flight plan and tracking law, shared by the sim (the UAV tracks the plan, Eq. 10-11) and the planner (it
+predicts the slots from them to aim each USV's approach): the parameter namespaces `flight_plan.*` and `uav.r1..r4`.
+
+Under the tracking law, with the plan's derivatives as feed-forward, the UAV's tracking error e = p - P_A obeys
+e'''' + r4 e''' + r3 e'' + r2 e' + r1 e = 0 whatever the plan, so its path ahead is the plan plus that error
+propagated from its present value (`tracking_error_ahead`): what the UAV knows of its own motion. After a start at
+rest the UAV lags the paper's plan and then outruns it (up to 1.8 m/s against the plan's 1.41 m/s), so the present
+offset carried forward misplaces the slots of the next seconds.
+"""
 
 from __future__ import annotations
 
@@ -9,9 +16,55 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hawkeye_common.config import param, require, require_finite, require_positive
+from hawkeye_common.config import ConfigError, param, require, require_finite, require_positive
 
 KINDS: tuple[str, ...] = ("sine", "line")
+
+
+@dataclass(frozen=True)
+class TrackingLawConfig:
+    """Gains of the UAV's 4th-order tracking law (Eq. 10-11): snap = snap_ref - r4 e''' - r3 e'' - r2 e' - r1 e."""
+
+    r1: float = param(0.1, "Position gain r1 of the 4th-order tracking law", "1/s^4")
+    r2: float = param(0.6, "Velocity gain r2 of the 4th-order tracking law", "1/s^3")
+    r3: float = param(3.0, "Acceleration gain r3 of the 4th-order tracking law", "1/s^2")
+    r4: float = param(2.0, "Jerk gain r4 of the 4th-order tracking law", "1/s")
+
+    def __post_init__(self) -> None:
+        require_finite(self, "r1", "r2", "r3", "r4")
+        require_positive(self, "r1", "r2", "r3", "r4")
+        roots = np.roots([1.0, self.r4, self.r3, self.r2, self.r1])
+        if not np.all(roots.real < 0.0):
+            # Routh-Hurwitz for s^4 + r4 s^3 + r3 s^2 + r2 s + r1 (all r > 0): r4 r3 > r2 and
+            # r4 r3 r2 > r2^2 + r4^2 r1; name the gain the failing condition bounds from above.
+            key = "r2" if self.r4 * self.r3 <= self.r2 else "r1"
+            raise ConfigError(
+                key,
+                f"gains r1..r4 = ({self.r1}, {self.r2}, {self.r3}, {self.r4}) make "
+                f"s^4 + r4 s^3 + r3 s^2 + r2 s + r1 non-Hurwitz (roots {np.round(roots, 4).tolist()}); "
+                "need r4 r3 > r2 and r4 r3 r2 > r2^2 + r4^2 r1",
+            )
+
+    @property
+    def error_matrix(self) -> np.ndarray:
+        """A (4, 4) of the tracking error's dynamics z' = A z, z = [e, e', e'', e''']."""
+        a = np.zeros((4, 4))
+        a[0, 1] = a[1, 2] = a[2, 3] = 1.0
+        a[3] = [-self.r1, -self.r2, -self.r3, -self.r4]
+        return a
+
+
+def tracking_error_ahead(law: TrackingLawConfig, error: ArrayLike, tau: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """The UAV's tracking error (K, 2) in m and its rate (K, 2) in m/s at the times `tau` (K,) in s ahead, from its
+    present error `error` (2, 4): per axis x, y its position, velocity, acceleration and jerk less the plan's."""
+    z0 = np.asarray(error, dtype=float)
+    if z0.shape != (2, 4):
+        raise ValueError(f"error must have shape (2, 4), got {z0.shape}")
+    lam, vec = np.linalg.eig(law.error_matrix)  # the distinct roots of a Hurwitz quartic: diagonalisable
+    modal = np.linalg.solve(vec, z0.T)  # (4, 2)
+    growth = np.exp(np.outer(np.asarray(tau, dtype=float), lam))  # (K, 4)
+    z = np.einsum("sm,km,ma->ksa", vec[:2], growth, modal).real  # (K, [e, e'], axis)
+    return z[:, 0, :], z[:, 1, :]
 
 
 @dataclass(frozen=True)

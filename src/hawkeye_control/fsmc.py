@@ -44,7 +44,7 @@ class FsmcConfig:
     pi_min: float = param(0.05, "lower bound of the adapted Pi", "1/s")
     pi_max: float = param(5.0, "upper bound of the adapted Pi", "1/s")
     s_deadzone_m: float = param(0.0, "no adaptation while |S| is below this (noise dead zone)", "m")
-    terminal_step_fraction: float = param(1.0, "the terminal term lambda2 sgn^(1-1/delta)(E) asks for at most this "
+    terminal_step_fraction: float = param(0.5, "the terminal term lambda2 sgn^(1-1/delta)(E) asks for at most this "
                                           "fraction of |E| per step (|E| / dt); 0 = unlimited", "")
 
     def __post_init__(self) -> None:

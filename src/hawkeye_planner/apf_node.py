@@ -18,7 +18,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import Params
-from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.flight_plan import FlightPlanConfig, TrackingLawConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
 from hawkeye_common.stage_node import run_stage
 from hawkeye_common.usv import ControlPointConfig, SafetyConfig, UsvLimits
@@ -37,7 +37,8 @@ class PlannerStage(Stage):
         apf = params.config(ApfConfig, "apf.")
         self.core = FormationPlanner(params.config(PlannerConfig), self.formation, apf,
                                      params.config(FlightPlanConfig, "flight_plan."), params.config(UsvLimits),
-                                     params.config(ControlPointConfig), params.config(SafetyConfig, "safety."))
+                                     params.config(ControlPointConfig), params.config(SafetyConfig, "safety."),
+                                     params.config(TrackingLawConfig, "uav."))
         n = self.formation.n_usv
         self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry), **{i: Port(topics.pose(i + 1), PoseStamped)
                                                                  for i in range(n)}}

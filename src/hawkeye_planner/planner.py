@@ -9,9 +9,11 @@ r_dot - grad_i J (Eq. 20, 35), the APF attraction taken about r and the repulsio
 
 Far from its slot a USV is speed-limited, and then the fastest way in is a straight line at v_max to the point
 where it can first meet its reference (the construction of the physical bound). `intercepts` finds that point on
-the UAV's flight plan, shifted by the UAV's present offset from the plan, so that the prediction is exact now and
-as good as the UAV's tracking later; chasing the reference's present position instead follows every wiggle of
-the UAV's path and arrives seconds later.
+the UAV's path ahead: the flight plan plus the UAV's present tracking error (its position, velocity, acceleration
+and jerk less the plan's; the jerk from the accelerations of two frames) propagated by its tracking law's error
+dynamics, exact for the paper's UAV (Eq. 9-11). Chasing the reference's present position instead follows every
+wiggle of the UAV's path and arrives seconds later; the present offset from the plan carried forward misses where
+the UAV runs ahead of the plan after its start, and the USVs that met their slots then fall behind them.
 
 A hull that cannot move sideways (a dynamic plant in a cross current) holds its path at a crab angle beta to the
 slot path; with r = s + l t_hat its centre then sits l sin(beta) to the side of the slot. With
@@ -34,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require, require_nonnegative, require_positive
-from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.flight_plan import FlightPlanConfig, TrackingLawConfig, tracking_error_ahead
 from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.kinematics import wrap_angle
 from hawkeye_common.usv import ControlPointConfig, SafetyConfig, UsvLimits, control_point
@@ -82,6 +84,28 @@ class PlanOutput:
     slot_velocity: np.ndarray
 
 
+@dataclass(frozen=True)
+class Meetings:
+    """(N, 2) arrays in the world frame: where each USV's control point can first meet its reference at v_max, and
+    the reference's direction of travel there (unit); NaN rows where there is none."""
+
+    point: np.ndarray
+    direction: np.ndarray
+
+
+def lead_in(cp: np.ndarray, meetings: Meetings, turn_radius_m: float) -> np.ndarray:
+    """(N, 2) points for the control points `cp` (N, 2) to head for at v_max so that a hull turning on a radius of
+    `turn_radius_m` joins its reference's path at the meeting point rather than crossing it: the corner where its
+    straight way in meets that path, R tan(turn / 2) before the meeting point, where `turn` is the angle between the
+    way in and the reference's direction (at most a quarter turn counts), and at most half the way back."""
+    to_meet = meetings.point - cp
+    dist = np.hypot(to_meet[:, 0], to_meet[:, 1])
+    cos_turn = np.einsum("na,na->n", to_meet, meetings.direction) / np.maximum(dist, 1e-9)
+    turn = np.minimum(np.arccos(np.clip(cos_turn, -1.0, 1.0)), 0.5 * np.pi)
+    back = np.minimum(turn_radius_m * np.tan(0.5 * turn), 0.5 * dist)
+    return meetings.point - back[:, None] * meetings.direction
+
+
 class FormationPlanner:
     """State: the held path direction (so t_hat is continuous while the leader is at rest), each USV's last seen
     hull position and its filtered crab angle. A USV that is not seen is stopped by its controller (after sailing
@@ -90,16 +114,19 @@ class FormationPlanner:
 
     def __init__(self, cfg: PlannerConfig, formation: FormationConfig, apf: ApfConfig,
                  plan: FlightPlanConfig = FlightPlanConfig(), limits: UsvLimits = UsvLimits(),
-                 point: ControlPointConfig = ControlPointConfig(), safety: SafetyConfig = SafetyConfig()) -> None:
-        self.cfg, self.formation, self.apf, self.flight_plan = cfg, formation, apf, plan
+                 point: ControlPointConfig = ControlPointConfig(), safety: SafetyConfig = SafetyConfig(),
+                 tracking: TrackingLawConfig = TrackingLawConfig()) -> None:
+        self.cfg, self.formation, self.apf, self.flight_plan, self.tracking = cfg, formation, apf, plan, tracking
         self.neighbour_range_m, self.give_way_s = safety.neighbour_range_m, safety.give_way_s
         self.v_max_mps, self.lookahead_m = limits.v_max_mps, point.lookahead_m
+        self.turn_radius_m = limits.v_max_mps / limits.w_max_radps
         adj = formation.adjacency_matrix[1:, 1:].astype(bool)
         self._mask = None if cfg.repulsion == "all_visible" else (adj | adj.T)
         self._theta = cfg.initial_direction_rad
         self._last_seen = np.full((formation.n_usv, 2), np.nan)
         self._crab = np.zeros(formation.n_usv)
         self._prev_stamp: int | None = None
+        self._prev_acceleration: np.ndarray | None = None  # the UAV's, at the previous frame (for its jerk)
         self._prev_poses = np.full((formation.n_usv, 3), np.nan)  # the estimates of the previous frame
         self._tau = np.arange(0.0, cfg.intercept_horizon_s, cfg.intercept_step_s)  # the search's times ahead, s
         # _gives[i, j]: USV i gives way to USV j (a pair near each other has exactly one giver; neither when apart).
@@ -111,19 +138,26 @@ class FormationPlanner:
         the time since the previous frame (0 at the first)."""
         dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
         self._prev_stamp = stamp_ns
-        out = self.plan(uav.position[:2], uav.velocity[:2], uav.acceleration_xy, usv_poses, dt)
-        intercepts = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses)
+        acceleration = uav.acceleration_xy
+        jerk = (np.zeros(2) if dt <= 0.0 or self._prev_acceleration is None
+                else (acceleration - self._prev_acceleration) / dt)
+        self._prev_acceleration = acceleration
+        out = self.plan(uav.position[:2], uav.velocity[:2], acceleration, usv_poses, dt)
+        own = np.column_stack([uav.position[:2], uav.velocity[:2], acceleration, jerk])
+        error = own - self.flight_plan.at(stamp_ns * 1e-9)[:, :4]
+        meetings = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses, error)
         states = self._hull_states(usv_poses, dt)
         seen = np.all(np.isfinite(usv_poses), axis=1)
+        cp = control_point(np.where(seen[:, None], usv_poses, 0.0), self.lookahead_m)
+        aims = lead_in(cp, meetings, self.turn_radius_m)
         where = np.where(seen[:, None], usv_poses[:, :2], self._last_seen)  # this frame's, else the last seen
         known = np.all(np.isfinite(where), axis=1)
         # Of a pair in each other's way, the USV with the longer way to go (soonest meeting at v_max) stands on and
         # the other, which has time to spare, gives way: the formation's convergence waits for the last.
-        cp = control_point(np.where(seen[:, None], usv_poses, 0.0), self.lookahead_m)
-        meet = np.where(np.all(np.isfinite(intercepts), axis=1)[:, None], intercepts, out.point)
-        gap = meet - cp
+        met = np.all(np.isfinite(meetings.point), axis=1)[:, None]
+        to_go = np.hypot(*(np.where(met, meetings.point, out.point) - cp).T) / self.v_max_mps
+        gap = np.where(met, aims, out.point) - cp
         gap_m = np.hypot(*gap.T)
-        to_go = gap_m / self.v_max_mps
         # A USV not seen in this frame still gets its slot; its feed-forward then lacks the APF terms.
         feed = np.where(np.all(np.isfinite(out.velocity), axis=1)[:, None], out.velocity, out.slot_velocity)
         # The stand-on USV keeps its course and speed: the way it means to go, not the way it goes (it may be held
@@ -140,7 +174,7 @@ class FormationPlanner:
             neighbours, obstacles = np.flatnonzero(near[i] & seen), np.flatnonzero(near[i] & ~seen)
             shares = self._gives[i, neighbours].astype(float)
             others = np.where((shares == 1.0)[:, None], standing[neighbours], states[neighbours])
-            refs.append(Reference(stamp_ns, out.point[i], feed[i], out.slot[i], out.slot_velocity[i], intercepts[i],
+            refs.append(Reference(stamp_ns, out.point[i], feed[i], out.slot[i], out.slot_velocity[i], aims[i],
                                   own=states[i] if seen[i] else None, neighbours=others, shares=shares,
                                   obstacles=where[obstacles], neighbour_ids=tuple(int(j) for j in neighbours),
                                   obstacle_ids=tuple(int(j) for j in obstacles)))
@@ -204,19 +238,23 @@ class FormationPlanner:
         n = len(slots)
         return PlanOutput(point, point_vel - grad, slots, np.tile(leader_vel, (n, 1)))
 
-    def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray) -> np.ndarray:
-        """(N, 2) earliest points where each USV's control point, at v_max in a straight line, meets its reference
-        predicted from the flight plan; NaN rows for unseen USVs, beyond the horizon or without a flight plan.
+    def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray,
+                   tracking_error: np.ndarray | None = None) -> Meetings:
+        """The earliest points where each USV's control point, at v_max in a straight line, meets its reference
+        predicted from the flight plan, and the reference's direction there; NaN rows for unseen USVs, beyond the
+        horizon or without a flight plan. The UAV's path ahead is the plan plus its tracking error propagated by its
+        tracking law from `tracking_error` (2, 4) (hawkeye_common.flight_plan.tracking_error_ahead), or with none,
+        plus its present offset from the plan.
 
         The plan is searched in growing chunks from now on (INTERCEPT_CHUNK samples, then twice as many each time),
         each only for the USVs not met yet: in formation the meeting point is among the first samples."""
         n = len(usv_poses)
-        out = np.full((n, 2), np.nan)
+        out, direction = np.full((n, 2), np.nan), np.full((n, 2), np.nan)
         if not self.cfg.use_flight_plan:
-            return out
+            return Meetings(out, direction)
         left = np.flatnonzero(np.all(np.isfinite(usv_poses), axis=1))
         if left.size == 0:
-            return out
+            return Meetings(out, direction)
         cp = control_point(usv_poses[left], self.lookahead_m)  # (M, 2)
         tau_all, offset, last = self._tau, None, None
         start, size = 0, INTERCEPT_CHUNK
@@ -224,7 +262,10 @@ class FormationPlanner:
             tau = tau_all[start:start + size]
             start, size = start + size, 2 * size
             plan, plan_vel = self.flight_plan.track(t + tau)
-            if offset is None:
+            if tracking_error is not None:
+                error, error_rate = tracking_error_ahead(self.tracking, tracking_error, tau)
+                plan, plan_vel, offset = plan + error, plan_vel + error_rate, np.zeros(2)
+            elif offset is None:
                 offset = leader_xy - plan[0]  # the UAV's present tracking offset, carried forward
             ahead = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
             target = (plan + offset)[None, :, :] + self.formation.slots[left][:, None, :] + ahead[None, :, :]
@@ -234,6 +275,7 @@ class FormationPlanner:
             k = met.argmax(axis=1)  # the first sample met, where found
             for m in np.flatnonzero(found):
                 i, km = left[m], int(k[m])
+                direction[i] = plan_vel[km] / np.hypot(*plan_vel[km])
                 if km > 0:
                     f = gap[m, km - 1] / (gap[m, km - 1] - gap[m, km])
                     out[i] = target[m, km - 1] + f * (target[m, km] - target[m, km - 1])
@@ -248,4 +290,4 @@ class FormationPlanner:
                 break
             left, cp = left[still], cp[still]
             last = (gap[still, -1], target[still, -1])
-        return out
+        return Meetings(out, direction)

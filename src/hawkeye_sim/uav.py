@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from hawkeye_common.config import ConfigError, param, require, require_finite, require_positive
+from hawkeye_common.config import param, require, require_finite, require_positive
 from hawkeye_common.constants import G_MPS2
+from hawkeye_common.flight_plan import TrackingLawConfig
 
 MODELS: tuple[str, ...] = ("integrator", "rigid_body")
 
@@ -39,14 +40,10 @@ X500_ANGULAR_DRAG_NMSPRAD = 0.015
 
 
 @dataclass(frozen=True)
-class UavConfig:
-    """UAV tracking gains, altitude and start; the plant model and its rigid-body parameters (the flight plan it
-    tracks is hawkeye_common.flight_plan)."""
+class UavConfig(TrackingLawConfig):
+    """UAV tracking gains (TrackingLawConfig, which the planner shares), altitude and start; the plant model and its
+    rigid-body parameters (the flight plan it tracks is hawkeye_common.flight_plan)."""
 
-    r1: float = param(0.1, "Position gain r1 of the 4th-order tracking law", "1/s^4")
-    r2: float = param(0.6, "Velocity gain r2 of the 4th-order tracking law", "1/s^3")
-    r3: float = param(3.0, "Acceleration gain r3 of the 4th-order tracking law", "1/s^2")
-    r4: float = param(2.0, "Jerk gain r4 of the 4th-order tracking law", "1/s")
     altitude_m: float = param(30.0, "Constant flight altitude z (Assumption 2)", "m")
     start_xy: tuple[float, ...] = param([0.0, 0.0], "Start position (x, y) in the map frame, at rest", "m")
     model: str = param("integrator", "UAV plant: 'integrator' (Eq. 9, four integrators per axis: the paper) or "
@@ -75,19 +72,9 @@ class UavConfig:
     altitude_damping: float = param(1.0, "Damping ratio of the altitude hold", "")
 
     def __post_init__(self) -> None:
-        require_finite(self, "r1", "r2", "r3", "r4", "altitude_m")
-        require_positive(self, "r1", "r2", "r3", "r4", "altitude_m")
-        roots = np.roots([1.0, self.r4, self.r3, self.r2, self.r1])
-        if not np.all(roots.real < 0.0):
-            # Routh-Hurwitz for s^4 + r4 s^3 + r3 s^2 + r2 s + r1 (all r > 0): r4 r3 > r2 and
-            # r4 r3 r2 > r2^2 + r4^2 r1; name the gain the failing condition bounds from above.
-            key = "r2" if self.r4 * self.r3 <= self.r2 else "r1"
-            raise ConfigError(
-                key,
-                f"gains r1..r4 = ({self.r1}, {self.r2}, {self.r3}, {self.r4}) make "
-                f"s^4 + r4 s^3 + r3 s^2 + r2 s + r1 non-Hurwitz (roots {np.round(roots, 4).tolist()}); "
-                "need r4 r3 > r2 and r4 r3 r2 > r2^2 + r4^2 r1",
-            )
+        super().__post_init__()
+        require_finite(self, "altitude_m")
+        require_positive(self, "altitude_m")
         start = tuple(self.start_xy)
         require(len(start) == 2, "start_xy", f"needs 2 entries (x, y), got {len(start)}")
         require(

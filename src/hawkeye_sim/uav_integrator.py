@@ -21,10 +21,7 @@ def error_propagator(cfg: UavConfig, dt: float, substeps: int = 1024) -> np.ndar
     """exp(A dt) (4, 4) of the tracking error's dynamics (state: the error and its first three derivatives), as the
     product of `substeps` fourth-order Taylor steps (what RK4 does to a linear ODE): its truncation error is far
     below rounding."""
-    a = np.zeros((4, 4))
-    a[0, 1] = a[1, 2] = a[2, 3] = 1.0
-    a[3] = [-cfg.r1, -cfg.r2, -cfg.r3, -cfg.r4]
-    h, eye = a * (dt / substeps), np.eye(4)
+    h, eye = cfg.error_matrix * (dt / substeps), np.eye(4)
     return np.linalg.matrix_power(eye + h @ (eye + h @ (eye + h @ (eye + h / 4.0) / 3.0) / 2.0), substeps)
 
 

@@ -139,7 +139,7 @@ def generate(seed: int, n_usv: int, shape: str, spacing_m: float = 5.0, percepti
     formation = FormationConfig(tuple(float(v) for v in slots.ravel()), tuple(int(v) for v in adjacency.ravel()))
     plan = from_params(FlightPlanConfig, shared, "flight_plan.")
     t = np.arange(0.0, 600.0, 0.05)
-    leader = uav_path(plan, from_params(UavConfig, sim, "uav."), t)
+    leader = uav_path(plan, from_params(UavConfig, {**shared, **sim}, "uav."), t)  # as the sim sees both sections
     bound = physical_bound(t, leader, formation.slots, starts, float(shared.get("v_max_mps", 1.5)))
     if not np.all(np.isfinite(bound)):
         raise ValueError("a USV cannot reach its slot within 600 s; choose other starts (seed) or slots")

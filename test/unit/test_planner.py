@@ -13,7 +13,7 @@ from hawkeye_common.interfaces import UavObservation
 from hawkeye_common.usv import ControlPointConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
-from hawkeye_planner.planner import FormationPlanner, PlannerConfig
+from hawkeye_planner.planner import FormationPlanner, Meetings, PlannerConfig, lead_in
 
 SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])  # paper defaults, USV 1..4
 # Paper Fig. 3 among the USVs (either direction of communication): 1-2, 1-3, 2-4, 3-4.
@@ -210,16 +210,70 @@ def test_intercept_is_the_earliest_reachable_point_of_the_predicted_slot_path(t:
     leader = np.array([t - 1.2, math.sin(t) + 0.4])  # the UAV lags its plan
     poses = np.array([[leader[0] - 20.0, -2.5, 0.0], [leader[0] - 20.0, 7.5, 0.5], [np.nan] * 3,
                       [leader[0] - 5.0, 5.0 + leader[1], 0.0]])
-    out = _planner(l).intercepts(t, leader, poses)
+    out = _planner(l).intercepts(t, leader, poses).point
     assert np.all(np.isnan(out[2]))
     for i in (0, 1, 3):
         cp = poses[i, :2] + l * np.array([math.cos(poses[i, 2]), math.sin(poses[i, 2])])
         np.testing.assert_allclose(out[i], _brute_force_intercept(t, leader, cp, SLOTS[i], l), atol=2e-3)
 
 
+def test_intercept_is_on_the_path_the_uav_will_fly_after_its_start() -> None:
+    """3 s after a start at rest the UAV lags its plan and will outrun it: with its tracking error the meeting points
+    are on the path it then flies (the sim's UAV, Eq. 9); its present offset carried forward misplaces them."""
+    from hawkeye_common.flight_plan import FlightPlanConfig
+    from hawkeye_sim.uav import UavConfig
+    from hawkeye_sim.uav_integrator import UavModel
+
+    l, dt, plan = 0.3, 0.01, FlightPlanConfig()
+    uav = UavModel(UavConfig(), plan)
+    t = 0.0
+    for _ in range(300):
+        uav.step(t, dt)
+        t += dt
+    t0, leader, error = t, uav.position[:2], uav.state - plan.at(t)[:, :4]
+    path, velocity = [uav.position[:2]], [uav.velocity[:2]]
+    for _ in range(6000):
+        uav.step(t, dt)
+        t += dt
+        path.append(uav.position[:2])
+        velocity.append(uav.velocity[:2])
+    path, velocity = np.array(path), np.array(velocity)
+    tau = np.arange(len(path)) * dt
+    ahead = l * velocity / np.linalg.norm(velocity, axis=1)[:, None]
+    poses = np.array([[-25.0, -2.5, 0.0], [-22.0, 7.5, 0.5], [-12.0, -9.0, 1.0], [-2.0, 5.0, 0.0]])
+    planner = _planner(l)
+    with_error = planner.intercepts(t0, leader, poses, error).point
+    carried = planner.intercepts(t0, leader, poses).point
+    misses = []
+    for i in range(4):
+        cp = poses[i, :2] + l * np.array([math.cos(poses[i, 2]), math.sin(poses[i, 2])])
+        target = path + SLOTS[i] + ahead
+        k = int(np.flatnonzero(np.linalg.norm(target - cp, axis=1) <= 1.5 * tau)[0])
+        np.testing.assert_allclose(with_error[i], target[k], atol=0.02)
+        misses.append(float(np.linalg.norm(carried[i] - target[k])))
+    assert max(misses) > 1.0
+
+
+def test_a_hull_that_turns_slowly_heads_for_the_corner_where_its_way_in_joins_the_reference_path() -> None:
+    """Turn radius 5 m, the reference moving along +x and met at the origin: from behind, the aim is the meeting
+    point; from the side (a quarter turn) 5 m back along the path (R tan 45 deg); from ahead the same, the turn
+    counted up to a quarter; from close by at most half the way; unseen USVs stay NaN."""
+    cp = np.array([[-10.0, 0.0], [0.0, -20.0], [8.0, -8.0], [-2.0, -2.0], [np.nan, np.nan]])
+    direction = np.tile([1.0, 0.0], (5, 1))
+    direction[4] = np.nan
+    point = np.zeros((5, 2))
+    point[4] = np.nan
+    aims = lead_in(cp, Meetings(point, direction), 5.0)
+    np.testing.assert_allclose(aims[:4], [[0.0, 0.0], [-5.0, 0.0], [-5.0, 0.0], [-math.sqrt(2.0), 0.0]],
+                               atol=1e-12)
+    assert np.all(np.isnan(aims[4]))
+    oblique = lead_in(np.array([[-10.0, -10.0]]), Meetings(np.zeros((1, 2)), np.array([[1.0, 0.0]])), 5.0)
+    np.testing.assert_allclose(oblique, [[-5.0 * math.tan(math.pi / 8.0), 0.0]], atol=1e-12)
+
+
 def test_intercepts_off_without_a_flight_plan() -> None:
     poses = np.array([[-20.0, -2.5, 0.0]] * 4)
-    assert np.all(np.isnan(_planner(0.3, use_flight_plan=False).intercepts(0.0, np.zeros(2), poses)))
+    assert np.all(np.isnan(_planner(0.3, use_flight_plan=False).intercepts(0.0, np.zeros(2), poses).point))
 
 
 def test_a_usv_lost_from_view_keeps_repelling_from_where_it_was_last_seen() -> None:
