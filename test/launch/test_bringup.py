@@ -96,7 +96,8 @@ def test_ctrl_c_stops_every_node(tmp_path):
         proc.kill()
     assert proc.returncode == 130, out[-2000:]
     assert "interrupted: all nodes stopped" in out
-    assert "still running" not in out  # every node ended on SIGINT, none needed escalation
+    # every node ended on SIGINT, none needed escalation (else `out` holds the stuck node's stacks)
+    assert "still running" not in out, out[out.find("still running") - 200:]
     # Every node's command line names this run's overrides file, which lives in tmp_path.
     left = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True)
     assert left.stdout == "", f"nodes still running: {left.stdout}"

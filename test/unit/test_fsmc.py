@@ -115,7 +115,8 @@ def test_at_reference_command_is_feedforward(theta: float, speed: float) -> None
 
 
 def test_unsaturated_command_realises_eq35_through_t() -> None:
-    cfg = FsmcConfig(lambda1=1.0, lambda2=3.0, r0=2.0, pi0=1.0)
+    # terminal_step_fraction 0: the paper's terminal term, unlimited
+    cfg = FsmcConfig(lambda1=1.0, lambda2=3.0, r0=2.0, pi0=1.0, terminal_step_fraction=0.0)
     ctl = FuzzySlidingModeController(cfg, lookahead_m=0.5)
     theta = 0.6
     pose = np.array([1.0, 2.0, theta])
