@@ -59,6 +59,8 @@ class PlannerConfig:
                                   "present positions")
     intercept_horizon_s: float = param(120.0, "how far ahead along the flight plan a meeting point is searched", "s")
     intercept_step_s: float = param(0.05, "time step of that search (the point is interpolated between steps)", "s")
+    keep_up_fraction: float = param(0.97, "where the UAV's path ahead runs faster than this fraction of v_max, the "
+                                    "references and meeting points lead it so that a USV can hold its slot", "")
     crab_time_constant_s: float = param(0.0, "time constant of the low-pass filter of each USV's crab angle (its "
                                         "heading estimate less the slot path's direction); 0 = no crab "
                                         "compensation, the point's reference lies along the path", "s")
@@ -69,6 +71,8 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         require_positive(self, "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s", "crab_max_rad")
         require_nonnegative(self, "crab_time_constant_s", "feedforward_lead_s")
+        require(0.0 < self.keep_up_fraction <= 1.0, "keep_up_fraction",
+                f"must be in (0, 1], got {self.keep_up_fraction}")
         require(self.repulsion in ("all_visible", "topology"), "repulsion",
                 f"must be 'all_visible' or 'topology', got {self.repulsion!r}")
 
@@ -104,6 +108,21 @@ def lead_in(cp: np.ndarray, meetings: Meetings, turn_radius_m: float) -> np.ndar
     turn = np.minimum(np.arccos(np.clip(cos_turn, -1.0, 1.0)), 0.5 * np.pi)
     back = np.minimum(turn_radius_m * np.tan(0.5 * turn), 0.5 * dist)
     return meetings.point - back[:, None] * meetings.direction
+
+
+def keep_up(path: np.ndarray, dt_s: float, v_max_mps: float) -> np.ndarray:
+    """(K, 2) the path nearest `path` (K, 2), sampled every `dt_s`, that moves at most v_max_mps and ends where it
+    does: where `path` runs faster, the result leads it beforehand so that it is caught up with, not left behind."""
+    out = path.copy()
+    step = v_max_mps * dt_s
+    speed = np.hypot(*np.diff(path, axis=0).T) / dt_s
+    fast = np.flatnonzero(speed > v_max_mps)
+    for k in range(int(fast[-1]) if fast.size else -1, -1, -1):
+        d = path[k] - out[k + 1]
+        dist = float(np.hypot(*d))
+        if dist > step:
+            out[k] = out[k + 1] + d * (step / dist)
+    return out
 
 
 class FormationPlanner:
@@ -145,7 +164,15 @@ class FormationPlanner:
         out = self.plan(uav.position[:2], uav.velocity[:2], acceleration, usv_poses, dt)
         own = np.column_stack([uav.position[:2], uav.velocity[:2], acceleration, jerk])
         error = own - self.flight_plan.at(stamp_ns * 1e-9)[:, :4]
-        meetings = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses, error)
+        lead = None
+        if self.cfg.use_flight_plan:
+            plan_xy, _ = self.flight_plan.track(stamp_ns * 1e-9 + self._tau)
+            ahead_xy = plan_xy + tracking_error_ahead(self.tracking, error, self._tau)[0]
+            kept = keep_up(ahead_xy, self.cfg.intercept_step_s, self.cfg.keep_up_fraction * self.v_max_mps)
+            shift = kept - ahead_xy
+            lead = (shift, np.gradient(shift, self.cfg.intercept_step_s, axis=0))
+            out = PlanOutput(out.point + lead[0][0], out.velocity + lead[1][0], out.slot, out.slot_velocity)
+        meetings = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses, error, lead)
         states = self._hull_states(usv_poses, dt)
         seen = np.all(np.isfinite(usv_poses), axis=1)
         cp = control_point(np.where(seen[:, None], usv_poses, 0.0), self.lookahead_m)
@@ -239,12 +266,14 @@ class FormationPlanner:
         return PlanOutput(point, point_vel - grad, slots, np.tile(leader_vel, (n, 1)))
 
     def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray,
-                   tracking_error: np.ndarray | None = None) -> Meetings:
+                   tracking_error: np.ndarray | None = None,
+                   lead: tuple[np.ndarray, np.ndarray] | None = None) -> Meetings:
         """The earliest points where each USV's control point, at v_max in a straight line, meets its reference
         predicted from the flight plan, and the reference's direction there; NaN rows for unseen USVs, beyond the
         horizon or without a flight plan. The UAV's path ahead is the plan plus its tracking error propagated by its
         tracking law from `tracking_error` (2, 4) (hawkeye_common.flight_plan.tracking_error_ahead), or with none,
-        plus its present offset from the plan.
+        plus its present offset from the plan; with `lead` (offsets and their rates, (K, 2) each at the search's
+        times, from `keep_up`), plus those.
 
         The plan is searched in growing chunks from now on (INTERCEPT_CHUNK samples, then twice as many each time),
         each only for the USVs not met yet: in formation the meeting point is among the first samples."""
@@ -265,6 +294,9 @@ class FormationPlanner:
             if tracking_error is not None:
                 error, error_rate = tracking_error_ahead(self.tracking, tracking_error, tau)
                 plan, plan_vel, offset = plan + error, plan_vel + error_rate, np.zeros(2)
+                if lead is not None:
+                    plan = plan + lead[0][start - len(tau):start]
+                    plan_vel = plan_vel + lead[1][start - len(tau):start]
             elif offset is None:
                 offset = leader_xy - plan[0]  # the UAV's present tracking offset, carried forward
             ahead = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
