@@ -59,7 +59,7 @@ class PlannerConfig:
                                   "present positions")
     intercept_horizon_s: float = param(120.0, "how far ahead along the flight plan a meeting point is searched", "s")
     intercept_step_s: float = param(0.05, "time step of that search (the point is interpolated between steps)", "s")
-    keep_up_fraction: float = param(0.97, "where the UAV's path ahead runs faster than this fraction of v_max, the "
+    keep_up_fraction: float = param(1.0, "where the UAV's path ahead runs faster than this fraction of v_max, the "
                                     "references and meeting points lead it so that a USV can hold its slot", "")
     crab_time_constant_s: float = param(0.0, "time constant of the low-pass filter of each USV's crab angle (its "
                                         "heading estimate less the slot path's direction); 0 = no crab "
@@ -164,15 +164,11 @@ class FormationPlanner:
         out = self.plan(uav.position[:2], uav.velocity[:2], acceleration, usv_poses, dt)
         own = np.column_stack([uav.position[:2], uav.velocity[:2], acceleration, jerk])
         error = own - self.flight_plan.at(stamp_ns * 1e-9)[:, :4]
-        lead = None
-        if self.cfg.use_flight_plan:
-            plan_xy, _ = self.flight_plan.track(stamp_ns * 1e-9 + self._tau)
-            ahead_xy = plan_xy + tracking_error_ahead(self.tracking, error, self._tau)[0]
-            kept = keep_up(ahead_xy, self.cfg.intercept_step_s, self.cfg.keep_up_fraction * self.v_max_mps)
-            shift = kept - ahead_xy
-            lead = (shift, np.gradient(shift, self.cfg.intercept_step_s, axis=0))
-            out = PlanOutput(out.point + lead[0][0], out.velocity + lead[1][0], out.slot, out.slot_velocity)
-        meetings = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses, error, lead)
+        ahead = self.path_ahead(stamp_ns * 1e-9, error) if self.cfg.use_flight_plan else None
+        if ahead is not None:  # the lead of keep_up, now
+            out = PlanOutput(out.point + ahead[0][0] - uav.position[:2], out.velocity + ahead[1][0] - uav.velocity[:2],
+                             out.slot, out.slot_velocity)
+        meetings = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses, ahead)
         states = self._hull_states(usv_poses, dt)
         seen = np.all(np.isfinite(usv_poses), axis=1)
         cp = control_point(np.where(seen[:, None], usv_poses, 0.0), self.lookahead_m)
@@ -265,15 +261,23 @@ class FormationPlanner:
         n = len(slots)
         return PlanOutput(point, point_vel - grad, slots, np.tile(leader_vel, (n, 1)))
 
+    def path_ahead(self, t: float, tracking_error: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (m) and velocities (m/s), (K, 2) each at the search's times ahead of `t` (s), of the leader the
+        USVs follow: the UAV's path, the plan plus its tracking error propagated by its tracking law from
+        `tracking_error` (2, 4) (hawkeye_common.flight_plan.tracking_error_ahead), led where it runs faster than
+        keep_up_fraction v_max (`keep_up`)."""
+        plan_xy, plan_vel = self.flight_plan.track(t + self._tau)
+        error, error_rate = tracking_error_ahead(self.tracking, tracking_error, self._tau)
+        xy = plan_xy + error
+        kept = keep_up(xy, self.cfg.intercept_step_s, self.cfg.keep_up_fraction * self.v_max_mps)
+        return kept, plan_vel + error_rate + np.gradient(kept - xy, self.cfg.intercept_step_s, axis=0)
+
     def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray,
-                   tracking_error: np.ndarray | None = None,
-                   lead: tuple[np.ndarray, np.ndarray] | None = None) -> Meetings:
+                   ahead: tuple[np.ndarray, np.ndarray] | None = None) -> Meetings:
         """The earliest points where each USV's control point, at v_max in a straight line, meets its reference
         predicted from the flight plan, and the reference's direction there; NaN rows for unseen USVs, beyond the
-        horizon or without a flight plan. The UAV's path ahead is the plan plus its tracking error propagated by its
-        tracking law from `tracking_error` (2, 4) (hawkeye_common.flight_plan.tracking_error_ahead), or with none,
-        plus its present offset from the plan; with `lead` (offsets and their rates, (K, 2) each at the search's
-        times, from `keep_up`), plus those.
+        horizon or without a flight plan. The leader's path ahead is `ahead` (positions and velocities at the
+        search's times, as `path_ahead` gives them) or, with none, the plan plus the UAV's present offset from it.
 
         The plan is searched in growing chunks from now on (INTERCEPT_CHUNK samples, then twice as many each time),
         each only for the USVs not met yet: in formation the meeting point is among the first samples."""
@@ -290,17 +294,15 @@ class FormationPlanner:
         while start < len(tau_all):
             tau = tau_all[start:start + size]
             start, size = start + size, 2 * size
-            plan, plan_vel = self.flight_plan.track(t + tau)
-            if tracking_error is not None:
-                error, error_rate = tracking_error_ahead(self.tracking, tracking_error, tau)
-                plan, plan_vel, offset = plan + error, plan_vel + error_rate, np.zeros(2)
-                if lead is not None:
-                    plan = plan + lead[0][start - len(tau):start]
-                    plan_vel = plan_vel + lead[1][start - len(tau):start]
-            elif offset is None:
+            if ahead is not None:
+                plan, plan_vel = ahead[0][start - len(tau):start], ahead[1][start - len(tau):start]
+                offset = np.zeros(2)
+            else:
+                plan, plan_vel = self.flight_plan.track(t + tau)
+            if offset is None:
                 offset = leader_xy - plan[0]  # the UAV's present tracking offset, carried forward
-            ahead = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
-            target = (plan + offset)[None, :, :] + self.formation.slots[left][:, None, :] + ahead[None, :, :]
+            along = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
+            target = (plan + offset)[None, :, :] + self.formation.slots[left][:, None, :] + along[None, :, :]
             gap = np.linalg.norm(target - cp[:, None, :], axis=2) - self.v_max_mps * tau  # reachable when <= 0
             met = gap <= 0.0
             found = met.any(axis=1)

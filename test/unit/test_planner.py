@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hawkeye_common.config import ConfigError
+from hawkeye_common.flight_plan import TrackingLawConfig, tracking_error_ahead
 from hawkeye_common.interfaces import UavObservation
 from hawkeye_common.usv import ControlPointConfig
 from hawkeye_planner.apf import ApfConfig
@@ -244,7 +245,10 @@ def test_intercept_is_on_the_path_the_uav_will_fly_after_its_start() -> None:
     ahead = l * velocity / np.linalg.norm(velocity, axis=1)[:, None]
     poses = np.array([[-25.0, -2.5, 0.0], [-22.0, 7.5, 0.5], [-12.0, -9.0, 1.0], [-2.0, 5.0, 0.0]])
     planner = _planner(l)
-    with_error = planner.intercepts(t0, leader, poses, error).point
+    times = np.arange(0.0, planner.cfg.intercept_horizon_s, planner.cfg.intercept_step_s)
+    planned, planned_vel = plan.track(t0 + times)
+    e, e_rate = tracking_error_ahead(TrackingLawConfig(), error, times)
+    with_error = planner.intercepts(t0, leader, poses, (planned + e, planned_vel + e_rate)).point
     carried = planner.intercepts(t0, leader, poses).point
     misses = []
     for i in range(4):
@@ -254,6 +258,13 @@ def test_intercept_is_on_the_path_the_uav_will_fly_after_its_start() -> None:
         np.testing.assert_allclose(with_error[i], target[k], atol=0.02)
         misses.append(float(np.linalg.norm(carried[i] - target[k])))
     assert max(misses) > 1.0
+    # The path the USVs follow leads the UAV's where it runs faster than they can, and is the UAV's after that.
+    kept, _ = planner.path_ahead(t0, error)
+    step = planner.cfg.intercept_step_s
+    assert np.max(np.hypot(*np.diff(kept, axis=0).T)) / step <= 1.5 * (1 + 1e-9)
+    fast = np.flatnonzero(np.hypot(*np.diff(planned + e, axis=0).T) / step > 1.5)
+    assert fast.size and np.max(np.linalg.norm(kept[:fast[-1]] - (planned + e)[:fast[-1]], axis=1)) > 0.1
+    np.testing.assert_array_equal(kept[fast[-1] + 1:], (planned + e)[fast[-1] + 1:])
 
 
 def test_a_hull_that_turns_slowly_heads_for_the_corner_where_its_way_in_joins_the_reference_path() -> None:
