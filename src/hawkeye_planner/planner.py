@@ -59,8 +59,6 @@ class PlannerConfig:
                                   "present positions")
     intercept_horizon_s: float = param(120.0, "how far ahead along the flight plan a meeting point is searched", "s")
     intercept_step_s: float = param(0.05, "time step of that search (the point is interpolated between steps)", "s")
-    keep_up_fraction: float = param(1.0, "where the UAV's path ahead runs faster than this fraction of v_max, the "
-                                    "references and meeting points lead it so that a USV can hold its slot", "")
     crab_time_constant_s: float = param(0.0, "time constant of the low-pass filter of each USV's crab angle (its "
                                         "heading estimate less the slot path's direction); 0 = no crab "
                                         "compensation, the point's reference lies along the path", "s")
@@ -71,8 +69,6 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         require_positive(self, "min_path_speed_mps", "intercept_horizon_s", "intercept_step_s", "crab_max_rad")
         require_nonnegative(self, "crab_time_constant_s", "feedforward_lead_s")
-        require(0.0 < self.keep_up_fraction <= 1.0, "keep_up_fraction",
-                f"must be in (0, 1], got {self.keep_up_fraction}")
         require(self.repulsion in ("all_visible", "topology"), "repulsion",
                 f"must be 'all_visible' or 'topology', got {self.repulsion!r}")
 
@@ -108,21 +104,6 @@ def lead_in(cp: np.ndarray, meetings: Meetings, turn_radius_m: float) -> np.ndar
     turn = np.minimum(np.arccos(np.clip(cos_turn, -1.0, 1.0)), 0.5 * np.pi)
     back = np.minimum(turn_radius_m * np.tan(0.5 * turn), 0.5 * dist)
     return meetings.point - back[:, None] * meetings.direction
-
-
-def keep_up(path: np.ndarray, dt_s: float, v_max_mps: float) -> np.ndarray:
-    """(K, 2) the path nearest `path` (K, 2), sampled every `dt_s`, that moves at most v_max_mps and ends where it
-    does: where `path` runs faster, the result leads it beforehand so that it is caught up with, not left behind."""
-    out = path.copy()
-    step = v_max_mps * dt_s
-    speed = np.hypot(*np.diff(path, axis=0).T) / dt_s
-    fast = np.flatnonzero(speed > v_max_mps)
-    for k in range(int(fast[-1]) if fast.size else -1, -1, -1):
-        d = path[k] - out[k + 1]
-        dist = float(np.hypot(*d))
-        if dist > step:
-            out[k] = out[k + 1] + d * (step / dist)
-    return out
 
 
 class FormationPlanner:
@@ -164,11 +145,7 @@ class FormationPlanner:
         out = self.plan(uav.position[:2], uav.velocity[:2], acceleration, usv_poses, dt)
         own = np.column_stack([uav.position[:2], uav.velocity[:2], acceleration, jerk])
         error = own - self.flight_plan.at(stamp_ns * 1e-9)[:, :4]
-        ahead = self.path_ahead(stamp_ns * 1e-9, error) if self.cfg.use_flight_plan else None
-        if ahead is not None:  # the lead of keep_up, now
-            out = PlanOutput(out.point + ahead[0][0] - uav.position[:2], out.velocity + ahead[1][0] - uav.velocity[:2],
-                             out.slot, out.slot_velocity)
-        meetings = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses, ahead)
+        meetings = self.intercepts(stamp_ns * 1e-9, uav.position[:2], usv_poses, error)
         states = self._hull_states(usv_poses, dt)
         seen = np.all(np.isfinite(usv_poses), axis=1)
         cp = control_point(np.where(seen[:, None], usv_poses, 0.0), self.lookahead_m)
@@ -261,23 +238,13 @@ class FormationPlanner:
         n = len(slots)
         return PlanOutput(point, point_vel - grad, slots, np.tile(leader_vel, (n, 1)))
 
-    def path_ahead(self, t: float, tracking_error: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Positions (m) and velocities (m/s), (K, 2) each at the search's times ahead of `t` (s), of the leader the
-        USVs follow: the UAV's path, the plan plus its tracking error propagated by its tracking law from
-        `tracking_error` (2, 4) (hawkeye_common.flight_plan.tracking_error_ahead), led where it runs faster than
-        keep_up_fraction v_max (`keep_up`)."""
-        plan_xy, plan_vel = self.flight_plan.track(t + self._tau)
-        error, error_rate = tracking_error_ahead(self.tracking, tracking_error, self._tau)
-        xy = plan_xy + error
-        kept = keep_up(xy, self.cfg.intercept_step_s, self.cfg.keep_up_fraction * self.v_max_mps)
-        return kept, plan_vel + error_rate + np.gradient(kept - xy, self.cfg.intercept_step_s, axis=0)
-
     def intercepts(self, t: float, leader_xy: np.ndarray, usv_poses: np.ndarray,
-                   ahead: tuple[np.ndarray, np.ndarray] | None = None) -> Meetings:
+                   tracking_error: np.ndarray | None = None) -> Meetings:
         """The earliest points where each USV's control point, at v_max in a straight line, meets its reference
         predicted from the flight plan, and the reference's direction there; NaN rows for unseen USVs, beyond the
-        horizon or without a flight plan. The leader's path ahead is `ahead` (positions and velocities at the
-        search's times, as `path_ahead` gives them) or, with none, the plan plus the UAV's present offset from it.
+        horizon or without a flight plan. The UAV's path ahead is the plan plus its tracking error propagated by its
+        tracking law from `tracking_error` (2, 4) (hawkeye_common.flight_plan.tracking_error_ahead), or with none,
+        plus its present offset from the plan.
 
         The plan is searched in growing chunks from now on (INTERCEPT_CHUNK samples, then twice as many each time),
         each only for the USVs not met yet: in formation the meeting point is among the first samples."""
@@ -294,15 +261,14 @@ class FormationPlanner:
         while start < len(tau_all):
             tau = tau_all[start:start + size]
             start, size = start + size, 2 * size
-            if ahead is not None:
-                plan, plan_vel = ahead[0][start - len(tau):start], ahead[1][start - len(tau):start]
-                offset = np.zeros(2)
-            else:
-                plan, plan_vel = self.flight_plan.track(t + tau)
-            if offset is None:
+            plan, plan_vel = self.flight_plan.track(t + tau)
+            if tracking_error is not None:
+                error, error_rate = tracking_error_ahead(self.tracking, tracking_error, tau)
+                plan, plan_vel, offset = plan + error, plan_vel + error_rate, np.zeros(2)
+            elif offset is None:
                 offset = leader_xy - plan[0]  # the UAV's present tracking offset, carried forward
-            along = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
-            target = (plan + offset)[None, :, :] + self.formation.slots[left][:, None, :] + along[None, :, :]
+            ahead = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
+            target = (plan + offset)[None, :, :] + self.formation.slots[left][:, None, :] + ahead[None, :, :]
             gap = np.linalg.norm(target - cp[:, None, :], axis=2) - self.v_max_mps * tau  # reachable when <= 0
             met = gap <= 0.0
             found = met.any(axis=1)

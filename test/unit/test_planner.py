@@ -7,16 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from hawkeye_common.config import ConfigError
-from hawkeye_common.flight_plan import TrackingLawConfig, tracking_error_ahead
 from hawkeye_common.interfaces import UavObservation
 from hawkeye_common.usv import ControlPointConfig
 from hawkeye_planner.apf import ApfConfig
 from hawkeye_planner.formation import FormationConfig
-from hawkeye_planner.planner import FormationPlanner, Meetings, PlannerConfig, keep_up, lead_in
+from hawkeye_planner.planner import FormationPlanner, Meetings, PlannerConfig, lead_in
 
 SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])  # paper defaults, USV 1..4
 # Paper Fig. 3 among the USVs (either direction of communication): 1-2, 1-3, 2-4, 3-4.
@@ -245,10 +242,7 @@ def test_intercept_is_on_the_path_the_uav_will_fly_after_its_start() -> None:
     ahead = l * velocity / np.linalg.norm(velocity, axis=1)[:, None]
     poses = np.array([[-25.0, -2.5, 0.0], [-22.0, 7.5, 0.5], [-12.0, -9.0, 1.0], [-2.0, 5.0, 0.0]])
     planner = _planner(l)
-    times = np.arange(0.0, planner.cfg.intercept_horizon_s, planner.cfg.intercept_step_s)
-    planned, planned_vel = plan.track(t0 + times)
-    e, e_rate = tracking_error_ahead(TrackingLawConfig(), error, times)
-    with_error = planner.intercepts(t0, leader, poses, (planned + e, planned_vel + e_rate)).point
+    with_error = planner.intercepts(t0, leader, poses, error).point
     carried = planner.intercepts(t0, leader, poses).point
     misses = []
     for i in range(4):
@@ -258,13 +252,6 @@ def test_intercept_is_on_the_path_the_uav_will_fly_after_its_start() -> None:
         np.testing.assert_allclose(with_error[i], target[k], atol=0.02)
         misses.append(float(np.linalg.norm(carried[i] - target[k])))
     assert max(misses) > 1.0
-    # The path the USVs follow leads the UAV's where it runs faster than they can, and is the UAV's after that.
-    kept, _ = planner.path_ahead(t0, error)
-    step = planner.cfg.intercept_step_s
-    assert np.max(np.hypot(*np.diff(kept, axis=0).T)) / step <= 1.5 * (1 + 1e-9)
-    fast = np.flatnonzero(np.hypot(*np.diff(planned + e, axis=0).T) / step > 1.5)
-    assert fast.size and np.max(np.linalg.norm(kept[:fast[-1]] - (planned + e)[:fast[-1]], axis=1)) > 0.1
-    np.testing.assert_array_equal(kept[fast[-1] + 1:], (planned + e)[fast[-1] + 1:])
 
 
 def test_a_hull_that_turns_slowly_heads_for_the_corner_where_its_way_in_joins_the_reference_path() -> None:
@@ -287,26 +274,6 @@ def test_a_hull_that_turns_slowly_heads_for_the_corner_where_its_way_in_joins_th
 def test_intercepts_off_without_a_flight_plan() -> None:
     poses = np.array([[-20.0, -2.5, 0.0]] * 4)
     assert np.all(np.isnan(_planner(0.3, use_flight_plan=False).intercepts(0.0, np.zeros(2), poses).point))
-
-
-def test_keep_up_leads_a_path_that_runs_too_fast_so_as_to_be_caught_up_with() -> None:
-    path = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [3.0, 0.0], [4.0, 0.0]])  # 3 m in the third second
-    np.testing.assert_allclose(keep_up(path, 1.0, 1.0), [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]], atol=1e-12)
-    slow = np.column_stack([np.arange(6.0), np.zeros(6)])
-    np.testing.assert_array_equal(keep_up(slow, 1.0, 1.0), slow)
-
-
-@settings(max_examples=50, deadline=None)
-@given(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=2, max_size=30), st.floats(0.5, 3.0))
-def test_keep_up_never_outruns_v_max_and_meets_the_path_after_its_last_fast_step(
-        steps: list[tuple[float, float]], v_max: float) -> None:
-    path = np.cumsum(np.array(steps), axis=0) * 0.1
-    out = keep_up(path, 0.1, v_max)
-    assert np.all(np.hypot(*np.diff(out, axis=0).T) / 0.1 <= v_max * (1 + 1e-9))
-    speed = np.hypot(*np.diff(path, axis=0).T) / 0.1
-    fast = np.flatnonzero(speed > v_max)
-    last = int(fast[-1]) + 1 if fast.size else 0
-    np.testing.assert_array_equal(out[last:], path[last:])
 
 
 def test_a_usv_lost_from_view_keeps_repelling_from_where_it_was_last_seen() -> None:
