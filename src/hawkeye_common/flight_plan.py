@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -53,6 +54,14 @@ class TrackingLawConfig:
         a[3] = [-self.r1, -self.r2, -self.r3, -self.r4]
         return a
 
+    @cached_property
+    def error_modes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(roots (4,), eigenvectors (4, 4) as columns) of `error_matrix`: the distinct roots of a Hurwitz quartic,
+        so it is diagonalisable. Computed once per config; the planner propagates the error every frame."""
+        lam, vec = np.linalg.eig(self.error_matrix)
+        lam.flags.writeable = vec.flags.writeable = False
+        return lam, vec
+
 
 def tracking_error_ahead(law: TrackingLawConfig, error: ArrayLike, tau: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """The UAV's tracking error (K, 2) in m and its rate (K, 2) in m/s at the times `tau` (K,) in s ahead, from its
@@ -60,7 +69,7 @@ def tracking_error_ahead(law: TrackingLawConfig, error: ArrayLike, tau: ArrayLik
     z0 = np.asarray(error, dtype=float)
     if z0.shape != (2, 4):
         raise ValueError(f"error must have shape (2, 4), got {z0.shape}")
-    lam, vec = np.linalg.eig(law.error_matrix)  # the distinct roots of a Hurwitz quartic: diagonalisable
+    lam, vec = law.error_modes
     modal = np.linalg.solve(vec, z0.T)  # (4, 2)
     growth = np.exp(np.outer(np.asarray(tau, dtype=float), lam))  # (K, 4)
     z = np.einsum("sm,km,ma->ksa", vec[:2], growth, modal).real  # (K, [e, e'], axis)
