@@ -261,7 +261,8 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        faulthandler.unregister(STACK_DUMP_SIGNAL)
+        # The stack dump stays registered to the end of the process: a node stuck after this (in the interpreter's
+        # exit, DDS teardown) would otherwise die of the launcher's STACK_DUMP_SIGNAL without saying where it was.
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return code
