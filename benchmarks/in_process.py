@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-NOT_COMPARED = {"wall_time_s", "real_time_factor", "mode", "scenario", "bag", "recording"}
+NOT_COMPARED = {"wall_time_s", "real_time_factor", "mode", "scenario", "bag", "recording", "timing"}
 KEYS = ("convergence_times_s", "steady_state_max_error_m", "min_separation_m", "max_abs_error_after_convergence_m",
         "perception_rms_error_m", "heading_rms_error_rad", "saturation_fraction")
 

@@ -36,6 +36,7 @@ from hawkeye_common.conversions import to_ns
 from hawkeye_common.dds import default_environment
 from hawkeye_common.diagnostics import published_report
 from hawkeye_common.readiness import Announcement
+from hawkeye_common.timing import StepTrace
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -95,6 +96,7 @@ class HawkeyeNode(Node):
         self._ready_pub = self.create_counted_publisher(DiagnosticStatus, topics.NODE_READY, topics.NODE_READY_QOS)
         self._announced: Announcement | None = None
         self._announce_timer: Timer | None = None
+        self.trace = StepTrace.from_environment(self.fully_qualified_name)
 
     def create_counted_publisher(self, msg_type: Any, topic: str, qos: Any) -> CountedPublisher:
         pub = CountedPublisher(self.create_publisher(msg_type, topic, qos))
@@ -259,6 +261,7 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
         code = EXIT_CONFIG
     finally:
         if node is not None:
+            node.trace.write()
             node.destroy_node()
         rclpy.try_shutdown()
         # The stack dump stays registered to the end of the process: a node stuck after this (in the interpreter's

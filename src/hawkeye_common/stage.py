@@ -54,6 +54,7 @@ class Stage:
     arrived once); for inputs that do not change from frame to frame, such as camera_info.
     outputs: `step`'s answer, one message per port; re-published as they were when the stamp is re-sent.
     extras: published after the answer, once, off the lockstep's critical path (controller internals for plots).
+    wants_frame_age: the node sets `frame_age_s`, which a step may call.
     latest_only: a node that falls behind skips to its newest complete stamp (real-time pacing); in lockstep, with
     one step in flight, every stamp runs.
     """
@@ -66,6 +67,10 @@ class Stage:
         self.latched: dict[Hashable, Port] = {}
         self.outputs: list[Port] = []
         self.extras: list[Port] = []
+        # Wall time (s) since the node's clock reached a stamp: how old that frame's data are now. 0 where time
+        # stands still until a step is answered (in process); a StageNode measures it if the stage wants it.
+        self.wants_frame_age = False
+        self.frame_age_s: Callable[[int], float] = lambda stamp_ns: 0.0
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         """The answer to the inputs of `stamp_ns` (keys of `inputs` and `latched`), or None when they are rejected

@@ -3,15 +3,22 @@ and cached for re-sent steps."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Hashable, Mapping
 from typing import Any
 
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock as ClockMsg
+
 from hawkeye_common import conversions as cv
+from hawkeye_common import topics
 from hawkeye_common.config import Params
 from hawkeye_common.lockstep import OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
 from hawkeye_common.stage import Stage, StageFactory
+
+_CLOCK_HISTORY = 64  # stamps whose /clock arrival is kept (3 s at 20 Hz)
 
 
 class StageNode(HawkeyeNode):
@@ -33,6 +40,21 @@ class StageNode(HawkeyeNode):
         for key, port in stage.latched.items():
             self.create_subscription(port.msg_type, port.topic, lambda m, key=key: self._on_latched(key, m),
                                      port.qos)
+        self._clock_reached: dict[int, int] = {}  # stamp ns -> steady ns when the clock reached it
+        if stage.wants_frame_age:
+            self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, QoSProfile(depth=10))
+            stage.frame_age_s = self._frame_age_s
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        self._clock_reached[cv.to_ns(msg.clock)] = time.monotonic_ns()
+        while len(self._clock_reached) > _CLOCK_HISTORY:
+            del self._clock_reached[next(iter(self._clock_reached))]
+
+    def _frame_age_s(self, stamp_ns: int) -> float:
+        """Steady-clock time since /clock reached stamp_ns (0 if it has not been seen: a stamp from the future, or
+        a node on the system clock)."""
+        reached = self._clock_reached.get(stamp_ns)
+        return 0.0 if reached is None else max(time.monotonic_ns() - reached, 0) * 1e-9
 
     def _on_latched(self, key: Hashable, msg: Any) -> None:
         first = self._latched[key] is None
@@ -45,17 +67,21 @@ class StageNode(HawkeyeNode):
         if waiting:
             self.get_logger().info(f"waiting for {', '.join(waiting)}", throttle_duration_sec=2.0)
             return False  # keep the inputs: the first latched message retries them
+        self.trace.mark(stamp_ns, "ready")
         self._answer_stamp(stamp_ns, msgs)
         return True
 
     def _answer(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> None:
+        self.trace.mark(stamp_ns, "start")
         answer = self.stage.step(stamp_ns, {**msgs, **self._latched})
         if answer is None:
             return
         self.out.set(list(answer.messages))
+        self.trace.mark(stamp_ns, "answered")
         if any(pub.get_subscription_count() > 0 for pub in self.extra_pubs):
             for pub, msg in zip(self.extra_pubs, answer.extras()):
                 pub.publish(msg)
+        self.trace.end(stamp_ns)
 
 
 def run_stage(factory: StageFactory, argv: list[str] | None = None) -> int:

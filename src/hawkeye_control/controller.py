@@ -13,11 +13,13 @@ the neighbours' controllers share); while this USV is unseen, the barrier acts o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
 
+from hawkeye_common.config import param, require
 from hawkeye_common.interfaces import Reference
 from hawkeye_common.usv import ControlPointConfig, HullConfig, SafetyConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig, make_controller
@@ -49,6 +51,20 @@ class Command:
     sighting: Sighting
 
 
+@dataclass(frozen=True)
+class LatencyConfig:
+    compensate_latency: bool = param(False, "act on the pose and reference predicted to when the command reaches "
+                                     "the hull: the frame's age once its inputs are complete plus "
+                                     "command_delay_s (real time; off in lockstep, where the sim applies each "
+                                     "command at its frame's time)")
+    command_delay_s: float = param(0.002, "time from the inputs being complete to the command reaching the hull, "
+                                   "beyond the frame's age: the controller's own work and the transport", "s")
+
+    def __post_init__(self) -> None:
+        require(math.isfinite(self.command_delay_s) and self.command_delay_s >= 0.0, "command_delay_s",
+                f"must be finite and >= 0, got {self.command_delay_s!r}")
+
+
 class UsvController:
     """State: the control law's, the predictor's and the stamp of the previous frame (the step length dt)."""
 
@@ -61,14 +77,19 @@ class UsvController:
         self.predictor = PosePredictor(loss, wave)
         self._prev_stamp: int | None = None
 
-    def step(self, stamp_ns: int, estimate: np.ndarray | None, ref: Reference) -> Command:
+    def step(self, stamp_ns: int, estimate: np.ndarray | None, ref: Reference, delay_s: float = 0.0) -> Command:
         """The command for the frame of `stamp_ns` (ns): the USV's pose estimate [x, y, yaw] (None: not seen) and
-        its reference. dt is the time since the previous frame (0 at the first)."""
+        its reference. dt is the time since the previous frame (0 at the first). `delay_s`: how long after the
+        frame's time the command reaches the hull (real time); the law then acts on the pose the last command
+        leads to by then and on the reference moved on along its velocity."""
         dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
         self._prev_stamp = stamp_ns
         pose = self.predictor.pose(estimate, dt)
         if pose is None:
             return Command(0.0, 0.0, None, Sighting.LOST)
+        if delay_s > 0.0:
+            pose = self.predictor.ahead(pose, delay_s)
+            ref = replace(ref, point=ref.point + delay_s * ref.velocity)
         out = self.law.step(dt, pose, ref.point, ref.velocity, ref.intercept)
         v, w = out.v, out.w
         step_s = dt if dt > 0.0 else FIRST_FRAME_PERIOD_S

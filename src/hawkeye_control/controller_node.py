@@ -5,7 +5,10 @@ stamped with the frame it answers), then the sliding surface and the adapted gai
 The work is hawkeye_control.controller.UsvController: `law` picks the fuzzy adaptive terminal SMC (default) or a
 baseline (hawkeye_control.baselines); a USV reported "not seen" is controlled on its dead-reckoned pose for at most
 `predict_horizon_s` (0 by default), then commanded to stop with its controller state held (and not published)
-until it is seen again; `wave_filter.*` acts on the low-frequency part of the position. Sees no ground truth."""
+until it is seen again; `wave_filter.*` acts on the low-frequency part of the position; with
+`compensate_latency` (the launcher's real time) the law acts on the pose and reference predicted to when the
+command reaches the hull, from the frame's age (the steady clock since /clock reached its stamp). Sees no ground
+truth."""
 
 from __future__ import annotations
 
@@ -23,7 +26,7 @@ from hawkeye_common.stage_node import run_stage
 from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_common.usv import ControlPointConfig, HullConfig, SafetyConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig
-from hawkeye_control.controller import Sighting, UsvController
+from hawkeye_control.controller import LatencyConfig, Sighting, UsvController
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_control.prediction import LossConfig
 from hawkeye_control.wave_filter import WaveFilterConfig
@@ -39,6 +42,10 @@ class ControllerStage(Stage):
                                   params.config(UsvLimits), params.config(ControlPointConfig),
                                   params.config(LossConfig), params.config(WaveFilterConfig, "wave_filter."),
                                   params.config(SafetyConfig, "safety."), params.config(HullConfig, "hull."))
+        self.latency = params.config(LatencyConfig)
+        self.wants_frame_age = self.latency.compensate_latency
+        if self.wants_frame_age:
+            logger.info(f"compensating latency: each frame's age + {self.latency.command_delay_s:g} s")
         self.inputs = {"pose": Port("pose", PoseStamped), "reference": Port("reference", MultiDOFJointTrajectory)}
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.outputs = [Port("cmd_vel", Twist), Port("lockstep/ack", TwistStamped)]
@@ -51,7 +58,9 @@ class ControllerStage(Stage):
         except cv.MessageError as exc:
             self.logger.warning(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
             return None
-        cmd = self.core.step(stamp_ns, pose, ref)
+        latency = self.latency
+        delay = self.frame_age_s(stamp_ns) + latency.command_delay_s if latency.compensate_latency else 0.0
+        cmd = self.core.step(stamp_ns, pose, ref, delay)
         if cmd.sighting is Sighting.LOST:
             self.logger.warning("own USV not seen: stopping", throttle_duration_sec=2.0)
         elif cmd.sighting is Sighting.PREDICTED:

@@ -75,6 +75,11 @@ class PosePredictor:
         along = float(np.array([math.cos(yaw), math.sin(yaw)]) @ wave.wave_velocity(wave.cfg.compensation_lead_s))
         return min(max(v - wave.cfg.surge_compensation * along, v_min), v_max)
 
+    def ahead(self, pose: np.ndarray, delay_s: float) -> np.ndarray:
+        """`pose` delay_s (s) later under the last command sent, which the hull follows until the next one reaches
+        it."""
+        return step_unicycle(pose[None, :], np.array([self._command[0]]), np.array([self._command[1]]), delay_s)[0]
+
     def commanded(self, v: float, w: float) -> None:
         """The command sent for the pose just returned: the motion the next prediction follows."""
         self._command = (float(v), float(w))

@@ -74,6 +74,7 @@ class EvaluatorNode(HawkeyeNode):
         got.add(key)
         if len(got) == 1 + 3 * self.n:
             self.done_pub.publish(Header(stamp=cv.to_stamp(stamp)))
+            self.trace.end(stamp)
 
     def _on_uav(self, msg: Odometry) -> None:
         self._received(self.tables.take_uav(msg), ("uav",))

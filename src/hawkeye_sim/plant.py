@@ -5,6 +5,7 @@ latest commands. The sim node publishes its state and feeds it the commands; the
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,19 +94,42 @@ class Plant:
         self.commands[i] = [v, w]
         return True
 
-    def advance(self) -> None:
+    def advance(self, switches: Sequence[tuple[float, int, float, float]] = ()) -> int:
         """One step of every body: the commands saturated at the USVs' limits, the sea and the current taken at
-        mid-step."""
-        v, w = saturate(self.commands[:, 0], self.commands[:, 1], self.limits)
+        mid-step (the drift of the unicycle; each stretch's own for the Otter). `switches` (real time: a command
+        applied as it arrives, as a boat's autopilot does) are (f, i, v, w): USV i's command becomes (v m/s,
+        w rad/s) a fraction f of the way through the step (f <= 0: from its start), in order of f; the step is
+        integrated stretch by stretch between them. Returns how many switches were refused as non-finite."""
         dt = self.cfg.step_s
         t = self.k * dt
+        refused, cuts = 0, []
+        for f, i, v_cmd, w_cmd in sorted(switches, key=lambda e: e[0]):
+            if not f < 1.0:
+                raise ValueError(f"a command switch at f = {f} of the step belongs to a later step")
+            if f <= 0.0:
+                refused += not self.command(i, v_cmd, w_cmd)
+            else:
+                cuts.append((f, i, v_cmd, w_cmd))
         if self.fossen is None:
             self.drift = self.sea.velocity_disturbance(t + 0.5 * dt, self.usv[:, :2])
+        start = 0.0
+        for f, i, v_cmd, w_cmd in [*cuts, (1.0, -1, 0.0, 0.0)]:
+            if f > start:
+                self._integrate(t + start * dt, (f - start) * dt)
+                start = f
+            if i >= 0:
+                refused += not self.command(i, v_cmd, w_cmd)
+        self.uav.step(t, dt)
+        self.k += 1
+        return refused
+
+    def _integrate(self, t: float, dt: float) -> None:
+        """The USVs from t over dt (s) under the present commands."""
+        v, w = saturate(self.commands[:, 0], self.commands[:, 1], self.limits)
+        if self.fossen is None:
             self.usv = step_drifting_unicycle(self.usv, v, w, dt, self.drift)
         else:
             self.usv = self.fossen.step_in_sea(self.sea, t, self.usv, v, w, dt)
-        self.uav.step(t, dt)
-        self.k += 1
 
     def usv_velocity(self, i: int) -> tuple[np.ndarray, float]:
         """USV i's world velocity (3,) m/s and yaw rate rad/s over the step that ended in its present state."""

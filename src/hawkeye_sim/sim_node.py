@@ -6,8 +6,10 @@ ground truth, and applies /usv_<i>/cmd_vel.
 Pacing. `lockstep`: step k+1 is integrated only once every controller has answered step k (its ack on
 `usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
 arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic` set, an observer (the evaluator)
-must also have taken in the step. `realtime`: steps follow the wall clock, and a USV whose answer to the previous
-step has not arrived keeps its last command, which is counted as a stale command.
+must also have taken in step k-1 (so that it works beside step k rather than on the loop's path), and the last
+step before the run ends. `realtime`: steps follow the wall clock; each cmd_vel is applied from the moment it
+arrives, within the step, as a boat's autopilot would; a USV whose answer to the previous step has not arrived at
+the next step's time counts a stale command.
 
 Start and end. Stepping starts once hawkeye_sim.start_barrier lets it: every node named in `wait_for_nodes` has
 announced itself and matched, and the `recorder` records everything. The run ends after its last step is answered.
@@ -57,7 +59,9 @@ class SimConfig:
     recorder: str = param("", "fully qualified name of a recorder that must subscribe to every topic the "
                           "nodes of wait_for_nodes and the sim publish before the first step (empty = none)")
     observer_topic: str = param("", "std_msgs/Header topic of an observer that must have taken in each step before "
-                                "the next one (lockstep only; empty = none), e.g. 'evaluator/step_done'")
+                                "the one after the next (it runs one step behind, beside the loop) and the last "
+                                "step before the run ends (lockstep only; empty = none), e.g. "
+                                "'evaluator/step_done'")
 
     def __post_init__(self) -> None:
         require_positive(self, "duration_s", "lockstep_timeout_s", "progress_period_s")
@@ -112,6 +116,7 @@ class SimNode(HawkeyeNode):
         self.plant = Plant.from_params(NodeParams(self))
         n = self.plant.n_usv
         self._last_twist: list[Twist | None] = [None] * n
+        self._arrived: list[tuple[float, int, Twist]] = []  # real time: (monotonic s, USV, cmd_vel) not yet applied
         self._ack: list[tuple[int, tuple[float, ...]] | None] = [None] * n
         self.stale_commands = 0
         self.resends = 0
@@ -134,8 +139,6 @@ class SimNode(HawkeyeNode):
             self.create_subscription(Header, self.cfg.observer_topic, self._on_observer, topics.STATE_QOS)
         if self.cfg.pacing == "lockstep":
             self.create_timer(self.cfg.lockstep_timeout_s / 4, self._check_timeout, clock=self._wall)
-        else:
-            self.create_timer(self.plant.cfg.step_s, self._realtime_tick, clock=self._wall)
         self.get_logger().info(
             f"{n} USVs, step {self.plant.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}, "
             f"UAV model {type(self.plant.uav).__name__}")
@@ -157,20 +160,34 @@ class SimNode(HawkeyeNode):
         self.stop_announcing()  # the barrier, the one reader of the announcements, has passed
         self._started = True
         self._t_start = time.monotonic()
+        if self.cfg.pacing == "realtime":  # ticks in phase with the steps' wall times
+            self.create_timer(self.plant.cfg.step_s, self._realtime_tick, clock=self._wall)
         self._publish_step()
 
     # --- inputs ------------------------------------------------------------------------------------------------
     def _on_cmd(self, i: int, msg: Twist) -> None:
         self._last_twist[i] = msg
+        if self.cfg.pacing == "realtime":
+            self._arrived.append((time.monotonic(), i, msg))
         self._maybe_advance()
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
         self._ack[i] = (cv.to_ns(msg.header.stamp), _twist_tuple(msg.twist))
+        self.trace.mark(self._ack[i][0], f"ack_{i + 1}")
         self._maybe_advance()
 
     def _on_observer(self, msg: Header) -> None:
-        self._observer_stamp = cv.to_ns(msg.stamp)
+        stamp = cv.to_ns(msg.stamp)
+        self._observer_stamp = stamp if self._observer_stamp is None else max(self._observer_stamp, stamp)
         self._maybe_advance()
+
+    def _observed(self) -> bool:
+        """The observer keeps up: it has the step before this one (this one, at the last step)."""
+        if not self.cfg.observer_topic:
+            return True
+        last = self.cfg.is_last(self.plant.t_ns)
+        needed = self.plant.t_ns if last else self.plant.t_ns - self.plant.cfg.step_ns
+        return needed < 0 or (self._observer_stamp is not None and self._observer_stamp >= needed)
 
     def _answered(self, i: int) -> bool:
         """USV i's controller answered the current step and its cmd_vel for that answer has arrived."""
@@ -181,8 +198,7 @@ class SimNode(HawkeyeNode):
     def _maybe_advance(self) -> None:
         if self.cfg.pacing != "lockstep" or not self._started or self._done:
             return
-        observed = not self.cfg.observer_topic or self._observer_stamp == self.plant.t_ns
-        if observed and all(self._answered(i) for i in range(self.plant.n_usv)):
+        if self._observed() and all(self._answered(i) for i in range(self.plant.n_usv)):
             self._advance_or_finish()
 
     def _realtime_tick(self) -> None:
@@ -205,16 +221,32 @@ class SimNode(HawkeyeNode):
             self._advance()
 
     def _advance(self) -> None:
-        for i, twist in enumerate(self._last_twist):
-            if twist is not None and not self.plant.command(i, *twist_command(twist)):
-                self.rejected_commands += 1
-                self.get_logger().warning(f"usv_{i + 1}: non-finite cmd_vel ignored", throttle_duration_sec=1.0)
-        self.plant.advance()
+        started = time.monotonic_ns()
+        if self.cfg.pacing == "realtime":
+            refused = self.plant.advance(self._switches())
+        else:
+            refused = sum(not self.plant.command(i, *twist_command(twist))
+                          for i, twist in enumerate(self._last_twist) if twist is not None)
+            self.plant.advance()
+        if refused:
+            self.rejected_commands += refused
+            self.get_logger().warning(f"{refused} non-finite cmd_vel ignored", throttle_duration_sec=1.0)
+        self.trace.mark(self.plant.t_ns, "start", started)
         self._publish_step()
+
+    def _switches(self) -> list[tuple[float, int, float, float]]:
+        """The commands that arrived while the present step ran in wall time, each applied from its arrival on, as
+        a boat's autopilot would (hawkeye_sim.plant.Plant.advance); later ones wait for the next step."""
+        dt = self.plant.cfg.step_s
+        begins = self._sent_at  # when the present step was published: its start in wall time
+        now = [a for a in self._arrived if a[0] < begins + dt]
+        self._arrived = [a for a in self._arrived if a[0] >= begins + dt]
+        return [((at - begins) / dt, i, *twist_command(msg)) for at, i, msg in now]
 
     def _publish_step(self) -> None:
         for pub, msg in zip(self.pubs, observations(self.plant)):
             pub.publish(msg)
+        self.trace.end(self.plant.t_ns)
         self._sent_at = time.monotonic()
         t = self.plant.t_ns * 1e-9
         if t + 1e-9 >= self._next_progress:
@@ -227,7 +259,7 @@ class SimNode(HawkeyeNode):
     def _check_timeout(self) -> None:
         if self._started and not self._done and time.monotonic() - self._sent_at > self.cfg.lockstep_timeout_s:
             missing = [f"usv_{i + 1}" for i in range(self.plant.n_usv) if not self._answered(i)]
-            if self.cfg.observer_topic and self._observer_stamp != self.plant.t_ns:
+            if not self._observed():
                 missing.append(self.cfg.observer_topic)
             self.resends += 1
             self.get_logger().warning(f"step {self.plant.k} (t = {self.plant.t_ns * 1e-9:.2f} s) unanswered by "

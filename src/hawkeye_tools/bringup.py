@@ -34,10 +34,12 @@ from hawkeye_common.config import ConfigError, MappingParams
 from hawkeye_common.dds import default_environment
 from hawkeye_common.node_main import STACK_DUMP_SIGNAL
 from hawkeye_common.scenario import ScenarioError, load_scenario, parameters_of, read_params_file
+from hawkeye_common.timing import TRACE_DIR_ENV
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
 from hawkeye_perception.detector_node import detector_hulls
 from hawkeye_tools.bag_tools import BagInfo, read_info
 from hawkeye_tools.scenario_nodes import scenario_nodes
+from hawkeye_tools.step_timing import load_traces, print_timing, timing_summary
 
 ROOT = Path(__file__).resolve().parents[2]
 EVALUATOR_TIMEOUT_S = 30.0
@@ -90,6 +92,8 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
            "/sim": sim}
     if bag_dir is not None:
         out["/recorder"] = {"output": str(bag_dir)}
+    if args.realtime:  # a command reaches its hull a frame's age after the frame (hawkeye_control.controller)
+        out["/**/controller"] = {"compensate_latency": True}
     return {name: {"ros__parameters": params} for name, params in out.items()}
 
 
@@ -176,10 +180,11 @@ class Launcher:
                 pass
 
 
-def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: Path, mode: str) -> dict:
+def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: Path, mode: str,
+                   timing: dict | None = None) -> dict:
     """The run's summary: the evaluator's metrics, the run's wall time (start-up and shut-down included), the
-    real-time factor while stepping, the bag and how complete it is, the scenario, and the mode ("graph" or
-    "in_process")."""
+    real-time factor while stepping, the bag and how complete it is, the scenario, the mode ("graph" or
+    "in_process") and where the time went (hawkeye_tools.step_timing; None in process: no per-node traces)."""
     summary = dict(metrics)
     summary["wall_time_s"] = round(wall_s, 3)
     # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
@@ -189,10 +194,13 @@ def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: P
         summary["recording"] = recording_summary(read_info(bag_dir))
     summary["scenario"] = str(config)
     summary["mode"] = mode
+    summary["timing"] = timing
     return summary
 
 
 def report(summary: dict, summary_path: Path) -> None:
+    if summary["timing"]:
+        print_timing(summary["timing"])
     print_table(summary)
     if summary["bag"] is not None:
         print_recording(summary["recording"])
@@ -320,6 +328,9 @@ def main(argv: list[str] | None = None) -> int:
 
     env = dict(default_environment(dict(os.environ)))
     env["PYTHONUNBUFFERED"] = "1"
+    trace_dir = summary_path.with_name(summary_path.stem + ".trace")
+    shutil.rmtree(trace_dir, ignore_errors=True)
+    env[TRACE_DIR_ENV] = str(trace_dir)
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     overrides_file = summary_path.with_name(summary_path.stem + ".overrides.yaml")
@@ -370,7 +381,8 @@ def main(argv: list[str] | None = None) -> int:
     if recorder is not None and recorder.proc.returncode != 0:
         print(f"[bringup] FAILED: recorder exited with code {recorder.proc.returncode}", file=sys.stderr)
         return 1
-    summary = finish_summary(json.loads(metrics_path.read_text()), wall, bag_dir, args.config, "graph")
+    summary = finish_summary(json.loads(metrics_path.read_text()), wall, bag_dir, args.config, "graph",
+                             timing_summary(load_traces(trace_dir)))
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     metrics_path.unlink()
     overrides_file.unlink()

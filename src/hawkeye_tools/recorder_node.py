@@ -32,7 +32,7 @@ from rclpy.timer import Timer
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from hawkeye_common.topics import DIAGNOSTICS, NODE_READY
+from hawkeye_common.topics import CLOCK, DIAGNOSTICS, NODE_READY
 from hawkeye_common.config import ConfigError, param, require, require_positive
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
@@ -232,6 +232,7 @@ class RecorderNode(HawkeyeNode):
     def _writer_for(self, topic: str) -> Callable[[bytes], None]:
         """Raw callback of one topic: `data` is the serialized message."""
         sequence = 0
+        clock = topic == CLOCK
 
         def write(data: bytes) -> None:
             nonlocal sequence
@@ -240,6 +241,8 @@ class RecorderNode(HawkeyeNode):
             now = time.time_ns()
             sequence += 1
             self._bag.write(topic, data, now, now, sequence=sequence)
+            if clock:
+                self.trace.end(sequence)  # a step, for CPU per step: the recorder does not read stamps
 
         return write
 

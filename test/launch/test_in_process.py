@@ -22,7 +22,7 @@ pytestmark = pytest.mark.slow  # multi-process runs
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "config").glob("*.yaml"))
 # What differs by construction: how long the run took, where it ran, and where its files are.
-NOT_COMPARED = {"wall_time_s", "real_time_factor", "mode", "scenario", "bag", "recording"}
+NOT_COMPARED = {"wall_time_s", "real_time_factor", "mode", "scenario", "bag", "recording", "timing"}
 # Topics only the graph has: ROS's own, the readiness protocol and the evaluator's lockstep acknowledgement.
 GRAPH_ONLY = {"/rosout", "/parameter_events", "/hawkeye/node_ready", "/evaluator/step_done", "/diagnostics"}
 

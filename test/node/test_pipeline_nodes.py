@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
 import math
 
@@ -253,11 +254,13 @@ def test_control_path_subscribes_to_no_ground_truth(ros_context, factory, ns):
         node.destroy_node()
 
 
-def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
+def _observed_sim(ros_context, executor, duration_s: float, observes: Callable[[int], bool]) -> SimNode:
+    """A lockstep sim of one USV with an observer, and a driver that answers every step at once and observes the
+    steps (stamps ns) for which `observes` holds."""
     from std_msgs.msg import Header
 
     sim = SimNode(context=ros_context, parameter_overrides=[
-        Parameter("duration_s", value=1.0), Parameter("lockstep_timeout_s", value=0.3),
+        Parameter("duration_s", value=duration_s), Parameter("lockstep_timeout_s", value=0.3),
         Parameter("observer_topic", value="evaluator/step_done"),
         Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0])])
     driver = rclpy.create_node("driver", context=ros_context)
@@ -266,21 +269,41 @@ def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
     cmd = driver.create_publisher(Twist, topics.cmd_vel(1), STATE_QOS)
     ack = driver.create_publisher(TwistStamped, topics.ack(1), STATE_QOS)
     observer = driver.create_publisher(Header, "evaluator/step_done", STATE_QOS)
-    observed: list[int] = []
 
     def answer(m: Odometry) -> None:
         cmd.publish(Twist())
         a = TwistStamped()
         a.header.stamp = m.header.stamp
         ack.publish(a)
-        if cv.to_ns(m.header.stamp) < 100_000_000:  # the observer takes in steps 0 and 1 only
-            observed.append(cv.to_ns(m.header.stamp))
+        if observes(cv.to_ns(m.header.stamp)):
             observer.publish(Header(stamp=m.header.stamp))
 
     driver.create_subscription(Odometry, topics.ground_truth(1), answer, STATE_QOS)
-    spin_until(executor, lambda: sim.resends >= 3 and sim.plant.k == 2)
-    assert sim.plant.k == 2 and not sim.finished.done()  # controllers answered step 2, the observer did not
+    return sim
+
+
+def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
+    observed: list[int] = []
+
+    def observes(stamp: int) -> bool:  # the observer takes in steps 0 and 1 only
+        if stamp < 100_000_000:
+            observed.append(stamp)
+        return stamp < 100_000_000
+
+    sim = _observed_sim(ros_context, executor, 1.0, observes)
+    spin_until(executor, lambda: sim.resends >= 3 and sim.plant.k == 3)
+    # One step behind: step 3 came once the observer had step 1; step 4 needs step 2, which it did not take in.
+    assert sim.plant.k == 3 and not sim.finished.done()
     assert set(observed) == {0, 50_000_000}
+
+
+def test_the_run_ends_only_once_its_observer_has_the_last_step(ros_context, executor):
+    take_last = [False]
+    sim = _observed_sim(ros_context, executor, 0.1, lambda stamp: stamp < 100_000_000 or take_last[0])
+    spin_until(executor, lambda: sim.resends >= 2)
+    assert sim.plant.k == 2 and not sim.finished.done()  # the last step (0.1 s) answered, but not observed
+    take_last[0] = True  # the next re-send of the last step is observed
+    spin_until(executor, lambda: sim.finished.done())
 
 
 def test_realtime_sim_counts_every_unanswered_step_as_stale(ros_context, executor):
@@ -292,3 +315,24 @@ def test_realtime_sim_counts_every_unanswered_step_as_stale(ros_context, executo
     # Nobody answers: each of the 7 states (t = 0 .. 0.3 s) was followed by a step on the last (zero) commands.
     assert sim.plant.k == 6 and sim.stale_commands == 2 * 7
     np.testing.assert_array_equal(sim.plant.usv[:, :2], [[0.0, 0.0], [0.0, 5.0]])
+
+
+def test_a_controller_compensating_latency_times_each_frame_from_its_clock(ros_context, executor):
+    from rosgraph_msgs.msg import Clock
+
+    plain = StageNode(ControllerStage, context=ros_context, namespace="usv_1")
+    node = StageNode(ControllerStage, context=ros_context, namespace="usv_2",
+                     parameter_overrides=[Parameter("compensate_latency", value=True)])
+    driver = rclpy.create_node("driver", context=ros_context)
+    for n in (plain, node, driver):
+        executor.add_node(n)
+    clock = driver.create_publisher(Clock, topics.CLOCK, 10)
+    stamp = 1_250_000_000
+    spin_until(executor, lambda: node._clock_reached.get(stamp) is not None,
+               on_idle=lambda: clock.publish(Clock(clock=cv.to_stamp(stamp))))
+    first = node.stage.frame_age_s(stamp)
+    spin_until(executor, lambda: node.stage.frame_age_s(stamp) >= first + 0.01)  # it grows with the wall clock
+    assert node.stage.frame_age_s(stamp + 1) == 0.0  # a stamp its clock has not reached
+    assert not plain.stage.wants_frame_age and plain.stage.frame_age_s(stamp) == 0.0
+    for n in (plain, node, driver):
+        n.destroy_node()

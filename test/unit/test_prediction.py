@@ -41,3 +41,48 @@ def test_a_zero_horizon_stops_at_once() -> None:
 def test_validation() -> None:
     with pytest.raises(ConfigError, match="predict_horizon_s"):
         LossConfig(predict_horizon_s=-1.0)
+
+
+@pytest.mark.parametrize("v, w", [(1.2, 0.0), (0.8, 0.4), (0.5, -1.1)])
+def test_ahead_is_where_the_last_command_takes_the_hull(v: float, w: float) -> None:
+    predictor = PosePredictor(LossConfig())
+    x0, y0, yaw0, d = 2.0, -1.0, 0.3, 0.037
+    pose = predictor.pose(np.array([x0, y0, yaw0]), 0.05)
+    predictor.commanded(v, w)
+    if w == 0.0:
+        expected = [x0 + v * d * np.cos(yaw0), y0 + v * d * np.sin(yaw0), yaw0]
+    else:  # the arc of radius v / w
+        expected = [x0 + v / w * (np.sin(yaw0 + w * d) - np.sin(yaw0)),
+                    y0 - v / w * (np.cos(yaw0 + w * d) - np.cos(yaw0)), yaw0 + w * d]
+    np.testing.assert_allclose(predictor.ahead(pose, d), expected, atol=1e-12)
+    np.testing.assert_array_equal(predictor.pose(np.array([x0, y0, yaw0]), 0.05), [x0, y0, yaw0])  # unchanged
+
+
+def test_a_controller_with_a_delay_acts_on_the_pose_and_reference_of_when_its_command_arrives() -> None:
+    from dataclasses import replace
+
+    from hawkeye_common.interfaces import Reference
+    from hawkeye_common.usv import ControlPointConfig, UsvLimits
+    from hawkeye_control.baselines import ControlLawConfig
+    from hawkeye_control.controller import UsvController
+    from hawkeye_control.fsmc import FsmcConfig
+    from hawkeye_control.wave_filter import WaveFilterConfig
+
+    def controller() -> UsvController:
+        return UsvController(FsmcConfig(), ControlLawConfig(), UsvLimits(), ControlPointConfig(), LossConfig(),
+                             WaveFilterConfig())
+
+    delayed, by_hand, undelayed = controller(), controller(), controller()
+    ref = Reference(0, np.array([1.0, 0.5]), np.array([1.0, 0.2]), np.array([1.0, 0.5]), np.array([1.0, 0.2]))
+    first = [c.step(0, np.array([0.0, 0.0, 0.1]), ref) for c in (delayed, by_hand, undelayed)]
+    assert len({(c.v, c.w) for c in first}) == 1
+    d, pose = 0.03, np.array([0.06, 0.01, 0.12])
+    ref2 = replace(ref, stamp_ns=50_000_000, point=np.array([1.05, 0.51]))
+    v, w = first[0].v, first[0].w
+    ahead = [pose[0] + v / w * (np.sin(pose[2] + w * d) - np.sin(pose[2])),
+             pose[1] - v / w * (np.cos(pose[2] + w * d) - np.cos(pose[2])), pose[2] + w * d]
+    got = delayed.step(50_000_000, pose, ref2, delay_s=d)
+    want = by_hand.step(50_000_000, np.array(ahead), replace(ref2, point=ref2.point + d * ref2.velocity))
+    assert got.v == pytest.approx(want.v, abs=1e-9) and got.w == pytest.approx(want.w, abs=1e-9)
+    plain = undelayed.step(50_000_000, pose, ref2)
+    assert abs(plain.v - got.v) + abs(plain.w - got.w) > 1e-3  # the delay does change the command

@@ -1,0 +1,120 @@
+"""Where a step's time goes, and how the graph keeps up in real time, side by side with the toy lockstep chain.
+
+Runs, one after another on this machine: the toy chain (`../shared/bench/chain`: eight rclpy processes passing a
+512x512 frame, no work; the floor for a step of a graph here); the scenarios in lockstep through the launcher
+(`scripts/bringup.py`, one process per node, recording on), each `--duration` simulated seconds, with the chain
+again after each; then the default scenario in real time. Each graph run's per-node step traces
+(hawkeye_common.timing, summarised by hawkeye_tools.step_timing) give, per node, CPU per step, its work per step,
+and when after the sim published a step it had its inputs and had answered: so render (the camera's work), image
+transport (from the camera's answer to the detector's inputs), detection, planning, each controller, the plant (the
+sim's work), the recorder and the evaluator. Printed: each lockstep run's mean step time and its ratio to the
+chain's (the mean of the chain's runs just before and after it); every node's figures; and for the real-time run
+the delay from an image's stamp to each USV's command arriving at the sim (p50, p99, max), the stale commands, the
+camera's rate and the steady-state error.
+
+    .venv/bin/python benchmarks/latency.py [--duration 20] [--realtime-duration 60] [--json results/latency.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = {"camera": "config/paper.yaml", "ideal": "config/paper_ideal.yaml", "harsh": "config/harsh.yaml"}
+
+
+def chain_ms(script: Path, steps: int, domain_id: int) -> float:
+    """Mean ms a step of the toy chain, as its run.sh prints it."""
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "CHAIN_VENV": str(Path(sys.prefix))}
+    proc = subprocess.run(["bash", str(script), "events", str(steps)], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=300)
+    found = re.search(r"\(([\d.]+) ms/step\)", proc.stdout + proc.stderr)
+    if found is None:
+        raise RuntimeError(f"the toy chain printed no step time:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+    return float(found.group(1))
+
+
+def graph_run(config: str, out: Path, duration: float | None, realtime: bool, domain_id: int) -> dict:
+    """The summary of one launcher run (its `timing` included)."""
+    argv = [sys.executable, str(ROOT / "scripts" / "bringup.py"), "--config", str(ROOT / config), "--summary",
+            str(out / "summary.json"), "--bag", str(out / "bag"), "--domain-id", str(domain_id)]
+    argv += ["--duration", str(duration)] if duration else []
+    argv += ["--realtime"] if realtime else []
+    proc = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv)} failed ({proc.returncode}):\n{proc.stdout[-3000:]}{proc.stderr[-3000:]}")
+    return json.loads((out / "summary.json").read_text())
+
+
+def print_nodes(timing: dict) -> None:
+    print(f"    {'node':20s} {'CPU/step':>8s} {'work p50':>8s} {'p99':>7s} {'inputs at':>9s} {'answered at':>11s}")
+    for name, row in timing["nodes"].items():
+        work, ready, done = row.get("work_ms"), row.get("ready_after_step_ms"), row.get("answered_after_step_ms")
+        cells = [row["cpu_ms_per_step"], work and work["p50"], work and work["p99"], ready and ready["p50"],
+                 done and done["p50"]]
+        print(f"    {name:20s} " + " ".join(f"{'-' if c is None else f'{c:.2f}':>{w}s}"
+                                             for c, w in zip(cells, (8, 8, 7, 9, 11))))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated s of each lockstep run")
+    parser.add_argument("--realtime-duration", type=float, default=60.0, help="simulated s of the real-time run")
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--no-realtime", action="store_true")
+    parser.add_argument("--chain", type=Path, default=ROOT.parent / "shared" / "bench" / "chain" / "run.sh")
+    parser.add_argument("--chain-steps", type=int, default=400)
+    parser.add_argument("--domain-id", type=int, default=91)
+    parser.add_argument("--json", type=Path, help="also write the figures here")
+    args = parser.parse_args(argv)
+    figures: dict = {"lockstep": {}, "chain_ms": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        # The chain before and after each run: these machines' speed drifts within minutes.
+        chains = figures["chain_ms"]
+        chains.append(chain_ms(args.chain, args.chain_steps, args.domain_id))
+        print(f"toy chain: {chains[-1]:.2f} ms a step", flush=True)
+        for case in args.cases:
+            summary = graph_run(CASES[case], Path(tmp) / case, args.duration, False, args.domain_id)
+            chains.append(chain_ms(args.chain, args.chain_steps, args.domain_id))
+            step, chain = summary["timing"]["step_ms"]["mean"], (chains[-2] + chains[-1]) / 2
+            figures["lockstep"][case] = {"timing": summary["timing"], "chain_ms": chain, "ratio": step / chain}
+            print(f"{case} ({CASES[case]}, lockstep): {step:.2f} ms a step; toy chain {chains[-1]:.2f} ms",
+                  flush=True)
+        print("\nlockstep, recording (ms; CPU per step, work, and when after the sim published the step)")
+        for case, run in figures["lockstep"].items():
+            timing = run["timing"]
+            print(f"  {case}: {timing['step_ms']['mean']:.2f} ms a step (p50 {timing['step_ms']['p50']:.2f}, p99 "
+                  f"{timing['step_ms']['p99']:.2f}), {run['ratio']:.2f} times the toy chain's {run['chain_ms']:.2f} ms "
+                  "(the mean of its runs just before and after)")
+            print_nodes(timing)
+        if not args.no_realtime:
+            out = Path(tmp) / "realtime"
+            summary = graph_run(CASES["camera"], out, args.realtime_duration, True, args.domain_id)
+            timing = summary["timing"]
+            delay, commands = timing["image_to_command_ms"], summary["steps"] * summary["n_usv"]
+            camera_hz = timing["nodes"]["camera"]["rate_hz"]
+            figures["realtime"] = {"timing": timing, "stale_commands": summary["stale_commands"],
+                                   "commands": commands, "camera_hz": camera_hz,
+                                   "steady_state_max_error_m": summary["steady_state_max_error_m"]}
+            print(f"\nreal time ({CASES['camera']}, camera, recording, {args.realtime_duration:g} s)")
+            print(f"  image stamp to command: p50 {delay['p50']:.2f} ms, p99 {delay['p99']:.2f} ms, max "
+                  f"{delay['max']:.2f} ms ({timing['commands_answered']} answered)")
+            print(f"  stale commands {summary['stale_commands']} of {commands} "
+                  f"({100 * summary['stale_commands'] / commands:.2f} %), camera {camera_hz:.2f} Hz, steady-state "
+                  f"max error {1000 * summary['steady_state_max_error_m']:.2f} mm")
+            print_nodes(timing)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,65 @@
+"""The plant's step (hawkeye_sim.plant) with commands that switch within it, as in real time a command is applied
+from its arrival on: against straight-line motion worked out by hand, and against the commands held."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hawkeye_common.flight_plan import FlightPlanConfig
+from hawkeye_common.usv import UsvLimits
+from hawkeye_sim.fossen import FossenUsvConfig
+from hawkeye_sim.plant import Plant, PlantConfig
+from hawkeye_sim.sea import SeaConfig
+from hawkeye_sim.uav import UavConfig
+
+DT = 0.05
+
+
+def _plant(dynamics: str = "kinematic") -> Plant:
+    cfg = PlantConfig(step_s=DT, usv_dynamics=dynamics, usv_initial_poses=(0.0, 0.0, 0.0, 10.0, 0.0, np.pi / 2))
+    return Plant(cfg, UavConfig(), FlightPlanConfig(), UsvLimits(), SeaConfig(),
+                 FossenUsvConfig() if dynamics == "fossen" else None)
+
+
+@pytest.mark.parametrize("f", [0.1, 0.3, 0.75])
+def test_a_command_switched_within_the_step_moves_the_hull_by_each_stretch(f: float) -> None:
+    plant = _plant()
+    plant.command(0, 0.4, 0.0)
+    plant.command(1, 1.0, 0.0)
+    assert plant.advance([(f, 0, 1.2, 0.0)]) == 0
+    # Straight ahead: 0.4 m/s for f dt, then 1.2 m/s; USV 2 (heading north) holds 1 m/s all the step.
+    assert plant.usv[0] == pytest.approx([0.4 * f * DT + 1.2 * (1.0 - f) * DT, 0.0, 0.0], abs=1e-12)
+    assert plant.usv[1] == pytest.approx([10.0, DT, np.pi / 2], abs=1e-12)
+    assert plant.commands[0].tolist() == [1.2, 0.0] and plant.k == 1
+
+
+def test_switches_apply_in_order_and_one_at_the_start_is_a_command_held_over_the_step() -> None:
+    held, switched = _plant(), _plant()
+    held.command(0, 0.8, 0.3)
+    held.advance()
+    switched.command(0, 0.1, 0.0)
+    switched.advance([(0.0, 0, 0.8, 0.3)])
+    assert np.array_equal(held.usv, switched.usv)
+    plant = _plant()
+    plant.advance([(0.5, 0, 1.0, 0.0), (0.25, 0, 0.5, 0.0)])  # 0 until 0.25, 0.5 until 0.5, then 1.0
+    assert plant.usv[0, 0] == pytest.approx(0.5 * 0.25 * DT + 1.0 * 0.5 * DT, abs=1e-12)
+
+
+def test_a_non_finite_switch_is_refused_and_the_command_kept() -> None:
+    plant = _plant()
+    plant.command(0, 0.5, 0.0)
+    assert plant.advance([(0.5, 0, float("nan"), 0.0)]) == 1
+    assert plant.usv[0, 0] == pytest.approx(0.5 * DT, abs=1e-12)
+    with pytest.raises(ValueError, match="later step"):
+        plant.advance([(1.0, 0, 1.0, 0.0)])
+
+
+def test_the_otter_answers_a_later_command_later() -> None:
+    speeds = []
+    for f in (0.0, 0.5, 0.9):
+        plant = _plant("fossen")
+        for _ in range(4):
+            plant.advance([(f, 0, 1.5, 0.0)])
+        speeds.append(plant.fossen.nu[0, 0])
+    assert speeds[0] > speeds[1] > speeds[2] > 0.0

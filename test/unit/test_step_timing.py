@@ -1,0 +1,90 @@
+"""Step traces (hawkeye_common.timing) and what the launcher makes of them (hawkeye_tools.step_timing), against
+traces built by hand; and the Fast DDS profile every process starts with (hawkeye_common.dds)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hawkeye_common.dds import NETWORK_PROFILES_FILE, PROFILES_FILE, default_environment
+from hawkeye_common.timing import StepTrace, trace_file
+from hawkeye_tools.step_timing import load_traces, timing_summary
+
+MS = 1_000_000
+STEP = 50 * MS  # ns of sim time a step
+
+
+def test_a_trace_keeps_the_first_mark_and_the_cpu_of_each_end(tmp_path: Path) -> None:
+    trace = StepTrace(trace_file(tmp_path, "/usv_1/controller"))
+    trace.mark(0, "ready", 5)
+    trace.mark(0, "ready", 9)  # a re-sent step does not move the mark
+    trace.end(0)
+    trace.end(STEP)
+    trace.end(STEP)
+    path = trace.write()
+    assert path == tmp_path / "usv_1.controller.npz"
+    with np.load(path) as data:
+        assert data["stamp_ns"].tolist() == [0, STEP]
+        assert data["ready"].tolist() == [5, -1]
+        assert (data["end"] > 0).all() and (data["cpu_ns"] > 0).all()
+        assert data["cpu_ns"][1] >= data["cpu_ns"][0]
+
+
+def test_a_trace_without_a_file_keeps_nothing() -> None:
+    trace = StepTrace(None)
+    trace.mark(0, "ready")
+    trace.end(0)
+    assert not trace.enabled and trace.write() is None
+
+
+def _save(directory: Path, node: str, **columns: list[int]) -> None:
+    np.savez(trace_file(directory, node), **{k: np.array(v, dtype=np.int64) for k, v in columns.items()})
+
+
+def test_the_summary_times_each_node_from_the_sims_publishing_of_the_step(tmp_path: Path) -> None:
+    # Four steps, 40 ms apart in wall time; the camera has its inputs 1 ms after the sim published the step and
+    # answers 6 ms after that; one USV's command comes 20 ms after the step, except for the last step's (never).
+    stamps = [k * STEP for k in range(4)]
+    published = [1000 * MS + 40 * MS * k for k in range(4)]
+    _save(tmp_path, "/sim", stamp_ns=stamps, start=[t - 3 * MS for t in published], end=published,
+          cpu_ns=[10 * MS * k for k in range(4)], ack_1=[t + 20 * MS for t in published[:3]] + [-1])
+    _save(tmp_path, "/camera", stamp_ns=stamps, ready=[t + MS for t in published],
+          start=[t + MS for t in published], answered=[t + 7 * MS for t in published],
+          end=[t + 7 * MS for t in published], cpu_ns=[8 * MS * k for k in range(4)])
+    timing = timing_summary(load_traces(tmp_path), skip_steps=0)
+    assert timing["steps"] == 4
+    assert timing["step_ms"] == {"mean": 40.0, "p50": 40.0, "p99": 40.0, "max": 40.0}
+    assert timing["image_to_command_ms"]["max"] == 20.0 and timing["commands_answered"] == "3 of 4"
+    camera, sim = timing["nodes"]["camera"], timing["nodes"]["sim"]
+    assert camera["cpu_ms_per_step"] == 8.0 and sim["cpu_ms_per_step"] == 10.0
+    assert camera["work_ms"]["p50"] == 6.0 and sim["work_ms"]["p50"] == 3.0
+    assert camera["ready_after_step_ms"]["p50"] == 1.0 and camera["answered_after_step_ms"]["max"] == 7.0
+    assert camera["rate_hz"] == pytest.approx(25.0)
+    # Start-up steps are left out.
+    assert timing_summary(load_traces(tmp_path), skip_steps=2)["steps"] == 2
+
+
+def test_processes_stay_on_loopback_with_frames_in_shared_memory_unless_told_otherwise() -> None:
+    env = default_environment({})
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(PROFILES_FILE)
+    assert default_environment({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})["FASTRTPS_DEFAULT_PROFILES_FILE"] == \
+        str(NETWORK_PROFILES_FILE)
+    assert default_environment({"FASTRTPS_DEFAULT_PROFILES_FILE": "mine.xml"})["FASTRTPS_DEFAULT_PROFILES_FILE"] == \
+        "mine.xml"
+    ns = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    for path, loopback in ((PROFILES_FILE, True), (NETWORK_PROFILES_FILE, False)):
+        root = ET.parse(path).getroot()
+        transports = {t.findtext("p:transport_id", namespaces=ns): t
+                      for t in root.iterfind("p:transport_descriptors/p:transport_descriptor", ns)}
+        used = [t.text for t in root.iterfind("p:participant/p:rtps/p:userTransports/p:transport_id", ns)]
+        assert root.findtext("p:participant/p:rtps/p:useBuiltinTransports", namespaces=ns) == "false"
+        kinds = {transports[t].findtext("p:type", namespaces=ns): transports[t] for t in used}
+        assert set(kinds) == {"SHM", "UDPv4"}
+        assert int(kinds["SHM"].findtext("p:maxMessageSize", namespaces=ns)) >= 512 * 512 * 3 + 1024  # one frame
+        assert int(kinds["SHM"].findtext("p:segment_size", namespaces=ns)) >= 4 * 512 * 512 * 3
+        addresses = [a.text for a in kinds["UDPv4"].iterfind("p:interfaceWhiteList/p:address", ns)]
+        assert addresses == (["127.0.0.1"] if loopback else [])
