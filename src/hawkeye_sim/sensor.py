@@ -34,8 +34,7 @@ def expose(rgb: np.ndarray, gain_rgb: Sequence[float], noise_std_dn: float, seed
         return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
     if rgb.dtype != np.uint8:
         # A render_radiance frame (texture, glint, blur, occluder): single precision throughout, a third of the cost.
-        out = rgb.astype(np.float32, copy=True)
-        out *= gain.astype(np.float32)
+        out = np.multiply(rgb, gain.astype(np.float32), dtype=np.float32)
         if noise_std_dn > 0.0:
             # OpenCV's generator, seeded from (seed, stamp), draws Gaussian noise three times as fast as numpy's.
             noise = np.empty((rgb.shape[0], rgb.shape[1] * rgb.shape[2]), dtype=np.float32)
@@ -43,7 +42,7 @@ def expose(rgb: np.ndarray, gain_rgb: Sequence[float], noise_std_dn: float, seed
             cv2.randn(noise, 0.0, float(noise_std_dn))
             out += noise.reshape(rgb.shape)
         np.clip(out, 0.0, 255.0, out=out)
-        return np.rint(out).astype(np.uint8)
+        return np.rint(out, out=out).astype(np.uint8)
     out = rgb * gain
     if noise_std_dn > 0.0:
         out = out + np.random.default_rng([seed, stamp_ns]).normal(0.0, noise_std_dn, rgb.shape)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import functools
 import json
 import os
 import shutil
@@ -46,6 +47,12 @@ EVALUATOR_TIMEOUT_S = 30.0
 STACK_DUMP_WAIT_S = 0.5  # for a stuck node's stack to reach the log before it is sent SIGTERM
 
 
+# Nodes off the loop's path (they record and judge, nothing waits for them but the run's end) yield the cores to
+# the pipeline's nodes: on a two-core computer they would otherwise delay its steps.
+BACKGROUND_NODES = ("recorder", "evaluator")
+BACKGROUND_NICENESS = 10
+
+
 @dataclass
 class Child:
     name: str
@@ -53,15 +60,22 @@ class Child:
     proc: subprocess.Popen | None = None
     reader: threading.Thread | None = None
     expected_exit: bool = False
+    niceness: int = 0
 
 
-def _die_with_parent() -> None:
+CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
+
+
+def _child_setup(niceness: int) -> None:
     """In the child before exec: get SIGTERM if the launcher dies, even by SIGKILL (Linux prctl
-    PR_SET_PDEATHSIG), so that no node outlives it and keeps publishing into a later run's graph."""
+    PR_SET_PDEATHSIG), so that no node outlives it and keeps publishing into a later run's graph; and take its
+    niceness."""
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
     except OSError:
         pass
+    if niceness:
+        os.nice(niceness)
 
 
 def _pump(child: Child, width: int) -> None:
@@ -92,9 +106,20 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
            "/sim": sim}
     if bag_dir is not None:
         out["/recorder"] = {"output": str(bag_dir)}
-    if args.realtime:  # a command reaches its hull a frame's age after the frame (hawkeye_control.controller)
-        out["/**/controller"] = {"compensate_latency": True}
+    latency = controller_latency(args)
+    if latency:
+        out[CONTROLLERS] = latency
     return {name: {"ros__parameters": params} for name, params in out.items()}
+
+
+def controller_latency(args: argparse.Namespace) -> dict:
+    """What the launcher sets on the controllers about latency: in real time and with --command-delay a command
+    reaches its hull after its frame, so they compensate (hawkeye_control.controller.LatencyConfig), in process
+    for the whole delay (no frame ages there), unless the scenario sets `compensate_latency` itself."""
+    if not (args.realtime or args.command_delay) or "compensate_latency" in parameters_of(
+            "/usv_1/controller", [read_params_file(args.config)]):
+        return {}
+    return {"compensate_latency": True, **({"command_delay_s": args.command_delay} if args.command_delay else {})}
 
 
 def check_perception(config: Path, bringup: dict) -> None:
@@ -115,7 +140,7 @@ def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, override
             argv += ["-r", f"__ns:={spec.namespace}"]
         if args.log_level:
             argv += ["--log-level", args.log_level]
-        children.append(Child(spec.name, argv))
+        children.append(Child(spec.name, argv, niceness=BACKGROUND_NICENESS if spec.name in BACKGROUND_NODES else 0))
     return children
 
 
@@ -128,7 +153,8 @@ class Launcher:
         width = max(len(c.name) for c in self.children) + 2
         for c in self.children:
             c.proc = subprocess.Popen(c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                      bufsize=1, env=env, start_new_session=True, preexec_fn=_die_with_parent)
+                                      bufsize=1, env=env, start_new_session=True,
+                                      preexec_fn=functools.partial(_child_setup, c.niceness))
             c.reader = threading.Thread(target=_pump, args=(c, width), daemon=True)
             c.reader.start()
 
@@ -264,6 +290,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--log-level", choices=["debug", "info", "warn", "error"], help="log level of every node")
     p.add_argument("--in-process", action="store_true",
                    help="run every stage in this process, in lockstep and without DDS (records only with --bag)")
+    p.add_argument("--command-delay", type=float, default=0.0, metavar="S",
+                   help="with --in-process: every command reaches its hull S seconds after its frame (less than a "
+                        "step), as in real time")
     args = p.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         p.error("--duration must be > 0")
@@ -271,6 +300,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("--in-process runs in lockstep; --realtime needs the graph")
     if args.in_process and args.domain_id is not None:
         p.error("--in-process uses no DDS domain")
+    if args.command_delay and not args.in_process:
+        p.error("--command-delay needs --in-process (in the graph, commands arrive when they arrive)")
+    if not args.command_delay >= 0.0:
+        p.error("--command-delay must be >= 0")
     return args
 
 
@@ -279,10 +312,20 @@ def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | Non
     from hawkeye_tools.in_process import InProcessError, InProcessGraph
 
     overrides = {} if args.duration is None else {"/sim": {"duration_s": float(args.duration)}}
+    latency = controller_latency(args)
+    if latency:
+        overrides[CONTROLLERS] = latency
     print(f"[bringup] scenario {args.config.name}, in process", flush=True)
     t0 = time.monotonic()
     try:
-        graph = InProcessGraph(args.config, overrides, bag_dir, log_level=args.log_level)
+        try:
+            graph = InProcessGraph(args.config, overrides, bag_dir, log_level=args.log_level,
+                                   command_delay_s=args.command_delay)
+        except ValueError as exc:
+            if isinstance(exc, ConfigError):
+                raise
+            print(f"[bringup] --command-delay: {exc}", file=sys.stderr)  # more than the scenario's step
+            return 2
         result = graph.run()
     except ConfigError as exc:
         print(f"[bringup] configuration error in {args.config}: {exc}", file=sys.stderr)

@@ -71,10 +71,12 @@ def _type_name(msg_type: type) -> str:
 class InProcessGraph:
     """A scenario (params file) with `overrides` (section key -> parameters, as a second params file that wins),
     optionally recorded into `bag_dir`; `tap` sees every message published (to collect or replace it); the stages
-    log at `log_level` ("debug", "info", "warn" or "error"; default: rclpy's)."""
+    log at `log_level` ("debug", "info", "warn" or "error"; default: rclpy's); each command reaches its hull
+    `command_delay_s` after its frame (less than a step; 0: at the frame, as in the graph's lockstep)."""
 
     def __init__(self, scenario: Path, overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                 bag_dir: Path | None = None, tap: Tap | None = None, log_level: str | None = None) -> None:
+                 bag_dir: Path | None = None, tap: Tap | None = None, log_level: str | None = None,
+                 command_delay_s: float = 0.0) -> None:
         self.scenario = Path(scenario)
         files = [read_params_file(self.scenario),
                  {key: {"ros__parameters": dict(values)} for key, values in (overrides or {}).items()}]
@@ -90,6 +92,10 @@ class InProcessGraph:
         sim = params("sim")
         self.sim_cfg = from_params(sim_node.SimConfig, sim)
         self.plant = Plant.from_params(MappingParams(sim))
+        if not 0.0 <= command_delay_s < self.plant.cfg.step_s:
+            raise ValueError(f"command delay {command_delay_s} s must be >= 0 and less than the sim step "
+                                 f"{self.plant.cfg.step_s} s")
+        self.command_delay_s = command_delay_s
         evaluator = params("evaluator")
         self.slots = from_params(FormationConfig, evaluator, "formation.").slots
         self.limits = from_params(UsvLimits, evaluator)
@@ -194,9 +200,13 @@ class InProcessGraph:
                         evaluator.warning(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
                 if self.sim_cfg.is_last(stamp):
                     break
-                for i in range(n):
-                    rejected += not plant.command(i, *sim_node.twist_command(bus[cmd[i]]))
-                plant.advance()
+                if self.command_delay_s > 0.0:  # each command acts from its arrival within the step
+                    f = self.command_delay_s / plant.cfg.step_s
+                    rejected += plant.advance([(f, i, *sim_node.twist_command(bus[cmd[i]])) for i in range(n)])
+                else:
+                    for i in range(n):
+                        rejected += not plant.command(i, *sim_node.twist_command(bus[cmd[i]]))
+                    plant.advance()
             wall = time.monotonic() - start
             values = sim_node.run_values(plant, "lockstep", wall, rejected=rejected)
             report = {k: str(v) for k, v in values.items()}
@@ -221,6 +231,6 @@ class InProcessGraph:
 
 def run_in_process(scenario: Path, overrides: Mapping[str, Mapping[str, Any]] | None = None,
                    bag_dir: Path | None = None, tap: Tap | None = None,
-                   log_level: str | None = None) -> InProcessResult:
-    """`InProcessGraph(scenario, overrides, bag_dir, tap, log_level).run()`."""
-    return InProcessGraph(scenario, overrides, bag_dir, tap, log_level).run()
+                   log_level: str | None = None, command_delay_s: float = 0.0) -> InProcessResult:
+    """`InProcessGraph(scenario, overrides, bag_dir, tap, log_level, command_delay_s).run()`."""
+    return InProcessGraph(scenario, overrides, bag_dir, tap, log_level, command_delay_s).run()

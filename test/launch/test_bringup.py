@@ -147,3 +147,24 @@ def test_the_detector_node_alone_refuses_inseparable_colours_at_start_up(tmp_pat
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert "appearance.hull_rgb" in lines[0] and str(path) in lines[0]
     assert "usv_1 (220, 40, 40) and usv_4 (225, 45, 40) cannot be told apart" in lines[0]
+
+
+def test_a_command_delay_needs_the_in_process_mode_and_less_than_a_step(tmp_path):
+    graph = _bringup("--command-delay", "0.01", "--no-record", timeout=60)
+    assert graph.returncode == 2 and "--command-delay needs --in-process" in graph.stderr
+    long = _bringup("--in-process", "--config", str(ROOT / "config" / "paper_ideal.yaml"), "--command-delay", "0.06",
+                    "--summary", str(tmp_path / "s.json"), timeout=60)
+    assert long.returncode == 2 and "less than the sim step 0.05 s" in long.stderr
+
+
+def test_background_nodes_start_at_their_niceness():
+    import functools
+    import os
+
+    from hawkeye_tools.bringup import BACKGROUND_NICENESS, BACKGROUND_NODES, _child_setup
+
+    assert set(BACKGROUND_NODES) == {"recorder", "evaluator"}
+    base = os.nice(0)
+    out = subprocess.run([sys.executable, "-c", "import os; print(os.nice(0))"], capture_output=True, text=True,
+                         preexec_fn=functools.partial(_child_setup, BACKGROUND_NICENESS), timeout=60)
+    assert int(out.stdout) == min(base + BACKGROUND_NICENESS, 19)

@@ -246,3 +246,18 @@ def test_a_usv_unseen_for_3_s_in_formation_holds_or_sails_on_its_prediction(hori
         assert during.max() < 0.15
     assert errors[run.t >= 49.0].max() < 0.02
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
+
+
+@pytest.mark.parametrize("compensate", [True, False])
+def test_commands_that_reach_the_hulls_late_need_the_latency_compensated(compensate: bool) -> None:
+    """Every command acting 35 ms (0.7 of a step) after its frame, as in real time with the camera: controllers that
+    act on where their command will find the hull converge as in lockstep; without that, the law overshoots."""
+    delay = 0.035
+    controllers = {"/**/controller": {"compensate_latency": compensate, "command_delay_s": delay}}
+    run = run_in_process(CONFIG / "paper_ideal.yaml", {**IDEAL, **controllers}, command_delay_s=delay).record
+    err = _errors(run)
+    steady = metrics.steady_state_max_error(run.t, err)
+    if compensate:
+        assert metrics.convergence_time(run.t, err, BAND_M) is not None and steady < 0.003
+    else:
+        assert steady > 0.02
