@@ -10,6 +10,7 @@ subscriber (the recorder included), and a bag can be checked against what was re
 from __future__ import annotations
 
 import faulthandler
+import gc
 import signal
 import sys
 import time
@@ -242,6 +243,10 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
         executor = type(node).executor_type()
         executor.add_node(node)
         node.announce_ready()
+        # What exists now (modules, the node, its cores) lives as long as the process: frozen, the collector's full
+        # passes no longer scan it. Those passes delayed steps by tens of ms (docs/experiments/realtime.md).
+        gc.collect()
+        gc.freeze()
         while not stop.requested and rclpy.ok() and not node.finished.done():
             # Short spins let the signal handler run between them.
             executor.spin_once(timeout_sec=0.1)

@@ -51,6 +51,7 @@ STACK_DUMP_WAIT_S = 0.5  # for a stuck node's stack to reach the log before it i
 # the pipeline's nodes: on a two-core computer they would otherwise delay its steps.
 BACKGROUND_NODES = ("recorder", "evaluator")
 BACKGROUND_NICENESS = 10
+CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
 
 
 @dataclass
@@ -61,9 +62,6 @@ class Child:
     reader: threading.Thread | None = None
     expected_exit: bool = False
     niceness: int = 0
-
-
-CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
 
 
 def _child_setup(niceness: int) -> None:
