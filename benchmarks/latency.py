@@ -26,6 +26,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from hawkeye_tools.step_timing import print_timing
+
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {"camera": "config/paper.yaml", "ideal": "config/paper_ideal.yaml", "harsh": "config/harsh.yaml"}
 
@@ -53,16 +55,6 @@ def graph_run(config: str, out: Path, duration: float | None, realtime: bool, do
     return json.loads((out / "summary.json").read_text())
 
 
-def print_nodes(timing: dict) -> None:
-    print(f"    {'node':20s} {'CPU/step':>8s} {'work p50':>8s} {'p99':>7s} {'inputs at':>9s} {'answered at':>11s}")
-    for name, row in timing["nodes"].items():
-        work, ready, done = row.get("work_ms"), row.get("ready_after_step_ms"), row.get("answered_after_step_ms")
-        cells = [row["cpu_ms_per_step"], work and work["p50"], work and work["p99"], ready and ready["p50"],
-                 done and done["p50"]]
-        print(f"    {name:20s} " + " ".join(f"{'-' if c is None else f'{c:.2f}':>{w}s}"
-                                             for c, w in zip(cells, (8, 8, 7, 9, 11))))
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=20.0, help="simulated s of each lockstep run")
@@ -87,13 +79,12 @@ def main(argv: list[str] | None = None) -> int:
             figures["lockstep"][case] = {"timing": summary["timing"], "chain_ms": chain, "ratio": step / chain}
             print(f"{case} ({CASES[case]}, lockstep): {step:.2f} ms a step; toy chain {chains[-1]:.2f} ms",
                   flush=True)
-        print("\nlockstep, recording (ms; CPU per step, work, and when after the sim published the step)")
+        print("\nlockstep, recording (CPU per step, work, and when after the sim published the step)")
         for case, run in figures["lockstep"].items():
             timing = run["timing"]
-            print(f"  {case}: {timing['step_ms']['mean']:.2f} ms a step (p50 {timing['step_ms']['p50']:.2f}, p99 "
-                  f"{timing['step_ms']['p99']:.2f}), {run['ratio']:.2f} times the toy chain's {run['chain_ms']:.2f} ms "
-                  "(the mean of its runs just before and after)")
-            print_nodes(timing)
+            print(f"  {case}: {timing['step_ms']['mean']:.2f} ms a step, {run['ratio']:.2f} times the toy chain's "
+                  f"{run['chain_ms']:.2f} ms (the mean of its runs just before and after)")
+            print_timing(timing, f"  {case}")
         if not args.no_realtime:
             out = Path(tmp) / "realtime"
             summary = graph_run(CASES["camera"], out, args.realtime_duration, True, args.domain_id)
@@ -109,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  stale commands {summary['stale_commands']} of {commands} "
                   f"({100 * summary['stale_commands'] / commands:.2f} %), camera {camera_hz:.2f} Hz, steady-state "
                   f"max error {1000 * summary['steady_state_max_error_m']:.2f} mm")
-            print_nodes(timing)
+            print_timing(timing, "  real time")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=2) + "\n")

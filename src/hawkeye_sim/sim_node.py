@@ -223,11 +223,10 @@ class SimNode(HawkeyeNode):
     def _advance(self) -> None:
         started = time.monotonic_ns()
         if self.cfg.pacing == "realtime":
-            refused = self.plant.advance(self._switches())
-        else:
-            refused = sum(not self.plant.command(i, *twist_command(twist))
-                          for i, twist in enumerate(self._last_twist) if twist is not None)
-            self.plant.advance()
+            switches = self._switches()
+        else:  # the answers to the step, from its start
+            switches = [(0.0, i, *twist_command(t)) for i, t in enumerate(self._last_twist) if t is not None]
+        refused = self.plant.advance(switches)
         if refused:
             self.rejected_commands += refused
             self.get_logger().warning(f"{refused} non-finite cmd_vel ignored", throttle_duration_sec=1.0)

@@ -94,7 +94,7 @@ class InProcessGraph:
         self.plant = Plant.from_params(MappingParams(sim))
         if not 0.0 <= command_delay_s < self.plant.cfg.step_s:
             raise ValueError(f"command delay {command_delay_s} s must be >= 0 and less than the sim step "
-                                 f"{self.plant.cfg.step_s} s")
+                             f"{self.plant.cfg.step_s} s")
         self.command_delay_s = command_delay_s
         evaluator = params("evaluator")
         self.slots = from_params(FormationConfig, evaluator, "formation.").slots
@@ -200,13 +200,8 @@ class InProcessGraph:
                         evaluator.warning(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
                 if self.sim_cfg.is_last(stamp):
                     break
-                if self.command_delay_s > 0.0:  # each command acts from its arrival within the step
-                    f = self.command_delay_s / plant.cfg.step_s
-                    rejected += plant.advance([(f, i, *sim_node.twist_command(bus[cmd[i]])) for i in range(n)])
-                else:
-                    for i in range(n):
-                        rejected += not plant.command(i, *sim_node.twist_command(bus[cmd[i]]))
-                    plant.advance()
+                f = self.command_delay_s / plant.cfg.step_s  # each command acts from its arrival within the step
+                rejected += plant.advance([(f, i, *sim_node.twist_command(bus[cmd[i]])) for i in range(n)])
             wall = time.monotonic() - start
             values = sim_node.run_values(plant, "lockstep", wall, rejected=rejected)
             report = {k: str(v) for k, v in values.items()}

@@ -81,7 +81,7 @@ def timing_summary(traces: dict[str, dict[str, np.ndarray]], skip_steps: int = 2
             "commands_answered": f"{delays.size} of {expected}", "nodes": nodes}
 
 
-def print_timing(timing: dict) -> None:
+def print_timing(timing: dict, title: str = "[bringup] where the time went") -> None:
     """A table of `timing_summary`'s figures."""
     if not timing:
         return
@@ -89,7 +89,7 @@ def print_timing(timing: dict) -> None:
     def fmt(p: dict | None) -> str:
         return "-" if p is None else f"{p['p50']:7.2f} {p['p99']:7.2f}"
 
-    print(f"[bringup] where the time went ({timing['steps']} steps; ms, p50 p99)")
+    print(f"{title} ({timing['steps']} steps; ms, p50 p99)")
     print(f"  step {fmt(timing['step_ms'])}    image stamp to command {fmt(timing['image_to_command_ms'])}"
           f" ({timing['commands_answered']} answered)")
     print(f"  {'node':22s} {'steps/s':>7s} {'CPU/step':>8s} {'work':>15s} {'inputs at':>15s} {'answered at':>15s}")
