@@ -3,12 +3,13 @@
 Runs, one after another on this machine: the toy chain (`../shared/bench/chain`: eight rclpy processes passing a
 512x512 frame, no work; the floor for a step of a graph here); the scenarios in lockstep through the launcher
 (`scripts/bringup.py`, one process per node, recording on), each `--duration` simulated seconds, with the chain
-again after each; then the default scenario in real time. Each graph run's per-node step traces
+again after each; then the default scenario in real time, twice (see below). Each graph run's per-node step traces
 (hawkeye_common.timing, summarised by hawkeye_tools.step_timing) give, per node, CPU per step, its work per step,
 and when after the sim published a step it had its inputs and had answered: so render (the camera's work), image
 transport (from the camera's answer to the detector's inputs), detection, planning, each controller, the plant (the
 sim's work), the recorder and the evaluator. Printed: each lockstep run's mean step time and its ratio to the
-chain's (the mean of the chain's runs just before and after it); every node's figures; and for the real-time run
+chain's (the mean of the chain's runs just before and after it); every node's figures; and for the real-time runs
+(one process per node, then with the UAV's stages and the USVs' controllers each in one process: `--container`)
 the delay from an image's stamp to each USV's command arriving at the sim (p50, p99, max), the stale commands, the
 camera's rate and the steady-state error.
 
@@ -30,25 +31,33 @@ from hawkeye_tools.step_timing import print_timing
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {"camera": "config/paper.yaml", "ideal": "config/paper_ideal.yaml", "harsh": "config/harsh.yaml"}
+# Process layouts of the real-time runs: the default, and the UAV's stages and the USVs' controllers each in one.
+LAYOUTS = {"default": [], "containers": ["--container", "camera,detector,planner", "--container", "usv_*/controller"]}
 
 
 def chain_ms(script: Path, steps: int, domain_id: int) -> float:
-    """Mean ms a step of the toy chain, as its run.sh prints it."""
+    """Mean ms a step of the toy chain, as its run.sh prints it. A chain that stalls before its first step (its
+    processes had not all discovered each other: it has no start barrier) is run again, up to three times."""
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "CHAIN_VENV": str(Path(sys.prefix))}
-    proc = subprocess.run(["bash", str(script), "events", str(steps)], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=300)
-    found = re.search(r"\(([\d.]+) ms/step\)", proc.stdout + proc.stderr)
-    if found is None:
-        raise RuntimeError(f"the toy chain printed no step time:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
-    return float(found.group(1))
+    for _ in range(3):
+        proc = subprocess.run(["bash", str(script), "events", str(steps)], cwd=ROOT, env=env, capture_output=True,
+                              text=True, timeout=300)
+        found = re.search(r"\(([\d.]+) ms/step\)", proc.stdout + proc.stderr)
+        if found is not None:
+            return float(found.group(1))
+        if "STALL at step 0 " not in proc.stdout + proc.stderr:
+            break
+    raise RuntimeError(f"the toy chain printed no step time:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
 
 
-def graph_run(config: str, out: Path, duration: float | None, realtime: bool, domain_id: int) -> dict:
-    """The summary of one launcher run (its `timing` included)."""
+def graph_run(config: str, out: Path, duration: float | None, realtime: bool, domain_id: int,
+              extra: list[str] | None = None) -> dict:
+    """The summary of one launcher run (its `timing` included); `extra`: more launcher arguments."""
     argv = [sys.executable, str(ROOT / "scripts" / "bringup.py"), "--config", str(ROOT / config), "--summary",
             str(out / "summary.json"), "--bag", str(out / "bag"), "--domain-id", str(domain_id)]
     argv += ["--duration", str(duration)] if duration else []
     argv += ["--realtime"] if realtime else []
+    argv += extra or []
     proc = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=1800)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(argv)} failed ({proc.returncode}):\n{proc.stdout[-3000:]}{proc.stderr[-3000:]}")
@@ -85,22 +94,23 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {case}: {timing['step_ms']['mean']:.2f} ms a step, {run['ratio']:.2f} times the toy chain's "
                   f"{run['chain_ms']:.2f} ms (the mean of its runs just before and after)")
             print_timing(timing, f"  {case}")
-        if not args.no_realtime:
-            out = Path(tmp) / "realtime"
-            summary = graph_run(CASES["camera"], out, args.realtime_duration, True, args.domain_id)
+        for layout, extra in ({} if args.no_realtime else LAYOUTS).items():
+            summary = graph_run(CASES["camera"], Path(tmp) / f"realtime_{layout}", args.realtime_duration, True,
+                                args.domain_id, extra)
             timing = summary["timing"]
             delay, commands = timing["image_to_command_ms"], summary["steps"] * summary["n_usv"]
             camera_hz = timing["nodes"]["camera"]["rate_hz"]
-            figures["realtime"] = {"timing": timing, "stale_commands": summary["stale_commands"],
-                                   "commands": commands, "camera_hz": camera_hz,
-                                   "steady_state_max_error_m": summary["steady_state_max_error_m"]}
-            print(f"\nreal time ({CASES['camera']}, camera, recording, {args.realtime_duration:g} s)")
+            figures.setdefault("realtime", {})[layout] = {
+                "timing": timing, "stale_commands": summary["stale_commands"], "commands": commands,
+                "camera_hz": camera_hz, "steady_state_max_error_m": summary["steady_state_max_error_m"]}
+            print(f"\nreal time ({CASES['camera']}, camera, recording, {args.realtime_duration:g} s, {layout}: "
+                  f"{' '.join(extra) or 'one process per node'})")
             print(f"  image stamp to command: p50 {delay['p50']:.2f} ms, p99 {delay['p99']:.2f} ms, max "
                   f"{delay['max']:.2f} ms ({timing['commands_answered']} answered)")
             print(f"  stale commands {summary['stale_commands']} of {commands} "
                   f"({100 * summary['stale_commands'] / commands:.2f} %), camera {camera_hz:.2f} Hz, steady-state "
                   f"max error {1000 * summary['steady_state_max_error_m']:.2f} mm")
-            print_timing(timing, "  real time")
+            print_timing(timing, f"  real time, {layout}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=2) + "\n")

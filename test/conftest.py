@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -15,8 +16,11 @@ from hawkeye_common.scenario import node_parameters
 
 default_environment()
 
-# Domains 73/74 are used by the recorder tests; node tests draw from 110 upwards, launcher tests from 150.
-_domains = itertools.count(110)
+# Domains 73/74 are used by the recorder tests, 150-169 by the launcher tests (each module's tests in one
+# pytest-xdist worker: its xdist_group); node tests draw from 110-149, each worker its own residue class.
+_WORKER = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:])
+_WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+_domains = (110 + (_WORKER + _WORKERS * k) % 40 for k in itertools.count())
 
 
 @pytest.fixture

@@ -21,4 +21,8 @@ def default_environment(env: MutableMapping[str, str] | None = None) -> MutableM
     # and loses a lot (the camera's sea-slope product ran 10x slower with them on the 2-core test machine). It only
     # takes effect for processes started with this environment (the launcher's children).
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # Likewise one OpenCV thread: its pool's second thread cost the detector 5.7 ms of CPU a step beside the 12 ms
+    # of its own thread, and sped nothing up (docs/experiments/realtime.md). OpenCV reads this at its first
+    # parallel call, so it also holds for a node that imported cv2 before run() set it.
+    env.setdefault("OPENCV_FOR_THREADS_NUM", "1")
     return env

@@ -14,7 +14,7 @@ import gc
 import signal
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from types import FrameType
 from typing import Any
 
@@ -229,6 +229,13 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
     Returns 0 on a normal end or Ctrl-C/SIGTERM, 2 on a configuration error (the message names the key), 1 on
     any other failure.
     """
+    return run_nodes([factory], name, argv)
+
+
+def run_nodes(factories: Sequence[Callable[[], HawkeyeNode]], name: str, argv: list[str] | None = None) -> int:
+    """`run` for several nodes in one process (a container, `name` in its messages): built in order, spun by one
+    executor until every node has finished or the process is asked to stop, then each reports. The exit code is
+    that of the first node that finished with one other than 0, else 0 (2 on a configuration error)."""
     default_environment()
     stop = _StopRequest()
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -236,27 +243,30 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
     # rclpy's own handlers would shut the context down at the first signal, before the final report.
     args = sys.argv if argv is None else argv
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node: HawkeyeNode | None = None
+    nodes: list[HawkeyeNode] = []
     code = EXIT_OK
     try:
-        node = factory()
-        executor = type(node).executor_type()
-        executor.add_node(node)
-        node.announce_ready()
-        # What exists now (modules, the node, its cores) lives as long as the process: frozen, the collector's full
-        # passes no longer scan it. Those passes delayed steps by tens of ms (docs/experiments/realtime.md).
+        for factory in factories:
+            nodes.append(factory())
+        executor = type(nodes[0]).executor_type()
+        for node in nodes:
+            executor.add_node(node)
+            node.announce_ready()
+        # What exists now (modules, the nodes, their cores) lives as long as the process: frozen, the collector's
+        # full passes no longer scan it. Those passes delayed steps by tens of ms (docs/experiments/realtime.md).
         gc.collect()
         gc.freeze()
-        while not stop.requested and rclpy.ok() and not node.finished.done():
+        while not stop.requested and rclpy.ok() and not all(node.finished.done() for node in nodes):
             # Short spins let the signal handler run between them.
             executor.spin_once(timeout_sec=0.1)
-        if node.finished.done():
-            code = node.finished.result()
+        code = next((c for c in (n.finished.result() for n in nodes if n.finished.done()) if c != EXIT_OK), EXIT_OK)
         if rclpy.ok():
-            if not node.report_published():
-                node.get_logger().warning("some reliable readers did not acknowledge the last messages in "
-                                          f"{FINAL_DELIVERY_TIMEOUT_S:g} s")
-            node.on_exit(executor)
+            for node in nodes:
+                if not node.report_published():
+                    node.get_logger().warning("some reliable readers did not acknowledge the last messages in "
+                                              f"{FINAL_DELIVERY_TIMEOUT_S:g} s")
+            for node in nodes:
+                node.on_exit(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:
@@ -265,7 +275,7 @@ def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = 
         print(f"[{name}] configuration error: {exc}{where}", file=sys.stderr, flush=True)
         code = EXIT_CONFIG
     finally:
-        if node is not None:
+        for node in nodes:
             node.trace.write()
             node.destroy_node()
         rclpy.try_shutdown()

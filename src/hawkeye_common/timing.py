@@ -54,8 +54,8 @@ class StepTrace:
             self._cpu[stamp_ns] = time.process_time_ns()
 
     def write(self) -> Path | None:
-        """Write the trace (npz: `stamp_ns` and, per mark name, ns with -1 where a stamp has none; `cpu_ns`) and
-        return its path; None when disabled or empty."""
+        """Write the trace (npz: `stamp_ns` and, per mark name, ns with -1 where a stamp has none; `cpu_ns`; `pid`,
+        which nodes of one process share) and return its path; None when disabled or empty."""
         if self.path is None or not self._cpu:
             return None
         stamps = np.array(sorted({s for marks in self._marks.values() for s in marks}), dtype=np.int64)
@@ -63,5 +63,5 @@ class StepTrace:
                    for name, marks in self._marks.items()}
         columns["cpu_ns"] = np.array([self._cpu.get(int(s), -1) for s in stamps], dtype=np.int64)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(self.path, stamp_ns=stamps, **columns)
+        np.savez(self.path, stamp_ns=stamps, pid=np.array(os.getpid()), **columns)
         return self.path

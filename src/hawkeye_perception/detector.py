@@ -49,6 +49,39 @@ _WHITE_FRACTION = 0.3
 _CLAIM_FRACTION = 0.3
 
 
+# Largest share of the image outside the sea box for which seeds are found by the exact test on those pixels alone
+# (ColourDetector._sparse_seeds); above it a float32 projection of the whole image thins them out first.
+_SPARSE_SHARE = 0.05
+
+
+def channel_medians(pixels: np.ndarray) -> np.ndarray:
+    """np.median(pixels, axis=0) of uint8 pixels (K, 3), K >= 1, from each channel's histogram."""
+    n = len(pixels)
+    ranks = [n // 2] if n % 2 else [n // 2 - 1, n // 2]  # the middle order statistics np.median averages
+    out = np.empty(3)
+    for c in range(3):
+        cum = np.cumsum(np.bincount(pixels[:, c], minlength=256))
+        out[c] = np.mean(np.searchsorted(cum, ranks, side="right"))
+    return out
+
+
+def _has_label(labels: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """np.isin(labels, keep) for a label image: one comparison for the usual single label."""
+    if keep.size == 1:
+        return labels == keep[0]
+    return np.isin(labels, keep)
+
+
+def _median(values: np.ndarray) -> float:
+    """float(np.median(values)) of a non-empty 1-D float array, without np.median's overhead on small arrays."""
+    n = values.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(values, k)[k])
+    part = np.partition(values, (k - 1, k))
+    return float((part[k - 1] + part[k]) / 2.0)
+
+
 def _centroid(weights: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     total = float(weights.sum())
     return float((weights * x).sum()) / total, float((weights * y).sum()) / total
@@ -291,7 +324,7 @@ class ColourDetector:
     def _balance(self, image: np.ndarray) -> np.ndarray:
         """The image with each channel scaled so that its median (of every 4th pixel each way) is the sea colour;
         unchanged when it already is, as under the light the appearance was configured for."""
-        median = np.median(image[::4, ::4].reshape(-1, 3), axis=0)
+        median = channel_medians(image[::4, ::4].reshape(-1, 3))
         if np.all(median == self._sea):
             return image
         gain = np.where(median > 0.0, self._sea / np.maximum(median, 1.0), 1.0)
@@ -313,12 +346,17 @@ class ColourDetector:
         image = np.ascontiguousarray(image)
         if self.config.white_balance:
             image = self._balance(image)
+        seeds = None
         if self._sea_box is None:
             not_sea = np.full(image.shape[:2], 255, dtype=np.uint8)
         else:
             not_sea = cv2.bitwise_not(cv2.inRange(image, *self._sea_box))
-        image_f = image.astype(np.float32)
-        seeds = [self._seeds(i, image, image_f, not_sea) for i in range(len(self.hulls))]
+            points = cv2.findNonZero(not_sea)
+            if points is None or len(points) <= _SPARSE_SHARE * not_sea.size:
+                seeds = self._sparse_seeds(image, points)
+        if seeds is None:
+            image_f = image.astype(np.float32)
+            seeds = [self._seeds(i, image, image_f, not_sea) for i in range(len(self.hulls))]
         results: list[Detection | None] = []
         for i, (rows, cols) in enumerate(seeds):
             detection = None
@@ -343,7 +381,23 @@ class ColourDetector:
         points = points.reshape(-1, 2)  # (x, y) = (column, row); OpenCV 4 adds a middle axis, 5 does not
         cols, rows = points[:, 0].astype(np.intp), points[:, 1].astype(np.intp)
         keep = self._is_seed(i, image[rows, cols].astype(np.float64))
-        rows, cols = rows[keep], cols[keep]
+        return self._components(rows[keep], cols[keep])
+
+    def _sparse_seeds(self, image: np.ndarray, points: np.ndarray | None) -> list[tuple[np.ndarray, np.ndarray]]:
+        """_seeds for every hull when few pixels lie outside the sea box (`points`, cv2.findNonZero of them): the
+        exact test on those pixels alone gives the same seeds, since the projection test of _seeds only passes
+        pixels on to it and lets through every pixel it accepts."""
+        if points is None:
+            empty = np.zeros(0, dtype=np.intp)
+            return [(empty, empty)] * len(self.hulls)
+        points = points.reshape(-1, 2)
+        cols, rows = points[:, 0].astype(np.intp), points[:, 1].astype(np.intp)
+        colours = image[rows, cols].astype(np.float64)
+        return [self._components(rows[keep], cols[keep])
+                for keep in (self._is_seed(i, colours) for i in range(len(self.hulls)))]
+
+    def _components(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The seed pixels (rows, cols) that lie in 8-connected components of at least min_area_px."""
         if rows.size == 0:
             return rows, cols
         r_min, c_min = int(rows.min()), int(cols.min())
@@ -410,7 +464,7 @@ class ColourDetector:
         blob[rows, cols] = True
         _, labels = cv2.connectedComponents(blob.astype(np.uint8), connectivity=8)
         held = np.unique(labels[rows, cols])
-        return np.isin(labels, held[held > 0]), f
+        return _has_label(labels, held[held > 0]), f
 
     def _update_track(self, i: int, detection: Detection | None) -> None:
         track = self._tracks[i]
@@ -503,7 +557,7 @@ class ColourDetector:
         keep_labels = np.unique(regions[seed_mask & (regions > 0)])
         if keep_labels.size == 0:
             return None
-        region = np.isin(regions, keep_labels).astype(np.uint8)
+        region = _has_label(regions, keep_labels).astype(np.uint8)
         region = (cv2.dilate(region, _KERNEL_3X3) > 0) & explained
         if cfg.reject_truncated and (
             (r0 == 0 and region[0].any())
@@ -521,7 +575,7 @@ class ColourDetector:
         strip, touched = self._hull_strip(i, w_body * cell_area, w_marker * cell_area, cell_area, gx, gy, region,
                                           f[..., 1] if cfg.reject_glint else None, shared & region)
         if touched is not None:
-            return self._from_body(i, touched, cam_pos, R_wc, float(np.median(cell_area[region])))
+            return self._from_body(i, touched, cam_pos, R_wc, _median(cell_area[region]))
         if strip is not None:
             w_body *= strip
             w_marker *= strip
@@ -656,7 +710,7 @@ class ColourDetector:
         across = -ex * axis[1] + ey * axis[0]
         # One pixel's ground size of slack keeps the anti-aliased edge pixels, whose centres lie up to
         # sqrt(2)/2 px beyond the edge.
-        slack = float(np.sqrt(np.median(cell_area[region])))
+        slack = math.sqrt(_median(cell_area[region]))
         in_beam = np.abs(across) <= 0.5 * hull.beam_m + slack
         # Relative to the body centroid the hull spans [-(1 - mf) L / 2, (1 + mf) L / 2] along the axis.
         half_l, shift = 0.5 * hull.length_m, 0.5 * hull.marker_fraction * hull.length_m
@@ -680,7 +734,7 @@ class ColourDetector:
             _, labels = cv2.connectedComponents(white, connectivity=8)
             inside = in_beam & (np.abs(along) <= half_l + shift + slack)
             outside = np.unique(labels[(white > 0) & ~inside])
-            glint = np.isin(labels, outside[outside > 0])
+            glint = _has_label(labels, outside[outside > 0])
             if np.any(glint & (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= half_l + shift)):
                 # It reaches into the rectangle either orientation gives the hull: it may hide or mimic the bow
                 # patch, so only the body is to be trusted.

@@ -55,6 +55,19 @@ def _sample_lattice(supersample: int) -> np.ndarray:
     return np.column_stack(((k + 0.5) / n, ((k * best_g) % n + 0.5) / n))
 
 
+# Distance (m) by which a pixel's footprint must clear the hull's outline to take all or none of its samples without
+# sampling them: far above the rounding of the rays (about 1e-14 m at these ranges).
+_FOOTPRINT_MARGIN_M = 1e-6
+
+
+def _on_hull(hull: HullAppearance, along: np.ndarray, across: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the points at (along, across) m from the hull's centre in its frame that lie on the hull, and of
+    those at or ahead of its bow patch's start."""
+    half_l = 0.5 * hull.length_m
+    on_hull = (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= half_l)
+    return on_hull, along >= half_l - hull.marker_fraction * hull.length_m
+
+
 @dataclass(frozen=True)
 class HullCoverage:
     """Area fractions in [0, 1] of the pixels [row0, row0 + h) x [col0, col0 + w) covered by one hull."""
@@ -174,10 +187,13 @@ class HawkEyeRenderer:
         """
         r0, r1, c0, c1 = box
         h, w, n = r1 - r0, c1 - c0, self._lattice.shape[0]
+        still = motion is None or motion[0] == 0.0
+        if still and occluder is None:
+            return self._still_masks(hull, state, box, cam_pos, R_wc)
         ground = self._box_samples(box, cam_pos, R_wc)
         gx, gy = ground[:, 0], ground[:, 1]
         x, y, yaw = state
-        if motion is None or motion[0] == 0.0:
+        if still:
             c, s = math.cos(yaw), math.sin(yaw)
             dx, dy = gx - x, gy - y
         else:
@@ -188,14 +204,48 @@ class HawkEyeRenderer:
             dy = gy + tau * (cam_vel[1] + cam_vel[2] * (gy - cam_pos[1]) / cam_pos[2]) - (y + rate[1] * tau)
             heading = yaw + rate[2] * tau
             c, s = np.cos(heading), np.sin(heading)
-        along = c * dx + s * dy
-        across = -s * dx + c * dy
-        half_l = 0.5 * hull.length_m
-        on_hull = (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= half_l)
+        on_hull, bow = _on_hull(hull, c * dx + s * dy, -s * dx + c * dy)
         if occluder is not None:
             on_hull &= ~occluder.covers(gx, gy, cam_pos)
-        bow = along >= half_l - hull.marker_fraction * hull.length_m
         return (on_hull & ~bow).reshape(h, w, n), (on_hull & bow).reshape(h, w, n)
+
+    def _still_masks(self, hull: HullAppearance, state: np.ndarray, box: tuple[int, int, int, int],
+                     cam_pos: np.ndarray, R_wc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """_sample_masks of a hull at rest with no occluder, the same to the bit: a pixel whose footprint on the
+        water (the quadrilateral of its corners' rays; the samples lie inside it) lies wholly on the body, wholly on
+        the bow marker or wholly beyond one side of the hull takes all or none of its samples there; only the
+        others, along the hull's outline, are sampled."""
+        r0, r1, c0, c1 = box
+        h, w, n = r1 - r0, c1 - c0, self._lattice.shape[0]
+        x, y, yaw = state
+        c, s = math.cos(yaw), math.sin(yaw)
+        cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
+        corners = pixel_to_ground(np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, self.intrinsics)
+        dx, dy = corners[:, 0] - x, corners[:, 1] - y
+        along, across = (c * dx + s * dy).reshape(h + 1, w + 1), (-s * dx + c * dy).reshape(h + 1, w + 1)
+        # Each pixel's extremes over its four corners: along and across are affine on the water plane, so they
+        # bound the values at every point of the footprint.
+        quad = [(a[:-1, :-1], a[:-1, 1:], a[1:, :-1], a[1:, 1:]) for a in (along, across)]
+        lo_al, hi_al = np.minimum.reduce(quad[0]), np.maximum.reduce(quad[0])
+        lo_ac, hi_ac = np.minimum.reduce(quad[1]), np.maximum.reduce(quad[1])
+        half_l, half_b, eps = 0.5 * hull.length_m, 0.5 * hull.beam_m, _FOOTPRINT_MARGIN_M
+        bow_from = half_l - hull.marker_fraction * hull.length_m
+        within = (lo_ac >= eps - half_b) & (hi_ac <= half_b - eps) & (lo_al >= eps - half_l) & (hi_al <= half_l - eps)
+        all_body = within & (hi_al <= bow_from - eps)
+        all_marker = within & (lo_al >= bow_from + eps)
+        beyond = (lo_ac > half_b + eps) | (hi_ac < -half_b - eps) | (lo_al > half_l + eps) | (hi_al < -half_l - eps)
+        body = np.zeros((h, w, n), dtype=bool)
+        marker = np.zeros((h, w, n), dtype=bool)
+        body[all_body] = True
+        marker[all_marker] = True
+        rows, cols = np.nonzero(~(all_body | all_marker | beyond))
+        if rows.size:
+            ground = self._pixel_samples(rows + r0, cols + c0, cam_pos, R_wc)
+            dx, dy = ground[:, 0] - x, ground[:, 1] - y
+            on_hull, bow = _on_hull(hull, c * dx + s * dy, -s * dx + c * dy)
+            body[rows, cols] = (on_hull & ~bow).reshape(-1, n)
+            marker[rows, cols] = (on_hull & bow).reshape(-1, n)
+        return body, marker
 
     def _motion_box(
         self, hull: HullAppearance, state: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray,

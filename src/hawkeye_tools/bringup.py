@@ -3,7 +3,9 @@
     python3 scripts/bringup.py [--config config/paper.yaml] [--duration S] [--realtime] [--no-record] ...
     python3 scripts/bringup.py --in-process [--config F] [--summary P] [--bag DIR] [--duration S]
 
-Each node is started as `python -m <module> --ros-args --params-file <scenario> -r __node:=<name> ...`. The
+Each node is started as `python -m <module> --ros-args --params-file <scenario> -r __node:=<name> ...`; with
+`--container NODES`, the pipeline stages it names run as the nodes of one process (hawkeye_common.stage_container,
+like a ROS component container) instead. The
 scenario file is an ordinary ROS 2 params file; its `/bringup` section (ignored by the nodes) says which perception
 to run (`camera` or `ideal`) and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
 SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. `--in-process`
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import fnmatch
 import functools
 import json
 import os
@@ -26,7 +29,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
@@ -39,7 +42,7 @@ from hawkeye_common.timing import TRACE_DIR_ENV
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
 from hawkeye_perception.detector_node import detector_hulls
 from hawkeye_tools.bag_tools import BagInfo, read_info
-from hawkeye_tools.scenario_nodes import scenario_nodes
+from hawkeye_tools.scenario_nodes import NodeSpec, scenario_nodes
 from hawkeye_tools.step_timing import load_traces, print_timing, timing_summary
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -56,12 +59,15 @@ CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names
 
 @dataclass
 class Child:
+    """One process of the run: a node, or a container of `nodes`."""
+
     name: str
     argv: list[str]
     proc: subprocess.Popen | None = None
     reader: threading.Thread | None = None
     expected_exit: bool = False
     niceness: int = 0
+    nodes: list[str] = field(default_factory=list)
 
 
 def _child_setup(niceness: int) -> None:
@@ -128,17 +134,52 @@ def check_perception(config: Path, bringup: dict) -> None:
     detector_hulls(MappingParams(parameters_of("/detector", [read_params_file(config)])))
 
 
-def build_children(args: argparse.Namespace, bringup: dict, n_usv: int, overrides_file: Path,
-                   record: bool) -> list[Child]:
+def containers(patterns: list[str], specs: list[NodeSpec]) -> list[list[NodeSpec]]:
+    """The run's nodes grouped as `--container` asks: per option, the pipeline stages whose names match one of its
+    comma-separated patterns (fnmatch: usv_*/controller), in start order. ValueError for a pattern that matches
+    nothing, a node that is no stage (the sim, evaluator and recorder keep their own processes: the launcher
+    watches them) or a node in two containers."""
+    groups, taken = [], set()
+    for option in patterns:
+        group = []
+        for pattern in filter(None, (p.strip() for p in option.split(","))):
+            matched = [spec for spec in specs if fnmatch.fnmatchcase(spec.name, pattern)]
+            if not matched:
+                raise ValueError(f"--container {option}: {pattern!r} matches none of the nodes "
+                                 f"{', '.join(spec.name for spec in specs)}")
+            for spec in matched:
+                if not spec.stage:
+                    raise ValueError(f"--container {option}: {spec.name} is not a pipeline stage and keeps its own "
+                                     "process")
+                if spec.name in taken:
+                    raise ValueError(f"--container {option}: {spec.name} is already in a container")
+                taken.add(spec.name)
+                group.append(spec)
+        if group:
+            groups.append(sorted(group, key=specs.index))
+    return groups
+
+
+def build_children(args: argparse.Namespace, specs: list[NodeSpec], overrides_file: Path) -> list[Child]:
+    """One process per node, but one per `--container` for the stages it holds (hawkeye_common.stage_container),
+    started where its first member would be."""
+    groups = containers(args.container, specs)
+    grouped = {spec.name: k for k, group in enumerate(groups) for spec in group}
+    ros_args = ["--ros-args", "--params-file", str(args.config), "--params-file", str(overrides_file)]
+    ros_args += ["--log-level", args.log_level] if args.log_level else []
     children = []
-    for spec in scenario_nodes(bringup.get("perception", "camera"), n_usv, record):
-        argv = [sys.executable, "-m", spec.module, "--ros-args", "--params-file", str(args.config), "--params-file",
-                str(overrides_file), "-r", f"__node:={spec.node_name}"]
-        if spec.namespace != "/":
-            argv += ["-r", f"__ns:={spec.namespace}"]
-        if args.log_level:
-            argv += ["--log-level", args.log_level]
-        children.append(Child(spec.name, argv, niceness=BACKGROUND_NICENESS if spec.name in BACKGROUND_NODES else 0))
+    for spec in specs:
+        k = grouped.get(spec.name)
+        if k is None:
+            argv = [sys.executable, "-m", spec.module, *ros_args, "-r", f"__node:={spec.node_name}"]
+            if spec.namespace != "/":
+                argv += ["-r", f"__ns:={spec.namespace}"]
+            niceness = BACKGROUND_NICENESS if spec.name in BACKGROUND_NODES else 0
+            children.append(Child(spec.name, argv, niceness=niceness))
+        elif groups[k][0] is spec:
+            members = [f"{m.module}:{m.stage}={m.name}" for m in groups[k]]
+            children.append(Child(f"container_{k + 1}", [sys.executable, "-m", "hawkeye_common.stage_container",
+                                                         *members, *ros_args], nodes=[m.name for m in groups[k]]))
     return children
 
 
@@ -286,6 +327,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--summary", type=Path, help="summary JSON (default results/<scenario>/summary.json)")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the run's nodes")
     p.add_argument("--log-level", choices=["debug", "info", "warn", "error"], help="log level of every node")
+    p.add_argument("--container", action="append", default=[], metavar="NODES",
+                   help="run these pipeline stages (comma-separated names or patterns, e.g. "
+                        "'camera,detector,planner' or 'usv_*/controller') as nodes of one process; repeatable "
+                        "(default: one process per node)")
     p.add_argument("--in-process", action="store_true",
                    help="run every stage in this process, in lockstep and without DDS (records only with --bag)")
     p.add_argument("--command-delay", type=float, default=0.0, metavar="S",
@@ -296,6 +341,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("--duration must be > 0")
     if args.in_process and args.realtime:
         p.error("--in-process runs in lockstep; --realtime needs the graph")
+    if args.in_process and args.container:
+        p.error("--in-process runs every stage in this process already; --container is for the graph")
     if args.in_process and args.domain_id is not None:
         p.error("--in-process uses no DDS domain")
     if args.command_delay and not args.in_process:
@@ -375,9 +422,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     overrides_file = summary_path.with_name(summary_path.stem + ".overrides.yaml")
-    children = build_children(args, bringup, int(shared["n_usv"]), overrides_file, bag_dir is not None)
+    specs = scenario_nodes(bringup.get("perception", "camera"), int(shared["n_usv"]), bag_dir is not None)
+    try:
+        children = build_children(args, specs, overrides_file)
+    except ValueError as exc:
+        print(f"[bringup] {exc}", file=sys.stderr)
+        return 2
     overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir,
-                                                       [c.name for c in children if c.name != "sim"])))
+                                                       [spec.name for spec in specs if spec.name != "sim"])))
     launcher = Launcher(children)
 
     def on_signal(signum, _frame) -> None:
@@ -385,7 +437,8 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    print(f"[bringup] scenario {args.config.name}: {', '.join(c.name for c in children)}", flush=True)
+    described = [f"{c.name} ({', '.join(c.nodes)})" if c.nodes else c.name for c in children]
+    print(f"[bringup] scenario {args.config.name}: {', '.join(described)}", flush=True)
     t0 = time.monotonic()
     launcher.start(env)
     sim, evaluator = launcher.child("sim"), launcher.child("evaluator")

@@ -1,7 +1,8 @@
 """Where a run's time went, from its nodes' step traces (hawkeye_common.timing): per node, steps a second, CPU per
-step, its work per step and when, after the sim published a step, the node had its inputs and had answered; the
-sim's step time; and the delay from a step's image (its stamp: when the sim published the step) to each USV's
-command arriving at the sim. Times in ms (mean, p50, p99, max) over the steps after start-up."""
+step (its process's, given once for the nodes of a container), its work per step and when, after the sim published
+a step, the node had its inputs and had answered; the sim's step time; and the delay from a step's image (its
+stamp: when the sim published the step) to each USV's command arriving at the sim. Times in ms (mean, p50, p99,
+max) over the steps after start-up."""
 
 from __future__ import annotations
 
@@ -51,6 +52,21 @@ def _since_published(trace: dict[str, np.ndarray], name: str, published: dict[in
     return np.array(values, dtype=np.int64)
 
 
+def _share_process_cpu(traces: dict[str, dict[str, np.ndarray]], nodes: dict[str, dict]) -> None:
+    """Nodes of one process (a container) share its CPU: it is given once, on the first of them, and each of them
+    lists them all under `process`."""
+    by_pid: dict[int, list[str]] = {}
+    for name, trace in traces.items():
+        if "pid" in trace:
+            by_pid.setdefault(int(trace["pid"]), []).append(name)
+    for names in by_pid.values():
+        if len(names) > 1:
+            for k, name in enumerate(names):
+                nodes[name]["process"] = names
+                if k:
+                    nodes[name]["cpu_ms_per_step"] = None
+
+
 def timing_summary(traces: dict[str, dict[str, np.ndarray]], skip_steps: int = 20) -> dict:
     """The run's timing (module docstring), leaving out its first `skip_steps` steps (start-up)."""
     sim = traces.get(SIM)
@@ -62,7 +78,7 @@ def timing_summary(traces: dict[str, dict[str, np.ndarray]], skip_steps: int = 2
     nodes = {}
     for name, trace in traces.items():
         keep = np.isin(trace["stamp_ns"], list(published)) if name != "recorder" else slice(skip_steps, None)
-        kept = {key: column[keep] for key, column in trace.items()}
+        kept = {key: column[keep] for key, column in trace.items() if column.ndim == 1}  # per stamp
         row: dict = {"cpu_ms_per_step": _cpu_ms_per_step(kept), "rate_hz": _rate_hz(kept["end"])}
         done = "answered" if "answered" in kept else "end"  # the answer out, before any extra topics
         if "start" in kept:
@@ -73,6 +89,7 @@ def timing_summary(traces: dict[str, dict[str, np.ndarray]], skip_steps: int = 2
                 row["ready_after_step_ms"] = _percentiles_ms(_since_published(kept, "ready", published))
             row["answered_after_step_ms"] = _percentiles_ms(_since_published(kept, done, published))
         nodes[name] = row
+    _share_process_cpu(traces, nodes)
     acks = [_since_published(sim, key, published) for key in sorted(sim) if key.startswith("ack_")]
     delays = np.concatenate(acks) if acks else np.zeros(0, dtype=np.int64)
     expected = len(published) * len(acks)
@@ -98,3 +115,6 @@ def print_timing(timing: dict, title: str = "[bringup] where the time went") -> 
         print(f"  {name:22s} {'-' if rate is None else f'{rate:7.2f}':>7s} {'-' if cpu is None else f'{cpu:8.2f}':>8s}"
               f" {fmt(row.get('work_ms')):>15s} {fmt(row.get('ready_after_step_ms')):>15s}"
               f" {fmt(row.get('answered_after_step_ms')):>15s}")
+    shared = {tuple(row["process"]) for row in timing["nodes"].values() if "process" in row}
+    for names in sorted(shared):
+        print(f"  one process, its CPU on the first: {', '.join(names)}")

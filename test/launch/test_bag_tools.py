@@ -21,7 +21,8 @@ from hawkeye_bag.writer import BagWriter
 from hawkeye_tools.bag_tools import format_info, read_info
 from hawkeye_tools.recorder_node import RecorderNode
 
-pytestmark = pytest.mark.slow  # multi-process runs
+# Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("domains 154-155")]
 
 DOMAIN = 154
 

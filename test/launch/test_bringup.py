@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-pytestmark = pytest.mark.slow  # multi-process runs
+# Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("domains 150-152")]
 
 ROOT = Path(__file__).resolve().parents[2]
 SUMMARY_KEYS = {
@@ -168,3 +169,19 @@ def test_background_nodes_start_at_their_niceness():
     out = subprocess.run([sys.executable, "-c", "import os; print(os.nice(0))"], capture_output=True, text=True,
                          preexec_fn=functools.partial(_child_setup, BACKGROUND_NICENESS), timeout=60)
     assert int(out.stdout) == min(base + BACKGROUND_NICENESS, 19)
+
+
+def test_containers_group_pipeline_stages_and_refuse_the_rest():
+    from hawkeye_tools.bringup import containers
+    from hawkeye_tools.scenario_nodes import scenario_nodes
+
+    specs = scenario_nodes("camera", 3, record=True)
+    groups = containers(["planner,camera,detector", "usv_*/controller"], specs)
+    assert [[s.name for s in g] for g in groups] == [
+        ["camera", "detector", "planner"], ["usv_1/controller", "usv_2/controller", "usv_3/controller"]]
+    for patterns, message in ((["sim"], "sim is not a pipeline stage"), (["evaluator,planner"], "evaluator is not"),
+                              (["usv_9/*"], r"'usv_9/\*' matches none"), (["planner", "plan*"], "already in a")):
+        with pytest.raises(ValueError, match=message):
+            containers(patterns, specs)
+    bad = _bringup("--container", "camera,sim", "--no-record", timeout=60)
+    assert bad.returncode == 2 and "sim is not a pipeline stage" in bad.stderr

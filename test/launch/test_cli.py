@@ -15,7 +15,8 @@ from geometry_msgs.msg import Twist
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 
-pytestmark = pytest.mark.slow  # multi-process runs
+# Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("domain 153")]
 
 DOMAIN = 153
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

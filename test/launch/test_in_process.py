@@ -17,7 +17,8 @@ from rclpy.serialization import deserialize_message
 from hawkeye_bag.layout import mcap_file
 from hawkeye_bag.messages import message_class
 
-pytestmark = pytest.mark.slow  # multi-process runs
+# Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("domains 160-169")]
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "config").glob("*.yaml"))
@@ -48,6 +49,22 @@ def test_in_process_gives_the_graphs_summary_exactly(path: Path, tmp_path: Path)
     for key in graph.keys() - NOT_COMPARED:
         assert alone[key] == graph[key], key
     assert alone["steps"] == 81 and alone["stale_commands"] == 0
+
+
+def test_a_graph_of_containers_gives_the_summary_exactly(tmp_path: Path) -> None:
+    """The UAV's stages in one process and the USVs' controllers in another, as `--container` runs them."""
+    path = ROOT / "config" / "paper.yaml"
+    graph = _bringup("--config", str(path), "--duration", "4", "--no-record", "--domain-id", "168", "--container",
+                     "camera,detector,planner", "--container", "usv_*/controller", "--summary",
+                     str(tmp_path / "graph.json"))
+    alone = _bringup("--config", str(path), "--duration", "4", "--in-process", "--summary",
+                     str(tmp_path / "in_process.json"))
+    for key in graph.keys() - NOT_COMPARED:
+        assert alone[key] == graph[key], key
+    nodes = graph["timing"]["nodes"]
+    assert nodes["camera"]["process"] == ["camera", "detector", "planner"]
+    assert nodes["usv_1.controller"]["process"] == [f"usv_{i}.controller" for i in range(1, 5)]
+    assert "process" not in nodes["sim"]
 
 
 def _fields(value: Any) -> Any:

@@ -3,6 +3,7 @@ counts, report the counts at the end; and of the sim's start barrier built on th
 
 from __future__ import annotations
 
+import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
@@ -119,3 +120,18 @@ def test_sim_holds_the_first_step_until_waited_nodes_announce_and_the_recorder_s
     spin_until(executor, lambda: len(odom) >= 1)
     assert checks[-1] == []
     assert sim._started
+
+
+def test_a_container_names_its_members_as_module_stage_and_node():
+    from hawkeye_common.stage_container import main, parse_member
+    from hawkeye_control.controller_node import ControllerStage
+
+    assert parse_member("hawkeye_control.controller_node:ControllerStage=usv_2/controller") == (
+        ControllerStage, "controller", "/usv_2")
+    assert parse_member("hawkeye_control.controller_node:ControllerStage=/planner")[1:] == ("planner", "/")
+    for spec, message in (("hawkeye_control.controller_node=planner", "is not MODULE:STAGE=NAME"),
+                          ("hawkeye_control.nothing:Stage=x", "No module named"),
+                          ("hawkeye_control.controller_node:UsvController=x", "is not a Stage")):
+        with pytest.raises(ValueError, match=message):
+            parse_member(spec)
+    assert main(["stage_container", "--ros-args"]) == 2

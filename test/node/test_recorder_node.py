@@ -26,6 +26,7 @@ from hawkeye_common.config import ConfigError
 from hawkeye_tools.recorder_node import RecorderNode
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+pytestmark = pytest.mark.xdist_group("domains 73-74")  # fixed domains: the tests run in one worker
 DOMAIN_IN_PROCESS = 73
 DOMAIN_SUBPROCESS = 74
 DEADLINE_S = 20.0

@@ -250,3 +250,52 @@ def test_white_balance_calibrates_out_the_light_and_survives_sensor_noise() -> N
     fixed.reset()
     assert ColourDetector(INTR, HULLS, SEA).detect(clean, CAM, camera_rotation()) == fixed.detect(
         clean, CAM, camera_rotation())
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_seeds_from_the_pixels_off_the_sea_match_the_whole_image_search(seed: int,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """Few pixels off the sea: seeds come from the exact test on those alone; many: a projection of the whole image
+    thins them first. Both must give the same seeds and detections, also for colours at the edge of a hull's
+    seeds."""
+    import hawkeye_perception.detector as detector_module
+
+    rng = np.random.default_rng(seed)
+    states = random_layout(rng)
+    image = HawkEyeRenderer(INTR, HULLS, SEA).render(CAM, camera_rotation(), states)
+    image = np.clip(image + rng.normal(0.0, 3.0, image.shape), 0, 255).astype(np.uint8)
+    # 2x2 speckles on the sea (a seed component's smallest area is 4 px): random colours, and mixes of sea and a
+    # body either side of min_body_fraction.
+    n = 300
+    rows, cols = rng.integers(0, 511, n), rng.integers(0, 511, n)
+    colours = rng.integers(0, 256, (n, 3)).astype(float)
+    body = np.array([h.body_rgb for h in HULLS], dtype=float)[rng.integers(0, len(HULLS), n // 2)]
+    t = DetectorConfig().min_body_fraction + rng.uniform(-0.01, 0.01, (n // 2, 1))
+    colours[n // 2:] = np.asarray(SEA) + t * (body - np.asarray(SEA))
+    for dr in (0, 1):
+        for dc in (0, 1):
+            image[rows + dr, cols + dc] = np.rint(colours).astype(np.uint8)
+    seeds, found = {}, {}
+    for share in (0.0, 1.0):
+        monkeypatch.setattr(detector_module, "_SPARSE_SHARE", share)
+        detector = ColourDetector(INTR, HULLS, SEA)
+        calls: list[list[tuple[np.ndarray, np.ndarray]]] = []
+        original = detector._claimed
+        detector._claimed = lambda i, s, *a: (calls.append(s), original(i, s, *a))[1]  # type: ignore[method-assign]
+        found[share] = detector.detect(image, CAM, camera_rotation())
+        seeds[share] = calls[0]
+    as_sets = {share: [set(zip(r.tolist(), c.tolist())) for r, c in seeds[share]] for share in seeds}
+    assert as_sets[0.0] == as_sets[1.0]
+    speckles = set(zip(rows[n // 2:].tolist(), cols[n // 2:].tolist()))
+    assert len(speckles & set().union(*as_sets[1.0])) >= 10  # the speckles at the seeds' edge are in the test
+    assert found[0.0] == found[1.0]
+    assert sum(d is not None for d in found[1.0]) >= 3
+
+
+def test_channel_medians_are_numpys() -> None:
+    from hawkeye_perception.detector import channel_medians
+
+    rng = np.random.default_rng(1)
+    for n in (1, 2, 7, 16384):
+        pixels = rng.integers(0, 256, (n, 3)).astype(np.uint8)
+        np.testing.assert_array_equal(channel_medians(pixels), np.median(pixels, axis=0))

@@ -3,6 +3,9 @@ traces built by hand; and the Fast DDS profile every process starts with (hawkey
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -67,6 +70,18 @@ def test_the_summary_times_each_node_from_the_sims_publishing_of_the_step(tmp_pa
     assert timing_summary(load_traces(tmp_path), skip_steps=2)["steps"] == 2
 
 
+def test_nodes_of_one_process_show_its_cpu_once(tmp_path: Path) -> None:
+    stamps = [k * STEP for k in range(3)]
+    ends = [MS + 50 * MS * k for k in range(3)]
+    _save(tmp_path, "/sim", stamp_ns=stamps, end=ends, cpu_ns=[MS * k for k in range(3)], pid=7)
+    for node in ("/planner", "/usv_1/controller"):
+        _save(tmp_path, node, stamp_ns=stamps, end=ends, cpu_ns=[6 * MS * k for k in range(3)], pid=9)
+    nodes = timing_summary(load_traces(tmp_path), skip_steps=0)["nodes"]
+    assert (nodes["planner"]["cpu_ms_per_step"], nodes["usv_1.controller"]["cpu_ms_per_step"]) == (6.0, None)
+    assert nodes["planner"]["process"] == nodes["usv_1.controller"]["process"] == ["planner", "usv_1.controller"]
+    assert "process" not in nodes["sim"] and nodes["sim"]["cpu_ms_per_step"] == 1.0
+
+
 def test_processes_stay_on_loopback_with_frames_in_shared_memory_unless_told_otherwise() -> None:
     env = default_environment({})
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
@@ -88,3 +103,15 @@ def test_processes_stay_on_loopback_with_frames_in_shared_memory_unless_told_oth
         assert int(kinds["SHM"].findtext("p:segment_size", namespaces=ns)) >= 4 * 512 * 512 * 3
         addresses = [a.text for a in kinds["UDPv4"].iterfind("p:interfaceWhiteList/p:address", ns)]
         assert addresses == (["127.0.0.1"] if loopback else [])
+
+
+def test_processes_run_one_blas_and_one_opencv_thread_unless_told_otherwise() -> None:
+    env = default_environment({"PATH": os.environ.get("PATH", "")})
+    assert (env["OPENBLAS_NUM_THREADS"], env["OPENCV_FOR_THREADS_NUM"]) == ("1", "1")
+    assert default_environment({"OPENCV_FOR_THREADS_NUM": "4"})["OPENCV_FOR_THREADS_NUM"] == "4"
+    # OpenCV reads it at its first parallel call, after a node's module imported cv2.
+    code = ("import os, cv2; from hawkeye_common.dds import default_environment; "
+            "os.environ.pop('OPENCV_FOR_THREADS_NUM', None); default_environment(); print(cv2.getNumThreads())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={k: v for k, v in os.environ.items() if k != "OPENCV_FOR_THREADS_NUM"})
+    assert out.stdout.strip() == "1"
