@@ -80,15 +80,17 @@ class UsvController:
     def step(self, stamp_ns: int, estimate: np.ndarray | None, ref: Reference, delay_s: float = 0.0) -> Command:
         """The command for the frame of `stamp_ns` (ns): the USV's pose estimate [x, y, yaw] (None: not seen) and
         its reference. dt is the time since the previous frame (0 at the first). `delay_s`: how long after the
-        frame's time the command reaches the hull (real time); the law then acts on the pose the last command
-        leads to by then and on the reference moved on along its velocity."""
+        frame's time the command reaches the hull (real time); the law then acts on the pose the commands on their
+        way lead to by then (hawkeye_control.prediction.PosePredictor.ahead) and on the reference moved on along
+        its velocity."""
         dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
         self._prev_stamp = stamp_ns
         pose = self.predictor.pose(estimate, dt)
         if pose is None:
             return Command(0.0, 0.0, None, Sighting.LOST)
+        t_s = stamp_ns * 1e-9
         if delay_s > 0.0:
-            pose = self.predictor.ahead(pose, delay_s)
+            pose = self.predictor.ahead(pose, delay_s, t_s)
             ref = replace(ref, point=ref.point + delay_s * ref.velocity)
         out = self.law.step(dt, pose, ref.point, ref.velocity, ref.intercept)
         v, w = out.v, out.w
@@ -102,5 +104,5 @@ class UsvController:
                                              saturated=out.saturated)
         seen = ref.own[:3] if ref.own is not None else pose
         v = brake(v, w, seen, ref.neighbours, ref.obstacles, self.safety, self.safety_distance_m, self.limits, step_s)
-        self.predictor.commanded(v, w)
+        self.predictor.commanded(v, w, t_s + delay_s)
         return Command(v, w, out, Sighting.SEEN if estimate is not None else Sighting.PREDICTED)

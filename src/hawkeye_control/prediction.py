@@ -10,6 +10,7 @@ wanders. A horizon of 0 stops the USV at once, the behaviour without prediction.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,9 @@ import numpy as np
 from hawkeye_common.config import param, require
 from hawkeye_common.kinematics import step_unicycle
 from hawkeye_control.wave_filter import WaveFilter, WaveFilterConfig
+
+
+_COMMANDS_KEPT = 64  # commands whose arrivals `PosePredictor.ahead` knows: 3.2 s of them at 20 Hz
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,8 @@ class PosePredictor:
         self._wave = WaveFilter(wave) if wave is not None and wave.enabled else None
         self._pose: np.ndarray | None = None  # last estimate or prediction
         self._command = (0.0, 0.0)  # (v, w) last commanded
+        # (time s it reaches the hull, v, w) of the latest commands, oldest first
+        self._sent: deque[tuple[float, float, float]] = deque(maxlen=_COMMANDS_KEPT)
         self._unseen_s = 0.0
 
     def pose(self, estimate: np.ndarray | None, dt: float) -> np.ndarray | None:
@@ -57,6 +63,7 @@ class PosePredictor:
         horizon = self.cfg.predict_horizon_s
         if self._pose is None or horizon == 0.0 or self._unseen_s > horizon + 1e-9:  # 1e-9: sums of steps
             self._pose, self._command = None, (0.0, 0.0)
+            self._sent.clear()
             return None
         self._pose = step_unicycle(self._pose[None, :], np.array([self._command[0]]),
                                    np.array([self._command[1]]), dt)[0]
@@ -75,11 +82,29 @@ class PosePredictor:
         along = float(np.array([math.cos(yaw), math.sin(yaw)]) @ wave.wave_velocity(wave.cfg.compensation_lead_s))
         return min(max(v - wave.cfg.surge_compensation * along, v_min), v_max)
 
-    def ahead(self, pose: np.ndarray, delay_s: float) -> np.ndarray:
-        """`pose` delay_s (s) later under the last command sent, which the hull follows until the next one reaches
-        it."""
-        return step_unicycle(pose[None, :], np.array([self._command[0]]), np.array([self._command[1]]), delay_s)[0]
+    def ahead(self, pose: np.ndarray, delay_s: float, t_s: float | None = None) -> np.ndarray:
+        """`pose` delay_s (s) later. Without `t_s`: under the last command sent. With the time `t_s` (s) of `pose`:
+        under the commands as they reach the hull (`commanded`): the one in force at t_s, then each that arrives
+        before t_s + delay_s from its arrival on. When commands come more than a frame after their frames, several
+        are on their way at once, and the last one sent reaches the hull only after the others."""
+        if t_s is None or not self._sent:
+            return _drive(pose, self._command, delay_s)
+        end = t_s + delay_s
+        in_force = next((c for c in reversed(self._sent) if c[0] <= t_s), self._sent[0])
+        at = t_s
+        for arrival, v, w in self._sent:
+            if at < arrival < end:
+                pose, at, in_force = _drive(pose, in_force[1:], arrival - at), arrival, (arrival, v, w)
+        return _drive(pose, in_force[1:], end - at)
 
-    def commanded(self, v: float, w: float) -> None:
-        """The command sent for the pose just returned: the motion the next prediction follows."""
+    def commanded(self, v: float, w: float, arrival_s: float | None = None) -> None:
+        """The command sent for the pose just returned: the motion the next prediction follows. `arrival_s`: when
+        (s, the frames' time) it reaches the hull, for `ahead`."""
         self._command = (float(v), float(w))
+        if arrival_s is not None:
+            self._sent.append((float(arrival_s), float(v), float(w)))
+
+
+def _drive(pose: np.ndarray, command: tuple[float, float], dt: float) -> np.ndarray:
+    """`pose` dt (s) on under the unicycle command (v, w)."""
+    return step_unicycle(pose[None, :], np.array([command[0]]), np.array([command[1]]), dt)[0]

@@ -334,8 +334,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--in-process", action="store_true",
                    help="run every stage in this process, in lockstep and without DDS (records only with --bag)")
     p.add_argument("--command-delay", type=float, default=0.0, metavar="S",
-                   help="with --in-process: every command reaches its hull S seconds after its frame (less than a "
-                        "step), as in real time")
+                   help="with --in-process: every command reaches its hull S seconds after its frame (at most 1 s; "
+                        "beyond a step, several are on their way at once), as in real time")
     args = p.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         p.error("--duration must be > 0")
@@ -369,7 +369,7 @@ def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | Non
         except ValueError as exc:
             if isinstance(exc, ConfigError):
                 raise
-            print(f"[bringup] --command-delay: {exc}", file=sys.stderr)  # more than the scenario's step
+            print(f"[bringup] --command-delay: {exc}", file=sys.stderr)
             return 2
         result = graph.run()
     except ConfigError as exc:

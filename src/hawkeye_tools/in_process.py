@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,8 @@ from hawkeye_sim import sim_node
 from hawkeye_sim.plant import Plant
 from hawkeye_tools.recorder_node import RecorderConfig, qos_profile_dict
 from hawkeye_tools.scenario_nodes import NodeSpec, scenario_nodes
+
+MAX_COMMAND_DELAY_S = 1.0  # of --command-delay: 20 steps of the paper's
 
 # What a tap sees and may replace: every message on its way out of a node, by fully qualified topic name.
 Tap = Callable[[str, Any], Any]
@@ -72,7 +75,7 @@ class InProcessGraph:
     """A scenario (params file) with `overrides` (section key -> parameters, as a second params file that wins),
     optionally recorded into `bag_dir`; `tap` sees every message published (to collect or replace it); the stages
     log at `log_level` ("debug", "info", "warn" or "error"; default: rclpy's); each command reaches its hull
-    `command_delay_s` after its frame (less than a step; 0: at the frame, as in the graph's lockstep)."""
+    `command_delay_s` after its frame (at most MAX_COMMAND_DELAY_S; 0: at the frame, as in the graph's lockstep)."""
 
     def __init__(self, scenario: Path, overrides: Mapping[str, Mapping[str, Any]] | None = None,
                  bag_dir: Path | None = None, tap: Tap | None = None, log_level: str | None = None,
@@ -92,9 +95,8 @@ class InProcessGraph:
         sim = params("sim")
         self.sim_cfg = from_params(sim_node.SimConfig, sim)
         self.plant = Plant.from_params(MappingParams(sim))
-        if not 0.0 <= command_delay_s < self.plant.cfg.step_s:
-            raise ValueError(f"command delay {command_delay_s} s must be >= 0 and less than the sim step "
-                             f"{self.plant.cfg.step_s} s")
+        if not 0.0 <= command_delay_s <= MAX_COMMAND_DELAY_S:
+            raise ValueError(f"command delay {command_delay_s} s must be in [0, {MAX_COMMAND_DELAY_S:g}] s")
         self.command_delay_s = command_delay_s
         evaluator = params("evaluator")
         self.slots = from_params(FormationConfig, evaluator, "formation.").slots
@@ -171,6 +173,7 @@ class InProcessGraph:
         ack, cmd = [f"/{topics.ack(i + 1)}" for i in range(n)], [f"/{topics.cmd_vel(i + 1)}" for i in range(n)]
         uav_odom = f"/{topics.UAV_ODOM}"
         rejected = 0
+        on_the_way: deque[list[tuple[float, int, float, float]]] = deque()  # each step's commands, in order
         evaluator = get_logger("evaluator")
         start = time.monotonic()
         try:
@@ -200,8 +203,11 @@ class InProcessGraph:
                         evaluator.warning(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
                 if self.sim_cfg.is_last(stamp):
                     break
-                f = self.command_delay_s / plant.cfg.step_s  # each command acts from its arrival within the step
-                rejected += plant.advance([(f, i, *sim_node.twist_command(bus[cmd[i]])) for i in range(n)])
+                # Each command acts from its arrival, `late` steps on and a fraction f into that step.
+                late, f = divmod(self.command_delay_s / plant.cfg.step_s, 1.0)
+                on_the_way.append([(f, i, *sim_node.twist_command(bus[cmd[i]])) for i in range(n)])
+                arriving = on_the_way.popleft() if len(on_the_way) > late else []
+                rejected += plant.advance(arriving)
             wall = time.monotonic() - start
             values = sim_node.run_values(plant, "lockstep", wall, rejected=rejected)
             report = {k: str(v) for k, v in values.items()}

@@ -150,12 +150,12 @@ def test_the_detector_node_alone_refuses_inseparable_colours_at_start_up(tmp_pat
     assert "usv_1 (220, 40, 40) and usv_4 (225, 45, 40) cannot be told apart" in lines[0]
 
 
-def test_a_command_delay_needs_the_in_process_mode_and_less_than_a_step(tmp_path):
+def test_a_command_delay_needs_the_in_process_mode_and_at_most_a_second(tmp_path):
     graph = _bringup("--command-delay", "0.01", "--no-record", timeout=60)
     assert graph.returncode == 2 and "--command-delay needs --in-process" in graph.stderr
-    long = _bringup("--in-process", "--config", str(ROOT / "config" / "paper_ideal.yaml"), "--command-delay", "0.06",
+    long = _bringup("--in-process", "--config", str(ROOT / "config" / "paper_ideal.yaml"), "--command-delay", "1.5",
                     "--summary", str(tmp_path / "s.json"), timeout=60)
-    assert long.returncode == 2 and "less than the sim step 0.05 s" in long.stderr
+    assert long.returncode == 2 and "must be in [0, 1] s" in long.stderr
 
 
 def test_background_nodes_start_at_their_niceness():

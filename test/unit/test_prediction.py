@@ -86,3 +86,25 @@ def test_a_controller_with_a_delay_acts_on_the_pose_and_reference_of_when_its_co
     assert got.v == pytest.approx(want.v, abs=1e-9) and got.w == pytest.approx(want.w, abs=1e-9)
     plain = undelayed.step(50_000_000, pose, ref2)
     assert abs(plain.v - got.v) + abs(plain.w - got.w) > 1e-3  # the delay does change the command
+
+
+def test_ahead_follows_each_command_on_its_way_from_when_it_reaches_the_hull() -> None:
+    """Commands 2.4 frames late: at a frame, the ones sent for the two frames before are still on their way."""
+    predictor = PosePredictor(LossConfig())
+    late_s = 0.12
+    sent = [(0.0, (1.0, 0.0)), (0.05, (0.8, 0.5)), (0.10, (1.2, -0.4)), (0.15, (0.6, 0.9))]
+    for t, (v, w) in sent:
+        predictor.commanded(v, w, t + late_s)
+    t_s, delay_s = 0.20, late_s
+    # From t_s the hull sails on the command sent at 0.05 s (there since 0.17 s), then on that of 0.10 s from
+    # 0.22 s and on that of 0.15 s from 0.27 s: integrated here in small steps.
+    pose = np.array([1.0, 2.0, 0.4])
+    expected = pose.copy()
+    ticks = np.arange(t_s, t_s + delay_s, 1e-5)
+    for tick in ticks:
+        arrived = [cmd for t0, cmd in sent if t0 + late_s <= tick + 1e-12]
+        v, w = arrived[-1]
+        expected = expected + 1e-5 * np.array([v * np.cos(expected[2]), v * np.sin(expected[2]), w])
+    np.testing.assert_allclose(predictor.ahead(pose, delay_s, t_s), expected, atol=1e-4)
+    # Without the commands' arrivals it is the last command's motion alone, which ends elsewhere.
+    assert np.linalg.norm(predictor.ahead(pose, delay_s)[:2] - expected[:2]) > 0.01
