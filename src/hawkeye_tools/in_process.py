@@ -174,6 +174,8 @@ class InProcessGraph:
         uav_odom = f"/{topics.UAV_ODOM}"
         rejected = 0
         on_the_way: deque[list[tuple[float, int, float, float]]] = deque()  # each step's commands, in order
+        # Each command acts from its arrival, `late` steps on and a fraction f into that step.
+        late, f = divmod(self.command_delay_s / plant.cfg.step_s, 1.0)
         evaluator = get_logger("evaluator")
         start = time.monotonic()
         try:
@@ -203,8 +205,6 @@ class InProcessGraph:
                         evaluator.warning(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
                 if self.sim_cfg.is_last(stamp):
                     break
-                # Each command acts from its arrival, `late` steps on and a fraction f into that step.
-                late, f = divmod(self.command_delay_s / plant.cfg.step_s, 1.0)
                 on_the_way.append([(f, i, *sim_node.twist_command(bus[cmd[i]])) for i in range(n)])
                 arriving = on_the_way.popleft() if len(on_the_way) > late else []
                 rejected += plant.advance(arriving)
