@@ -82,12 +82,12 @@ class PosePredictor:
         along = float(np.array([math.cos(yaw), math.sin(yaw)]) @ wave.wave_velocity(wave.cfg.compensation_lead_s))
         return min(max(v - wave.cfg.surge_compensation * along, v_min), v_max)
 
-    def ahead(self, pose: np.ndarray, delay_s: float, t_s: float | None = None) -> np.ndarray:
-        """`pose` delay_s (s) later. Without `t_s`: under the last command sent. With the time `t_s` (s) of `pose`:
-        under the commands as they reach the hull (`commanded`): the one in force at t_s, then each that arrives
-        before t_s + delay_s from its arrival on. When commands come more than a frame after their frames, several
-        are on their way at once, and the last one sent reaches the hull only after the others."""
-        if t_s is None or not self._sent:
+    def ahead(self, pose: np.ndarray, delay_s: float, t_s: float) -> np.ndarray:
+        """`pose`, of time `t_s` (s), delay_s (s) later under the commands as they reach the hull (`commanded`): the
+        one in force at t_s, then each that arrives before t_s + delay_s from its arrival on (the last command sent
+        when none was given an arrival). When commands come more than a frame after their frames, several are on
+        their way at once, and the last one sent reaches the hull only after the others."""
+        if not self._sent:
             return _drive(pose, self._command, delay_s)
         end = t_s + delay_s
         in_force = next((c for c in reversed(self._sent) if c[0] <= t_s), self._sent[0])

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from hawkeye_common.config import ConfigError
+from hawkeye_common.kinematics import step_unicycle
 from hawkeye_control.prediction import LossConfig, PosePredictor
 
 
@@ -54,7 +55,7 @@ def test_ahead_is_where_the_last_command_takes_the_hull(v: float, w: float) -> N
     else:  # the arc of radius v / w
         expected = [x0 + v / w * (np.sin(yaw0 + w * d) - np.sin(yaw0)),
                     y0 - v / w * (np.cos(yaw0 + w * d) - np.cos(yaw0)), yaw0 + w * d]
-    np.testing.assert_allclose(predictor.ahead(pose, d), expected, atol=1e-12)
+    np.testing.assert_allclose(predictor.ahead(pose, d, 0.05), expected, atol=1e-12)
     np.testing.assert_array_equal(predictor.pose(np.array([x0, y0, yaw0]), 0.05), [x0, y0, yaw0])  # unchanged
 
 
@@ -106,5 +107,6 @@ def test_ahead_follows_each_command_on_its_way_from_when_it_reaches_the_hull() -
         v, w = arrived[-1]
         expected = expected + 1e-5 * np.array([v * np.cos(expected[2]), v * np.sin(expected[2]), w])
     np.testing.assert_allclose(predictor.ahead(pose, delay_s, t_s), expected, atol=1e-4)
-    # Without the commands' arrivals it is the last command's motion alone, which ends elsewhere.
-    assert np.linalg.norm(predictor.ahead(pose, delay_s)[:2] - expected[:2]) > 0.01
+    # The last command's motion alone ends elsewhere.
+    last = step_unicycle(pose[None, :], np.array([sent[-1][1][0]]), np.array([sent[-1][1][1]]), delay_s)[0]
+    assert np.linalg.norm(last[:2] - expected[:2]) > 0.01
