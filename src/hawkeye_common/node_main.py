@@ -36,6 +36,7 @@ from hawkeye_common.config import ConfigError
 from hawkeye_common.conversions import to_ns
 from hawkeye_common.dds import default_environment
 from hawkeye_common.diagnostics import published_report
+from hawkeye_common.memory import retain_freed_memory
 from hawkeye_common.readiness import Announcement
 from hawkeye_common.timing import StepTrace
 
@@ -237,6 +238,7 @@ def run_nodes(factories: Sequence[Callable[[], HawkeyeNode]], name: str, argv: l
     executor until every node has finished or the process is asked to stop, then each reports. The exit code is
     that of the first node that finished with one other than 0, else 0 (2 on a configuration error)."""
     default_environment()
+    retain_freed_memory()
     stop = _StopRequest()
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
@@ -261,6 +263,8 @@ def run_nodes(factories: Sequence[Callable[[], HawkeyeNode]], name: str, argv: l
             executor.spin_once(timeout_sec=0.1)
         code = next((c for c in (n.finished.result() for n in nodes if n.finished.done()) if c != EXIT_OK), EXIT_OK)
         if rclpy.ok():
+            for node in nodes:
+                node.stop_announcing()  # the report is a node's last word: it counts every announcement
             for node in nodes:
                 if not node.report_published():
                     node.get_logger().warning("some reliable readers did not acknowledge the last messages in "

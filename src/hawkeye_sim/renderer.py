@@ -336,13 +336,13 @@ class HawkEyeRenderer:
                 continue
             h, w = cov.body.shape
             region = (slice(cov.row0, cov.row0 + h), slice(cov.col0, cov.col0 + w))
-            self._delta[region] += (
-                cov.body[..., None] * self._body_delta[i] + cov.marker[..., None] * self._marker_delta[i]
-            )
+            for c in range(3):  # by channel: broadcast over 3 channels, numpy loops once per pixel
+                self._delta[region + (c,)] += cov.body * self._body_delta[i][c] + cov.marker * self._marker_delta[i][c]
             touched.append(region)
         for region in touched:
-            colour = np.rint(self._sea + self._delta[region])
-            image[region] = np.clip(colour, 0.0, 255.0).astype(np.uint8)
+            for c in range(3):
+                colour = np.rint(self._sea[c] + self._delta[region + (c,)])
+                image[region + (c,)] = np.clip(colour, 0.0, 255.0).astype(np.uint8)
         for region in touched:
             self._delta[region] = 0.0
         return image
@@ -390,8 +390,9 @@ class HawkEyeRenderer:
         if occ is not None:
             h, w = occ.fraction.shape
             covered[occ.row0 : occ.row0 + h, occ.col0 : occ.col0 + w] += occ.fraction
-            colour[occ.row0 : occ.row0 + h, occ.col0 : occ.col0 + w] += occ.fraction[..., None] * np.asarray(
-                occluder.rgb, dtype=np.float32)
+            rgb = np.asarray(occluder.rgb, dtype=np.float32)
+            for c in range(3):  # by channel: broadcast over 3 channels, numpy loops once per pixel
+                colour[occ.row0 : occ.row0 + h, occ.col0 : occ.col0 + w, c] += occ.fraction * rgb[c]
             boxes.append((occ.row0, occ.row0 + h, occ.col0, occ.col0 + w))
         for i, cov in enumerate(self.coverage(cam_pos, R_wc, usv_states, exposure, occluder)):
             if cov is None:
@@ -399,11 +400,17 @@ class HawkEyeRenderer:
             h, w = cov.body.shape
             region = (slice(cov.row0, cov.row0 + h), slice(cov.col0, cov.col0 + w))
             covered[region] += cov.body + cov.marker
-            colour[region] += (cov.body[..., None] * np.asarray(self.hulls[i].body_rgb, dtype=np.float64)
-                               + cov.marker[..., None] * np.asarray(self.hulls[i].marker_rgb, dtype=np.float64))
+            body_rgb = np.asarray(self.hulls[i].body_rgb, dtype=np.float64)
+            marker_rgb = np.asarray(self.hulls[i].marker_rgb, dtype=np.float64)
+            for c in range(3):
+                colour[region + (c,)] += cov.body * body_rgb[c] + cov.marker * marker_rgb[c]
             boxes.append((cov.row0, cov.row0 + h, cov.col0, cov.col0 + w))
         if boxes:
             region = (slice(min(b[0] for b in boxes), max(b[1] for b in boxes)),
                       slice(min(b[2] for b in boxes), max(b[3] for b in boxes)))
-            image[region] = image[region] * (1.0 - covered[region])[..., None] + colour[region]
+            keep = 1.0 - covered[region]
+            for c in range(3):
+                channel = image[region + (c,)]
+                channel *= keep
+                channel += colour[region + (c,)]
         return image

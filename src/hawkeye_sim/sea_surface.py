@@ -111,7 +111,8 @@ class SeaSurface:
             inv_norm = 1.0 / np.sqrt(1.0 + sx * sx + sy * sy)
             cos_ratio = np.maximum((lz - lx * sx - ly * sy) * inv_norm, 0.0) / lz  # (n . l) / l_z
             factor = 1.0 + np.float32(self.texture_contrast) * (cos_ratio - 1.0)
-            np.multiply(factor[..., None], self.sea_rgb, out=out)
+            for c in range(3):  # by channel: broadcast over 3 channels, numpy loops once per pixel
+                np.multiply(factor, self.sea_rgb[c], out=out[..., c])
         else:
             out[:] = self.sea_rgb
         if self.glint_peak_dn > 0.0:
@@ -120,7 +121,9 @@ class SeaSurface:
             hx, hy, hz = lx - dx * inv_d, ly - dy * inv_d, lz - dz * inv_d  # l + v, v = -d / |d|
             ex, ey = -hx / hz - sx, -hy / hz - sy
             glint = np.exp((ex * ex + ey * ey) * np.float32(-0.5 / self.glint_roughness**2))
-            out += (np.float32(self.glint_peak_dn) * glint)[..., None]
+            glint *= np.float32(self.glint_peak_dn)
+            for c in range(3):
+                out[..., c] += glint
         intr, step = self.intrinsics, self.step_px
         if step == 1:
             return out

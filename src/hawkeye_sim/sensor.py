@@ -34,7 +34,10 @@ def expose(rgb: np.ndarray, gain_rgb: Sequence[float], noise_std_dn: float, seed
         return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
     if rgb.dtype != np.uint8:
         # A render_radiance frame (texture, glint, blur, occluder): single precision throughout, a third of the cost.
-        out = np.multiply(rgb, gain.astype(np.float32), dtype=np.float32)
+        out = np.empty(rgb.shape, dtype=np.float32)
+        gain32 = gain.astype(np.float32)
+        for c in range(3):  # by channel: broadcast over 3 channels, numpy loops once per pixel
+            np.multiply(rgb[..., c], gain32[c], out=out[..., c], dtype=np.float32)
         if noise_std_dn > 0.0:
             # OpenCV's generator, seeded from (seed, stamp), draws Gaussian noise three times as fast as numpy's.
             noise = np.empty((rgb.shape[0], rgb.shape[1] * rgb.shape[2]), dtype=np.float32)

@@ -28,6 +28,7 @@ from hawkeye_common import topics
 from hawkeye_common.config import MappingParams, from_params
 from hawkeye_common.conversions import MessageError
 from hawkeye_common.diagnostics import published_report, run_complete_report
+from hawkeye_common.memory import retain_freed_memory
 from hawkeye_common.scenario import load_scenario, parameters_of, read_params_file
 from hawkeye_common.stage import Port, Stage
 from hawkeye_common.usv import UsvLimits
@@ -166,6 +167,7 @@ class InProcessGraph:
 
     def run(self) -> InProcessResult:
         """Step the scenario to its end (lockstep order: the sim's observations, the stages, the commands)."""
+        retain_freed_memory()  # as each node's process does
         plant, n = self.plant, self.plant.n_usv
         tables = StepTables(n)
         sim_ports = self._sim_outputs()

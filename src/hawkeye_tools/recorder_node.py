@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import Executor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.qos import (
     DurabilityPolicy,
@@ -152,11 +152,20 @@ class RecorderNode(HawkeyeNode):
         finish the bag."""
         if self._timer is not None:
             self._timer.cancel()
-        idle = 0
-        while idle < _IDLE_SPINS and self.context.ok():
-            before = self._bag.message_count
-            executor.spin_once(timeout_sec=0.05)
-            idle = idle + 1 if self._bag.message_count == before else 0
+        # The events executor takes a message once the middleware's event for it has been dispatched, which a
+        # loaded machine may delay; a wait set sees every message already in a reader's queue.
+        executor.remove_node(self)
+        drain = SingleThreadedExecutor(context=self.context)
+        drain.add_node(self)
+        try:
+            idle = 0
+            while idle < _IDLE_SPINS and self.context.ok():
+                before = self._bag.message_count
+                drain.spin_once(timeout_sec=0.05)
+                idle = idle + 1 if self._bag.message_count == before else 0
+        finally:
+            drain.remove_node(self)
+            drain.shutdown()
         self.close()
 
     def destroy_node(self) -> None:

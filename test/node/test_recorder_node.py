@@ -264,7 +264,9 @@ def test_process_sigint_takes_in_everything_delivered_before_it_finishes(tmp_pat
     try:
         pub = node.create_counted_publisher(Twist, "/burst",
                                             QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
-        _spin_until(executor, lambda: pub.get_subscription_count() >= 1, "the recorder to subscribe")
+        # /diagnostics too, or the final report could leave before the recorder's reader of it has matched.
+        _spin_until(executor, lambda: pub.get_subscription_count() >= 1
+                    and node.diagnostics_pub.get_subscription_count() >= 1, "the recorder to subscribe")
         for i in range(n):
             pub.publish(_twist(i))
         assert node.report_published(timeout_s=DEADLINE_S)  # every sample is in the recorder's reader

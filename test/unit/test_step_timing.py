@@ -1,5 +1,5 @@
 """Step traces (hawkeye_common.timing) and what the launcher makes of them (hawkeye_tools.step_timing), against
-traces built by hand; and the Fast DDS profile every process starts with (hawkeye_common.dds)."""
+traces built by hand; and the settings every process starts with (hawkeye_common.dds, hawkeye_common.memory)."""
 
 from __future__ import annotations
 
@@ -115,3 +115,27 @@ def test_processes_run_one_blas_and_one_opencv_thread_unless_told_otherwise() ->
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={k: v for k, v in os.environ.items() if k != "OPENCV_FOR_THREADS_NUM"})
     assert out.stdout.strip() == "1"
+
+
+def test_frames_allocated_and_freed_again_fault_in_their_pages_once() -> None:
+    """Four 6 MB arrays allocated and freed frame after frame fault in their pages every time with malloc's
+    defaults (the heap's top is trimmed), and about never once the process keeps freed memory
+    (hawkeye_common.memory)."""
+    code = """
+import resource, sys
+import numpy as np
+from hawkeye_common.memory import retain_freed_memory
+if sys.argv[1] == "retain":
+    assert retain_freed_memory()
+def frame():
+    return [np.ones((512, 512, 3)) for _ in range(4)]  # 6 MB of float64 each, written through
+frame()
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(20):
+    frame()
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 20)
+"""
+    faults = {mode: float(subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True,
+                                         check=True).stdout) for mode in ("default", "retain")}
+    assert faults["default"] > 1000  # of the 6144 pages of 4 KB a frame writes
+    assert faults["retain"] < 10
