@@ -88,6 +88,24 @@ class Exposure:
     cam_velocity: np.ndarray
 
 
+def disjoint_boxes(boxes: Sequence[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
+    """Pairwise disjoint boxes (r0, r1, c0, c1), half-open, that cover `boxes`: the bounding boxes of the groups
+    of boxes that overlap, directly or through others."""
+    merged = list(boxes)
+    while True:
+        out: list[tuple[int, int, int, int]] = []
+        for b in merged:
+            for k, m in enumerate(out):
+                if b[0] < m[1] and m[0] < b[1] and b[2] < m[3] and m[2] < b[3]:
+                    out[k] = (min(b[0], m[0]), max(b[1], m[1]), min(b[2], m[2]), max(b[3], m[3]))
+                    break
+            else:
+                out.append(b)
+        if len(out) == len(merged):
+            return out
+        merged = out
+
+
 class HawkEyeRenderer:
     """Renders rgb8 images of USV hulls seen by a camera with the given intrinsics.
 
@@ -405,9 +423,9 @@ class HawkEyeRenderer:
             for c in range(3):
                 colour[region + (c,)] += cov.body * body_rgb[c] + cov.marker * marker_rgb[c]
             boxes.append((cov.row0, cov.row0 + h, cov.col0, cov.col0 + w))
-        if boxes:
-            region = (slice(min(b[0] for b in boxes), max(b[1] for b in boxes)),
-                      slice(min(b[2] for b in boxes), max(b[3] for b in boxes)))
+        # Outside the boxes nothing covers the sea: image * 1 + 0 is the image.
+        for r0, r1, c0, c1 in disjoint_boxes(boxes):
+            region = (slice(r0, r1), slice(c0, c1))
             keep = 1.0 - covered[region]
             for c in range(3):
                 channel = image[region + (c,)]

@@ -328,3 +328,28 @@ def test_a_still_hull_is_sampled_only_along_its_outline_with_every_sample_as_bef
             np.testing.assert_array_equal(marker, (on & bow).reshape(shape))
             skipped += int(np.all(body | marker, axis=2).sum() + np.all(~(body | marker), axis=2).sum())
     assert skipped > 0
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from hawkeye_sim.renderer import disjoint_boxes  # noqa: E402
+
+_BOX = st.tuples(st.integers(0, 40), st.integers(1, 20), st.integers(0, 40), st.integers(1, 20)).map(
+    lambda b: (b[0], b[0] + b[1], b[2], b[2] + b[3]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_BOX, max_size=8))
+def test_disjoint_boxes_cover_the_boxes_with_the_bounds_of_their_overlapping_groups(boxes: list) -> None:
+    out = disjoint_boxes(boxes)
+    grid = np.zeros((len(out), 61, 61), dtype=bool)
+    for k, (r0, r1, c0, c1) in enumerate(out):
+        grid[k, r0:r1, c0:c1] = True
+    assert grid.sum(axis=0).max(initial=0) <= 1  # pairwise disjoint
+    for r0, r1, c0, c1 in boxes:
+        assert sum(grid[k, r0:r1, c0:c1].all() for k in range(len(out))) == 1  # each box in exactly one
+    for r0, r1, c0, c1 in out:  # each the bounding box of the boxes it holds
+        inside = [b for b in boxes if r0 <= b[0] and b[1] <= r1 and c0 <= b[2] and b[3] <= c1]
+        assert (min(b[0] for b in inside), max(b[1] for b in inside), min(b[2] for b in inside),
+                max(b[3] for b in inside)) == (r0, r1, c0, c1)
