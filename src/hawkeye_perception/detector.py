@@ -147,9 +147,16 @@ def is_seed(colours: np.ndarray, body_rgb: Sequence[float], sea_rgb: Sequence[fl
     """Mask of colours (K, 3) the detector seeds a hull of body colour `body_rgb` on sea `sea_rgb` with: within
     `tolerance` of the segment sea -> body, at least `min_body_fraction` of the way to the body."""
     d = np.subtract(body_rgb, sea_rgb, dtype=np.float64)
-    q = np.asarray(colours, dtype=np.float64) - np.asarray(sea_rgb, dtype=np.float64)
+    colours, sea = np.asarray(colours, dtype=np.float64), np.asarray(sea_rgb, dtype=np.float64)
+    q = np.empty(colours.shape)
+    for c in range(3):  # by channel: broadcast over 3 channels, numpy loops once per colour
+        np.subtract(colours[:, c], sea[c], out=q[:, c])
     t = (q @ d) / float(d @ d)
-    off = q - np.clip(t, 0.0, 1.0)[:, None] * d
+    along = np.clip(t, 0.0, 1.0)
+    off = np.empty(q.shape)  # q - along d
+    for c in range(3):
+        np.multiply(along, d[c], out=off[:, c])
+        np.subtract(q[:, c], off[:, c], out=off[:, c])
     return (t >= min_body_fraction) & (np.einsum("ij,ij->i", off, off) <= tolerance**2)
 
 
