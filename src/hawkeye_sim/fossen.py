@@ -160,10 +160,11 @@ class FossenUsvs:
         return pose_dot, nu_dot, (demand - thrust) / self.cfg.thrust_time_constant_s
 
     def step(self, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike, dt: float,
-             water_xy: ArrayLike | None = None, force_xy: ArrayLike | None = None) -> np.ndarray:
+             water_xy: ArrayLike | None = None, force_xy: ArrayLike | None = None,
+             substeps: int | None = None) -> np.ndarray:
         """Advance by dt (s) with the commands, the water velocity (N, 2) m/s and an external world-frame force
-        (N, 2) N (wave drift) held: returns the new poses (N, 3) [x, y, yaw] and updates nu and the thrusts (RK4,
-        `substeps` per call)."""
+        (N, 2) N (wave drift) held: returns the new poses (N, 3) [x, y, yaw] and updates nu and the thrusts (RK4 in
+        `substeps` steps, by default the configured number)."""
         x = np.asarray(pose, dtype=float).copy()
         n = len(self.nu)
         if x.shape != (n, 3):
@@ -173,8 +174,11 @@ class FossenUsvs:
         force = np.zeros((n, 2)) if force_xy is None else np.asarray(force_xy, dtype=float)
         if not (math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
-        h = dt / self.cfg.substeps
-        for _ in range(self.cfg.substeps):
+        substeps = self.cfg.substeps if substeps is None else substeps
+        if substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps}")
+        h = dt / substeps
+        for _ in range(substeps):
             demand = self.thrust_demand(v_cmd, w_cmd)  # the autopilot runs at the substep rate
             state = (x, self.nu, self.thrust)
             k1 = self._derivatives(state[0][:, 2], state[1], state[2], demand, water, force)
@@ -203,11 +207,11 @@ class FossenUsvs:
         return self.cfg.mass_kg * sea.orbital_acceleration(t, pose[:, :2]) + added
 
     def step_in_sea(self, sea: RandomSea, t: float, pose: ArrayLike, v_cmd: ArrayLike, w_cmd: ArrayLike,
-                    dt: float) -> np.ndarray:
+                    dt: float, substeps: int | None = None) -> np.ndarray:
         """`step` from t to t + dt (s) in `sea`: its water velocity, first-order wave force and drift force taken
         at mid-step, at the poses (N, 3) and velocities the step starts from, and held over it."""
         pose = np.asarray(pose, dtype=float)
         mid = t + 0.5 * dt
         force = (sea.drift_force(mid, pose[:, :2], pose[:, 2], self.cfg.length_m, self.cfg.beam_m)
                  + self.wave_force(sea, mid, pose))
-        return self.step(pose, v_cmd, w_cmd, dt, sea.water_velocity(mid, pose[:, :2]), force)
+        return self.step(pose, v_cmd, w_cmd, dt, sea.water_velocity(mid, pose[:, :2]), force, substeps)

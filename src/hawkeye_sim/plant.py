@@ -129,7 +129,10 @@ class Plant:
         if self.fossen is None:
             self.usv = step_drifting_unicycle(self.usv, v, w, dt, self.drift)
         else:
-            self.usv = self.fossen.step_in_sea(self.sea, t, self.usv, v, w, dt)
+            # A stretch of a step takes its share of the step's substeps, so that a step cut where commands
+            # arrive (real time) costs about what a whole one does, in substeps no longer.
+            substeps = max(1, math.ceil(dt / self.cfg.step_s * self.fossen.cfg.substeps - 1e-9))
+            self.usv = self.fossen.step_in_sea(self.sea, t, self.usv, v, w, dt, substeps)
 
     def usv_velocity(self, i: int) -> tuple[np.ndarray, float]:
         """USV i's world velocity (3,) m/s and yaw rate rad/s over the step that ended in its present state."""

@@ -63,3 +63,25 @@ def test_the_otter_answers_a_later_command_later() -> None:
             plant.advance([(f, 0, 1.5, 0.0)])
         speeds.append(plant.fossen.nu[0, 0])
     assert speeds[0] > speeds[1] > speeds[2] > 0.0
+
+
+@pytest.mark.parametrize("cuts", [(), (0.3,), (0.05, 0.5, 0.52)])
+def test_the_otters_step_cut_where_commands_arrive_takes_the_steps_substeps_shared_by_its_stretches(
+        cuts: tuple[float, ...], monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each stretch takes its share of the step's substeps (rounded up): no substep is longer than in a whole
+    step, and a step cut in k places costs at most k substeps more. Uncut, the step is the configured one."""
+    plant = _plant("fossen")
+    taken: list[tuple[float, int]] = []
+    step = type(plant.fossen).step
+
+    def counted(self, pose, v_cmd, w_cmd, dt, water_xy=None, force_xy=None, substeps=None):  # type: ignore[no-untyped-def]
+        taken.append((dt, substeps))
+        return step(self, pose, v_cmd, w_cmd, dt, water_xy, force_xy, substeps)
+
+    monkeypatch.setattr(type(plant.fossen), "step", counted)
+    plant.advance([(f, 0, 1.0, 0.1) for f in cuts])
+    n = FossenUsvConfig().substeps
+    assert sum(s for _, s in taken) <= n + len(cuts)
+    assert all(dt / s <= DT / n * (1.0 + 1e-9) for dt, s in taken)
+    if not cuts:
+        assert taken == [(DT, n)]
