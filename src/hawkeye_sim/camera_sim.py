@@ -24,7 +24,7 @@ from hawkeye_sim.occluder import Occluder
 from hawkeye_sim.renderer import Exposure, HawkEyeRenderer
 from hawkeye_sim.sea import RandomSea
 from hawkeye_sim.sea_surface import SeaSurface
-from hawkeye_sim.sensor import expose, gimbal_residual
+from hawkeye_sim.sensor import NoiseAhead, expose, gimbal_residual
 
 
 @dataclass(frozen=True)
@@ -131,6 +131,9 @@ class CameraSimulator:
         # With none of the scene effects (texture, glint, blur, occluder) the exact image of the paper scenarios
         # is rendered.
         self._plain = self.surface is None and self.occluder is None and cfg.exposure_s == 0.0
+        self._noise = None
+        if not self._plain and cfg.noise_std_dn > 0.0:
+            self._noise = NoiseAhead((intr.height_px, intr.width_px, 3), cfg.noise_std_dn, cfg.noise_seed)
 
     def frame(
         self,
@@ -151,6 +154,8 @@ class CameraSimulator:
         residual = gimbal_residual(cfg.gimbal_jitter_seed, stamp_ns, cfg.gimbal_jitter_rad)
         rotation = self.camera.rotation(attitude, residual)
         t_s = stamp_ns * 1e-9
+        # Before the render: the next frame's noise is then drawn beside it, on a core the render leaves free.
+        noise = None if self._noise is None else self._noise(stamp_ns)
         if self._plain:
             rgb = self.renderer.render(cam_pos, rotation, states)
         else:
@@ -161,4 +166,4 @@ class CameraSimulator:
                                     np.zeros(3) if cam_velocity is None else np.asarray(cam_velocity, float))
             sea = None if self.surface is None else self.surface.radiance(t_s, cam_pos, rotation)
             rgb = self.renderer.render_radiance(cam_pos, rotation, states, sea, exposure, self.occluder)
-        return expose(rgb, cfg.light_gain(t_s), cfg.noise_std_dn, cfg.noise_seed, stamp_ns)
+        return expose(rgb, cfg.light_gain(t_s), cfg.noise_std_dn, cfg.noise_seed, stamp_ns, noise)

@@ -190,3 +190,29 @@ def test_white_balance_holds_under_a_warm_dim_light_with_waves_and_glint() -> No
     assert errors(balanced).max() < 0.03 and missing(balanced) <= 8
     unbalanced = run(light, dataclasses.replace(ROBUST, white_balance=False), times)
     assert missing(unbalanced) > 40 or errors(unbalanced).max() > 0.1
+
+
+def test_the_noise_drawn_ahead_is_the_noise_of_its_frame_whatever_the_order_of_frames(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A frame one interval after the two before it gets its noise from the worker, drawn while the previous frame
+    was made; a skipped, repeated or earlier frame has its own drawn when asked for. Either way it is
+    radiance_noise of its stamp."""
+    import threading
+
+    from hawkeye_sim import sensor
+
+    shape, step = (6, 5, 3), 50_000_000
+    asked: list[int] = []  # stamps drawn in this thread
+    draw = sensor.radiance_noise
+
+    def recorded(shape: tuple[int, int, int], std: float, seed: int, stamp_ns: int) -> np.ndarray:
+        if threading.current_thread() is threading.main_thread():
+            asked.append(stamp_ns // step)
+        return draw(shape, std, seed, stamp_ns)
+
+    monkeypatch.setattr(sensor, "radiance_noise", recorded)
+    ahead = sensor.NoiseAhead(shape, 2.0, 7)
+    for k in [0, 1, 2, 3, 5, 5, 4, 6, 8, 10]:
+        assert np.array_equal(ahead(k * step), draw(shape, 2.0, 7, k * step))
+    assert asked == [0, 1, 5, 5, 4, 6]
+    assert not np.array_equal(draw(shape, 2.0, 7, 0), draw(shape, 2.0, 7, step))
