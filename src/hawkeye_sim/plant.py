@@ -4,6 +4,7 @@ latest commands. The sim node publishes its state and feeds it the commands; the
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -69,6 +70,7 @@ class Plant:
         self.k = 0
         self.commands = np.zeros((n, 2))
         self.drift = np.zeros((n, 2))
+        self._uav_next: tuple[int, UavModel | RigidBodyUav] | None = None  # (k, the UAV at k + 1)
 
     @classmethod
     def from_params(cls, params: Params) -> Plant:
@@ -119,9 +121,22 @@ class Plant:
                 start = f
             if i >= 0:
                 refused += not self.command(i, v_cmd, w_cmd)
-        self.uav.step(t, dt)
+        if self._uav_next is not None and self._uav_next[0] == self.k:
+            self.uav = self._uav_next[1]
+        else:
+            self.uav.step(t, dt)
+        self._uav_next = None
         self.k += 1
         return refused
+
+    def prepare(self) -> None:
+        """Integrate the UAV over the coming step ahead of advance(): nothing the step's commands change moves it,
+        so the sim does this while it waits for them, and advance() has only the USVs left. `uav` stays the present
+        one until then."""
+        if self._uav_next is None:
+            uav = copy.deepcopy(self.uav)
+            uav.step(self.k * self.cfg.step_s, self.cfg.step_s)
+            self._uav_next = (self.k, uav)
 
     def _integrate(self, t: float, dt: float) -> None:
         """The USVs from t over dt (s) under the present commands."""

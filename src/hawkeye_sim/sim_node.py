@@ -245,6 +245,7 @@ class SimNode(HawkeyeNode):
     def _publish_step(self) -> None:
         for pub, msg in zip(self.pubs, observations(self.plant)):
             pub.publish(msg)
+        self.plant.prepare()  # the UAV's next step, beside the camera's frame rather than after the commands
         self.trace.end(self.plant.t_ns)
         self._sent_at = time.monotonic()
         t = self.plant.t_ns * 1e-9

@@ -185,6 +185,7 @@ class InProcessGraph:
                 stamp, bus = plant.t_ns, {}
                 for (topic, port), msg in zip(sim_ports, sim_node.observations(plant)):
                     self._publish("/sim", topic, port, msg, bus)
+                plant.prepare()  # as the sim node does
                 for node in self.nodes:
                     msgs = {key: bus[topic] for key, topic in node.inputs.items()}
                     msgs.update({key: self._latest[topic] for key, topic in node.latched.items()})

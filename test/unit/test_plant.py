@@ -85,3 +85,24 @@ def test_the_otters_step_cut_where_commands_arrive_takes_the_steps_substeps_shar
     assert all(dt / s <= DT / n * (1.0 + 1e-9) for dt, s in taken)
     if not cuts:
         assert taken == [(DT, n)]
+
+
+@pytest.mark.parametrize("model", ["integrator", "rigid_body"])
+def test_the_uav_integrated_ahead_of_the_step_is_the_uav_the_step_would_give(model: str) -> None:
+    """prepare() integrates the UAV over the coming step while the step's commands are awaited; the plant then
+    steps exactly as without it, whenever it was called, and a step that was not prepared is integrated then."""
+    cfg = PlantConfig(step_s=DT, usv_initial_poses=(0.0, 0.0, 0.0, 10.0, 0.0, np.pi / 2))
+    plants = [Plant(cfg, UavConfig(model=model), FlightPlanConfig(), UsvLimits(), SeaConfig()) for _ in range(2)]
+    ahead, plain = plants
+    for k in range(30):
+        if k % 3:
+            ahead.prepare()
+            if k % 3 == 2:
+                ahead.prepare()  # a re-sent step prepares again: the same UAV
+            assert np.array_equal(ahead.uav.position, plain.uav.position)  # the present UAV until advance()
+        for plant in plants:
+            plant.command(0, 0.5, 0.1)
+            plant.advance()
+        assert np.array_equal(ahead.uav.state, plain.uav.state)
+        assert np.array_equal(ahead.uav.attitude, plain.uav.attitude) and np.array_equal(ahead.usv, plain.usv)
+    assert np.linalg.norm(ahead.uav.position[:2] - np.asarray(UavConfig().start_xy)) > 0.1  # it flew
