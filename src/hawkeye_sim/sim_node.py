@@ -245,9 +245,9 @@ class SimNode(HawkeyeNode):
     def _publish_step(self) -> None:
         for pub, msg in zip(self.pubs, observations(self.plant)):
             pub.publish(msg)
-        self.plant.prepare()  # the UAV's next step, beside the camera's frame rather than after the commands
-        self.trace.end(self.plant.t_ns)
+        self.trace.end(self.plant.t_ns)  # published
         self._sent_at = time.monotonic()
+        self.plant.prepare()  # the UAV's next step, beside the camera's frame rather than after the commands
         t = self.plant.t_ns * 1e-9
         if t + 1e-9 >= self._next_progress:
             self._next_progress += self.cfg.progress_period_s
