@@ -32,9 +32,10 @@ def radiance_noise(shape: tuple[int, int, int], noise_std_dn: float, seed: int, 
 
 
 class NoiseAhead:
-    """radiance_noise of each frame, drawn in a worker thread for the frame expected next (the last stamp plus the
-    last interval between stamps) while the camera waits for its inputs: in harsh.yaml the draw took a tenth of a
-    frame's work. A frame at any other stamp has its noise drawn when asked for."""
+    """radiance_noise of each frame. When a frame's noise is asked for, a worker thread draws that of the frame
+    expected next (this stamp plus the last interval between stamps), beside the work on this one: in harsh.yaml the
+    draw took a tenth of a frame's work. A frame at any other stamp has its noise drawn when asked for; a repeated
+    or earlier one leaves the draw ahead in place."""
 
     def __init__(self, shape: tuple[int, int, int], noise_std_dn: float, seed: int) -> None:
         self.shape, self.noise_std_dn, self.seed = shape, noise_std_dn, seed
@@ -43,9 +44,9 @@ class NoiseAhead:
         self._last: int | None = None
 
     def __call__(self, stamp_ns: int) -> np.ndarray:
-        ahead, self._ahead = self._ahead, None
-        if ahead is not None and ahead[0] == stamp_ns:
-            noise = ahead[1].result()
+        if self._ahead is not None and self._ahead[0] == stamp_ns:
+            noise = self._ahead[1].result()
+            self._ahead = None
         else:
             noise = radiance_noise(self.shape, self.noise_std_dn, self.seed, stamp_ns)
         if self._last is not None and stamp_ns > self._last:

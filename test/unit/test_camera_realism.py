@@ -195,8 +195,8 @@ def test_white_balance_holds_under_a_warm_dim_light_with_waves_and_glint() -> No
 def test_the_noise_drawn_ahead_is_the_noise_of_its_frame_whatever_the_order_of_frames(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """A frame one interval after the two before it gets its noise from the worker, drawn while the previous frame
-    was made; a skipped, repeated or earlier frame has its own drawn when asked for. Either way it is
-    radiance_noise of its stamp."""
+    was made; a skipped, repeated or earlier frame has its own drawn when asked for, and a repeated one (a re-sent
+    step) keeps the draw ahead. Either way it is radiance_noise of its stamp."""
     import threading
 
     from hawkeye_sim import sensor
@@ -212,7 +212,7 @@ def test_the_noise_drawn_ahead_is_the_noise_of_its_frame_whatever_the_order_of_f
 
     monkeypatch.setattr(sensor, "radiance_noise", recorded)
     ahead = sensor.NoiseAhead(shape, 2.0, 7)
-    for k in [0, 1, 2, 3, 5, 5, 4, 6, 8, 10]:
+    for k in [0, 1, 2, 3, 5, 5, 4, 6, 8, 8, 10]:
         assert np.array_equal(ahead(k * step), draw(shape, 2.0, 7, k * step))
-    assert asked == [0, 1, 5, 5, 4, 6]
+    assert asked == [0, 1, 5, 5, 4, 6, 8]
     assert not np.array_equal(draw(shape, 2.0, 7, 0), draw(shape, 2.0, 7, step))
