@@ -9,6 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from hypothesis import strategies as st
 
 from hawkeye_common.config import from_params
 from hawkeye_common.dds import default_environment
@@ -57,6 +58,18 @@ def spin_until(executor, condition: Callable[[], bool], timeout_s: float = 20.0,
         if on_idle is not None and time.monotonic() - last > 0.5:
             last = time.monotonic()
             on_idle()
+
+
+def corrupted(data: bytes) -> st.SearchStrategy[bytes]:
+    """`data` with one to six of its bytes overwritten, then cut to any length: inputs for fuzzing a reader."""
+    def apply(args: tuple[list[tuple[int, int]], int]) -> bytes:
+        edits, length = args
+        raw = bytearray(data)
+        for at, value in edits:
+            raw[at] = value
+        return bytes(raw[:length])
+    edits = st.lists(st.tuples(st.integers(0, len(data) - 1), st.integers(0, 255)), min_size=1, max_size=6)
+    return st.tuples(edits, st.integers(0, len(data))).map(apply)
 
 
 def scenario_config(path: Path, node: str, cls: type, prefix: str = ""):

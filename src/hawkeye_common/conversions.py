@@ -6,15 +6,18 @@ Times are integer nanoseconds so that lockstep stamps match exactly. Angles in r
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3Stamped
+from geometry_msgs.msg import PoseStamped, Quaternion, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from rclpy.serialization import deserialize_message
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from hawkeye_common import topics
+from hawkeye_common import cdr, topics
 from hawkeye_common.camera_model import CameraIntrinsics
 from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.rotations import rotation_zyx as rotation_from_euler  # body -> world, ZYX (shared with the cores)
@@ -36,21 +39,27 @@ def to_stamp(ns: int) -> Time:
 
 
 # --- rotations (REP-103, ZYX: yaw, then pitch, then roll) ----------------------------------------------------
-def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> Quaternion:
+def quaternion_xyzw(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the unit quaternion of ZYX Euler angles."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return Quaternion(
-        x=sr * cp * cy - cr * sp * sy,
-        y=cr * sp * cy + sr * cp * sy,
-        z=cr * cp * sy - sr * sp * cy,
-        w=cr * cp * cy + sr * sp * sy,
-    )
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy)
+
+
+def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> Quaternion:
+    x, y, z, w = quaternion_xyzw(roll, pitch, yaw)
+    return Quaternion(x=x, y=y, z=z, w=w)
 
 
 def euler_from_quaternion(q: Quaternion) -> tuple[float, float, float]:
     """(roll, pitch, yaw) of a unit quaternion; raises MessageError if it is not finite or far from unit norm."""
-    x, y, z, w = q.x, q.y, q.z, q.w
+    return euler_from_xyzw(q.x, q.y, q.z, q.w)
+
+
+def euler_from_xyzw(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """euler_from_quaternion of the quaternion (x, y, z, w)."""
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     if not math.isfinite(norm) or abs(norm - 1.0) > 1e-3:
         raise MessageError(f"orientation is not a unit quaternion (norm {norm})")
@@ -61,33 +70,43 @@ def euler_from_quaternion(q: Quaternion) -> tuple[float, float, float]:
 
 
 # --- USV poses ------------------------------------------------------------------------------------------------
+def pose_stamped_cdr(stamp_ns: int, pose: np.ndarray | None, frame_id: str = WORLD_FRAME) -> bytes:
+    """A serialized PoseStamped (hawkeye_common.cdr) for pose [x, y, yaw]; `None` gives the "looked for, not seen"
+    report: every field NaN."""
+    fields = ((math.nan,) * cdr.POSE_FIELDS if pose is None
+              else (float(pose[0]), float(pose[1]), 0.0, *quaternion_xyzw(0.0, 0.0, float(pose[2]))))
+    return cdr.pose_stamped(stamp_ns, frame_id, fields)
+
+
 def pose_stamped(stamp_ns: int, pose: np.ndarray | None, frame_id: str = WORLD_FRAME) -> PoseStamped:
-    """A PoseStamped for pose [x, y, yaw]; `None` gives the "looked for, not seen" report: every field NaN."""
-    msg = PoseStamped()
-    msg.header.stamp = to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
-    if pose is None:
-        nan = float("nan")
-        msg.pose.position.x = msg.pose.position.y = msg.pose.position.z = nan
-        msg.pose.orientation = Quaternion(x=nan, y=nan, z=nan, w=nan)
-    else:
-        msg.pose.position.x, msg.pose.position.y = float(pose[0]), float(pose[1])
-        msg.pose.orientation = quaternion_from_euler(0.0, 0.0, float(pose[2]))
-    return msg
+    """pose_stamped_cdr as a message."""
+    return deserialize_message(pose_stamped_cdr(stamp_ns, pose, frame_id), PoseStamped)
 
 
-def pose2d(msg: PoseStamped) -> np.ndarray | None:
-    """[x, y, yaw] of a pose report, or None for a "not seen" report (NaN position). Raises MessageError if the
-    message is neither (partly NaN, bad quaternion, wrong frame)."""
-    p = msg.pose.position
-    if math.isnan(p.x) and math.isnan(p.y):
+def pose_fields(msg: PoseStamped | bytes) -> tuple[int, str, tuple[float, ...]]:
+    """(stamp ns, frame_id, pose [x y z qx qy qz qw]) of a PoseStamped or of its CDR; MessageError if the bytes are
+    not one."""
+    if isinstance(msg, bytes):
+        try:
+            return cdr.read_pose_stamped(msg)
+        except cdr.CdrError as exc:
+            raise MessageError(f"pose: {exc}") from None
+    p, q = msg.pose.position, msg.pose.orientation
+    return to_ns(msg.header.stamp), msg.header.frame_id, (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+
+
+def pose2d(msg: PoseStamped | bytes) -> np.ndarray | None:
+    """[x, y, yaw] of a pose report (a PoseStamped or its CDR), or None for a "not seen" report (NaN position).
+    Raises MessageError if the message is neither (partly NaN, bad quaternion, wrong frame, not a PoseStamped)."""
+    _, frame_id, (x, y, _, *q) = pose_fields(msg)
+    if math.isnan(x) and math.isnan(y):
         return None
-    if not (math.isfinite(p.x) and math.isfinite(p.y)):
-        raise MessageError(f"pose position is not finite: ({p.x}, {p.y})")
-    if msg.header.frame_id != WORLD_FRAME:
-        raise MessageError(f"pose frame_id is '{msg.header.frame_id}', expected '{WORLD_FRAME}'")
-    _, _, yaw = euler_from_quaternion(msg.pose.orientation)
-    return np.array([p.x, p.y, yaw])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise MessageError(f"pose position is not finite: ({x}, {y})")
+    if frame_id != WORLD_FRAME:
+        raise MessageError(f"pose frame_id is '{frame_id}', expected '{WORLD_FRAME}'")
+    _, _, yaw = euler_from_xyzw(*q)
+    return np.array([x, y, yaw])
 
 
 # --- odometry -------------------------------------------------------------------------------------------------
@@ -100,45 +119,58 @@ def vector_stamped(stamp_ns: int, xy: np.ndarray, frame_id: str = WORLD_FRAME) -
     return msg
 
 
-def odometry(stamp_ns: int, child_frame: str, position: np.ndarray, attitude: tuple[float, float, float],
-             velocity_world: np.ndarray, angular_velocity_world: np.ndarray) -> Odometry:
-    """Odometry: pose in `map`, twist in the child (body) frame as nav_msgs/Odometry specifies."""
-    msg = Odometry()
-    msg.header.stamp = to_stamp(stamp_ns)
-    msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = child_frame
-    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (float(v) for v in position)
-    msg.pose.pose.orientation = quaternion_from_euler(*attitude)
+def odometry_cdr(stamp_ns: int, child_frame: str, position: np.ndarray, attitude: tuple[float, float, float],
+                 velocity_world: np.ndarray, angular_velocity_world: np.ndarray) -> bytes:
+    """Odometry, serialized (hawkeye_common.cdr): pose in `map`, twist in the child (body) frame as nav_msgs/Odometry
+    specifies."""
     r_t = rotation_from_euler(*attitude).T
     lin, ang = r_t @ np.asarray(velocity_world, float), r_t @ np.asarray(angular_velocity_world, float)
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (float(v) for v in lin)
-    msg.twist.twist.angular.x, msg.twist.twist.angular.y, msg.twist.twist.angular.z = (float(v) for v in ang)
-    return msg
+    pose = (*(float(v) for v in position), *quaternion_xyzw(*attitude))
+    return cdr.odometry(cdr.OdometryFields(stamp_ns, WORLD_FRAME, child_frame, pose, (*lin.tolist(), *ang.tolist())))
 
 
-def uav_observation(msg: Odometry) -> UavObservation:
-    """The UAV's own state from its odometry (twist rotated back from the body frame to `map`)."""
-    p, v = msg.pose.pose.position, msg.twist.twist.linear
-    position = np.array([p.x, p.y, p.z])
-    velocity_body = np.array([v.x, v.y, v.z])
+def odometry(stamp_ns: int, child_frame: str, position: np.ndarray, attitude: tuple[float, float, float],
+             velocity_world: np.ndarray, angular_velocity_world: np.ndarray) -> Odometry:
+    """odometry_cdr as a message."""
+    return deserialize_message(odometry_cdr(stamp_ns, child_frame, position, attitude, velocity_world,
+                                            angular_velocity_world), Odometry)
+
+
+def odometry_fields(msg: Odometry | bytes) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
+    """(stamp ns, pose [x y z qx qy qz qw], twist [linear, angular]) of an Odometry or of its CDR; MessageError if
+    the bytes are not one."""
+    if isinstance(msg, bytes):
+        try:
+            odom = cdr.read_odometry(msg)
+        except cdr.CdrError as exc:
+            raise MessageError(f"odometry: {exc}") from None
+        return odom.stamp_ns, odom.pose, odom.twist
+    p, q, v, w = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear, msg.twist.twist.angular
+    return to_ns(msg.header.stamp), (p.x, p.y, p.z, q.x, q.y, q.z, q.w), (v.x, v.y, v.z, w.x, w.y, w.z)
+
+
+def uav_observation(msg: Odometry | bytes) -> UavObservation:
+    """The UAV's own state from its odometry or its CDR (twist rotated back from the body frame to `map`)."""
+    stamp_ns, pose, twist = odometry_fields(msg)
+    position = np.array(pose[:3])
+    velocity_body = np.array(twist[:3])
     if not (np.all(np.isfinite(position)) and np.all(np.isfinite(velocity_body))):
         raise MessageError("UAV odometry has non-finite position or velocity")
-    attitude = euler_from_quaternion(msg.pose.pose.orientation)
-    return UavObservation(to_ns(msg.header.stamp), position, rotation_from_euler(*attitude) @ velocity_body, attitude)
+    attitude = euler_from_xyzw(*pose[3:])
+    return UavObservation(stamp_ns, position, rotation_from_euler(*attitude) @ velocity_body, attitude)
 
 
-def odometry_pose2d(msg: Odometry) -> np.ndarray:
-    """[x, y, yaw] of an odometry message."""
-    p = msg.pose.pose.position
-    return np.array([p.x, p.y, euler_from_quaternion(msg.pose.pose.orientation)[2]])
+def odometry_pose2d(msg: Odometry | bytes) -> np.ndarray:
+    """[x, y, yaw] of an odometry message or its CDR."""
+    _, pose, _ = odometry_fields(msg)
+    return np.array([pose[0], pose[1], euler_from_xyzw(*pose[3:])[2]])
 
 
-def odometry_rates2d(msg: Odometry) -> np.ndarray:
-    """[vx, vy, yaw rate] in the world frame of an odometry message (its twist is in the body frame)."""
-    attitude = euler_from_quaternion(msg.pose.pose.orientation)
-    v, w = msg.twist.twist.linear, msg.twist.twist.angular
-    r = rotation_from_euler(*attitude)
-    lin, ang = r @ np.array([v.x, v.y, v.z]), r @ np.array([w.x, w.y, w.z])
+def odometry_rates2d(msg: Odometry | bytes) -> np.ndarray:
+    """[vx, vy, yaw rate] in the world frame of an odometry message or its CDR (its twist is in the body frame)."""
+    _, pose, twist = odometry_fields(msg)
+    r = rotation_from_euler(*euler_from_xyzw(*pose[3:]))
+    lin, ang = r @ np.array(twist[:3]), r @ np.array(twist[3:])
     return np.array([lin[0], lin[1], ang[2]])
 
 
@@ -201,21 +233,41 @@ HULL_JOINT, OBSTACLE_JOINT = "hull", "obstacle"
 NEIGHBOUR_ROLES = {"neighbour": 0.5, "give_way": 1.0, "stand_on": 0.0}
 
 
-def _transform(xy: np.ndarray, yaw: float | None = None) -> Transform:
-    t = Transform()
-    t.translation.x, t.translation.y = float(xy[0]), float(xy[1])
-    if yaw is None:
-        t.rotation.w = 1.0
-    else:
-        t.rotation = quaternion_from_euler(0.0, 0.0, float(yaw))
-    return t
+def _reference_rows(ref: Reference, usv_name: str) -> tuple[list[str], list[tuple[float, ...]],
+                                                            list[tuple[float, ...]]]:
+    """The joint names, transforms (7 floats each) and velocities (6 each) of reference_msg's one point."""
+    if (len(ref.neighbours) != len(ref.neighbour_ids) or len(ref.neighbours) != len(ref.shares)
+            or len(ref.obstacles) != len(ref.obstacle_ids)):
+        raise ValueError("a neighbour or obstacle without its index, or a neighbour without its share")
+    role_of = {share: role for role, share in NEIGHBOUR_ROLES.items()}
+    unknown = sorted({float(x) for x in ref.shares} - set(role_of))
+    if unknown:
+        raise ValueError(f"neighbour shares {unknown} are none of {NEIGHBOUR_ROLES}")
+    known = ref.intercept is not None and bool(np.all(np.isfinite(ref.intercept)))
+    names = [f"{usv_name}/{j}" for j in REFERENCE_JOINTS[: 3 if known else 2]]
+    # Rows [x, y, yaw or None, vx, vy, yaw rate]: a pose's yaw goes into the rotation, None leaves it the identity.
+    rows: list[list[Any]] = [[*ref.point[:2].tolist(), None, *ref.velocity[:2].tolist(), 0.0],
+                             [*ref.slot[:2].tolist(), None, *ref.slot_velocity[:2].tolist(), 0.0]]
+    if known:
+        rows.append([*ref.intercept[:2].tolist(), None, 0.0, 0.0, 0.0])  # type: ignore[index]
+    if ref.own is not None:
+        names.append(f"{usv_name}/{HULL_JOINT}")
+        rows.append(ref.own[:6].tolist())
+    names += [f"{usv_name}/{role_of[float(x)]}/{topics.usv_name(i + 1)}"
+              for i, x in zip(ref.neighbour_ids, ref.shares)]
+    rows += np.asarray(ref.neighbours)[:, :6].tolist()
+    names += [f"{usv_name}/{OBSTACLE_JOINT}/{topics.usv_name(i + 1)}" for i in ref.obstacle_ids]
+    rows += [[*p[:2], None, 0.0, 0.0, 0.0] for p in np.asarray(ref.obstacles).tolist()]
+    transforms = [(x, y, 0.0, *((0.0, 0.0, 0.0, 1.0) if yaw is None else quaternion_xyzw(0.0, 0.0, yaw)))
+                  for x, y, yaw, _, _, _ in rows]
+    velocities = [(vx, vy, 0.0, 0.0, 0.0, w) for _, _, _, vx, vy, w in rows]
+    return names, transforms, velocities
 
 
-def _twist(vxy: np.ndarray, yaw_rate: float = 0.0) -> Twist:
-    t = Twist()
-    t.linear.x, t.linear.y = float(vxy[0]), float(vxy[1])
-    t.angular.z = float(yaw_rate)
-    return t
+def reference_cdr(ref: Reference, usv_name: str) -> bytes:
+    """reference_msg, serialized (hawkeye_common.cdr): what the planner publishes."""
+    names, transforms, velocities = _reference_rows(ref, usv_name)
+    return cdr.multi_dof_trajectory(ref.stamp_ns, WORLD_FRAME, names, [cdr.TrajectoryPoint(transforms, velocities)])
 
 
 def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
@@ -224,74 +276,59 @@ def reference_msg(ref: Reference, usv_name: str) -> MultiDOFJointTrajectory:
     `<usv>/give_way/<other>` or `<usv>/stand_on/<other>` by its share (hull states: pose in the transform, velocity
     and yaw rate in the twist), and `<usv>/obstacle/<other>` (hull centres). ValueError for a share that is none of
     the roles'."""
-    msg = MultiDOFJointTrajectory()
-    msg.header.stamp = to_stamp(ref.stamp_ns)
-    msg.header.frame_id = WORLD_FRAME
-    known = ref.intercept is not None and bool(np.all(np.isfinite(ref.intercept)))
-    msg.joint_names = [f"{usv_name}/{j}" for j in REFERENCE_JOINTS[: 3 if known else 2]]
-    point = MultiDOFJointTrajectoryPoint()
-    point.transforms = [_transform(ref.point), _transform(ref.slot)]
-    point.velocities = [_twist(ref.velocity), _twist(ref.slot_velocity)]
-    if known:
-        point.transforms.append(_transform(ref.intercept))
-        point.velocities.append(_twist(np.zeros(2)))
-    if ref.own is not None:
-        msg.joint_names.append(f"{usv_name}/{HULL_JOINT}")
-        point.transforms.append(_transform(ref.own[:2], ref.own[2]))
-        point.velocities.append(_twist(ref.own[3:5], ref.own[5]))
-    if (len(ref.neighbours) != len(ref.neighbour_ids) or len(ref.neighbours) != len(ref.shares)
-            or len(ref.obstacles) != len(ref.obstacle_ids)):
-        raise ValueError("a neighbour or obstacle without its index, or a neighbour without its share")
-    role_of = {share: role for role, share in NEIGHBOUR_ROLES.items()}
-    unknown = sorted({float(x) for x in ref.shares} - set(role_of))
-    if unknown:
-        raise ValueError(f"neighbour shares {unknown} are none of {NEIGHBOUR_ROLES}")
-    msg.joint_names += [f"{usv_name}/{role_of[float(x)]}/{topics.usv_name(i + 1)}"
-                        for i, x in zip(ref.neighbour_ids, ref.shares)]
-    point.transforms += [_transform(s[:2], s[2]) for s in ref.neighbours]
-    point.velocities += [_twist(s[3:5], s[5]) for s in ref.neighbours]
-    msg.joint_names += [f"{usv_name}/{OBSTACLE_JOINT}/{topics.usv_name(i + 1)}" for i in ref.obstacle_ids]
-    point.transforms += [_transform(p) for p in ref.obstacles]
-    point.velocities += [_twist(np.zeros(2)) for _ in ref.obstacle_ids]
-    msg.points = [point]
-    return msg
+    return deserialize_message(reference_cdr(ref, usv_name), MultiDOFJointTrajectory)
 
 
 def reference(msg: MultiDOFJointTrajectory) -> Reference:
     """The Reference of a reference message (reference_msg); MessageError if it is malformed."""
-    point = msg.points[0] if len(msg.points) == 1 else None
-    n = len(msg.joint_names)
-    if point is None or len(point.transforms) != n or len(point.velocities) != n or n < 2:
+    points = [([(t.translation.x, t.translation.y, t.translation.z, t.rotation.x, t.rotation.y, t.rotation.z,
+                 t.rotation.w) for t in p.transforms],
+               [(v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z) for v in p.velocities])
+              for p in msg.points]
+    return _reference(to_ns(msg.header.stamp), list(msg.joint_names), points)
+
+
+def reference_from_cdr(data: bytes) -> Reference:
+    """The Reference of a serialized reference message (reference_cdr); MessageError if it is malformed."""
+    try:
+        traj = cdr.read_multi_dof_trajectory(data)
+    except cdr.CdrError as exc:
+        raise MessageError(f"reference: {exc}") from None
+    return _reference(traj.stamp_ns, list(traj.joint_names), [(p.transforms, p.velocities) for p in traj.points])
+
+
+def _reference(stamp_ns: int, joint_names: list[str], points: list[tuple[Sequence, Sequence]]) -> Reference:
+    """The Reference of a reference message's joint names and points' (transforms, velocities) rows."""
+    n = len(joint_names)
+    if len(points) != 1 or len(points[0][0]) != n or len(points[0][1]) != n or n < 2:
         raise MessageError("reference must hold one point with as many transforms and velocities as joint names "
                            f"({', '.join(REFERENCE_JOINTS)}, then the hull, neighbours and obstacles)")
-    kinds = [name.split("/")[1] if name.count("/") >= 1 else "" for name in msg.joint_names]
+    transforms, velocities = points[0]
+    kinds = [name.split("/")[1] if name.count("/") >= 1 else "" for name in joint_names]
     if kinds[:2] != list(REFERENCE_JOINTS[:2]):
         raise MessageError(f"reference joints must start with {REFERENCE_JOINTS[0]} and {REFERENCE_JOINTS[1]}, got "
-                           f"{msg.joint_names[:2]}")
+                           f"{joint_names[:2]}")
     unknown = sorted(set(kinds) - {*REFERENCE_JOINTS, HULL_JOINT, *NEIGHBOUR_ROLES, OBSTACLE_JOINT})
     if unknown:
         raise MessageError(f"reference joints of unknown kinds {unknown}")
-    states = [kind == HULL_JOINT or kind in NEIGHBOUR_ROLES for kind in kinds]
-    arr = np.array([[tf.translation.x, tf.translation.y,
-                     euler_from_quaternion(tf.rotation)[2] if state else 0.0,
-                     tw.linear.x, tw.linear.y, tw.angular.z]
-                    for tf, tw, state in zip(point.transforms, point.velocities, states)])
-    if not np.all(np.isfinite(arr)):
+    rows = [(tf[0], tf[1], euler_from_xyzw(*tf[3:7])[2] if kind == HULL_JOINT or kind in NEIGHBOUR_ROLES else 0.0,
+             tw[0], tw[1], tw[5]) for tf, tw, kind in zip(transforms, velocities, kinds)]
+    if not all(math.isfinite(v) for row in rows for v in row):
         raise MessageError("reference holds non-finite values")
-    kinds_a = np.array(kinds)
-    intercept = arr[2, :2] if n > 2 and kinds[2] == REFERENCE_JOINTS[2] else None
-    own = arr[kinds_a == HULL_JOINT]
+    intercept = np.array(rows[2][:2]) if n > 2 and kinds[2] == REFERENCE_JOINTS[2] else None
+    own = [row for row, kind in zip(rows, kinds) if kind == HULL_JOINT]
     if len(own) > 1:
         raise MessageError("reference holds more than one hull joint")
+    others = [k for k, kind in enumerate(kinds) if kind in NEIGHBOUR_ROLES or kind == OBSTACLE_JOINT]
     try:
-        ids = [topics.usv_index(name.rpartition("/")[2]) if kind in NEIGHBOUR_ROLES or kind == OBSTACLE_JOINT else -1
-               for name, kind in zip(msg.joint_names, kinds)]
+        ids = {k: topics.usv_index(joint_names[k].rpartition("/")[2]) for k in others}
     except ValueError as exc:
         raise MessageError(f"reference joint names: {exc}") from None
-    neighbour = np.isin(kinds_a, list(NEIGHBOUR_ROLES))
-    return Reference(to_ns(msg.header.stamp), arr[0, :2], arr[0, 3:5], arr[1, :2], arr[1, 3:5], intercept,
-                     own=own[0] if len(own) else None, neighbours=arr[neighbour],
-                     shares=np.array([NEIGHBOUR_ROLES[k] for k in kinds_a[neighbour]]),
-                     obstacles=arr[kinds_a == OBSTACLE_JOINT, :2],
-                     neighbour_ids=tuple(i for i, k in zip(ids, neighbour) if k),
-                     obstacle_ids=tuple(i for i, k in zip(ids, kinds) if k == OBSTACLE_JOINT))
+    neighbours = [k for k in others if kinds[k] in NEIGHBOUR_ROLES]
+    obstacles = [k for k in others if kinds[k] == OBSTACLE_JOINT]
+    return Reference(stamp_ns, np.array(rows[0][:2]), np.array(rows[0][3:5]), np.array(rows[1][:2]),
+                     np.array(rows[1][3:5]), intercept, own=np.array(own[0]) if own else None,
+                     neighbours=np.array([rows[k] for k in neighbours]).reshape(-1, 6),
+                     shares=np.array([NEIGHBOUR_ROLES[kinds[k]] for k in neighbours]),
+                     obstacles=np.array([rows[k][:2] for k in obstacles]).reshape(-1, 2),
+                     neighbour_ids=tuple(ids[k] for k in neighbours), obstacle_ids=tuple(ids[k] for k in obstacles))

@@ -66,14 +66,28 @@ class TrackingLawConfig:
 def tracking_error_ahead(law: TrackingLawConfig, error: ArrayLike, tau: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """The UAV's tracking error (K, 2) in m and its rate (K, 2) in m/s at the times `tau` (K,) in s ahead, from its
     present error `error` (2, 4): per axis x, y its position, velocity, acceleration and jerk less the plan's."""
+    return ErrorAhead(law, tau)(error_modes(law, error))
+
+
+def error_modes(law: TrackingLawConfig, error: ArrayLike) -> np.ndarray:
+    """The present tracking error `error` (2, 4) (as in tracking_error_ahead) in the law's modes: (4, 2) complex."""
     z0 = np.asarray(error, dtype=float)
     if z0.shape != (2, 4):
         raise ValueError(f"error must have shape (2, 4), got {z0.shape}")
-    lam, vec = law.error_modes
-    modal = np.linalg.solve(vec, z0.T)  # (4, 2)
-    growth = np.exp(np.outer(np.asarray(tau, dtype=float), lam))  # (K, 4)
-    z = np.einsum("sm,km,ma->ksa", vec[:2], growth, modal).real  # (K, [e, e'], axis)
-    return z[:, 0, :], z[:, 1, :]
+    return np.linalg.solve(law.error_modes[1], z0.T)
+
+
+class ErrorAhead:
+    """tracking_error_ahead at fixed times `tau` (K,) s ahead, their modes' growth computed once: called with
+    error_modes of the present error, gives the error (K, 2) and its rate (K, 2) there."""
+
+    def __init__(self, law: TrackingLawConfig, tau: ArrayLike) -> None:
+        lam, self._vec = law.error_modes
+        self.growth = np.exp(np.outer(np.asarray(tau, dtype=float), lam))  # (K, 4)
+
+    def __call__(self, modal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        z = np.einsum("sm,km,ma->ksa", self._vec[:2], self.growth, modal).real  # (K, [e, e'], axis)
+        return z[:, 0, :], z[:, 1, :]
 
 
 @dataclass(frozen=True)

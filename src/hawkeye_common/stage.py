@@ -22,11 +22,13 @@ from hawkeye_common.topics import STATE_QOS
 @dataclass(frozen=True)
 class Port:
     """A topic a stage reads or writes: its name as the node names it (relative, `~/private` or absolute), its
-    message type and QoS."""
+    message type and QoS. An input with `raw` reaches `step` serialized (CDR bytes, as rclpy's raw subscriptions
+    give it); any output may be answered with its CDR bytes instead of a message."""
 
     topic: str
     msg_type: type
     qos: QoSProfile = field(default_factory=lambda: STATE_QOS)
+    raw: bool = False
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,13 @@ and cached for re-sent steps."""
 from __future__ import annotations
 
 import time
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from typing import Any
 
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from hawkeye_common import cdr
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
 from hawkeye_common.config import Params
@@ -35,8 +36,7 @@ class StageNode(HawkeyeNode):
         self._answer_stamp = self.latest_only(self._answer) if stage.latest_only else self._answer
         self.join = StampJoin(stage.inputs, self._on_complete, self.out.publish)
         for key, port in stage.inputs.items():
-            self.create_subscription(port.msg_type, port.topic,
-                                     lambda m, key=key: self.join.add(key, cv.to_ns(m.header.stamp), m), port.qos)
+            self.create_subscription(port.msg_type, port.topic, self._on_input(key, port.raw), port.qos, raw=port.raw)
         for key, port in stage.latched.items():
             self.create_subscription(port.msg_type, port.topic, lambda m, key=key: self._on_latched(key, m),
                                      port.qos)
@@ -44,6 +44,20 @@ class StageNode(HawkeyeNode):
         if stage.wants_frame_age:
             self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, QoSProfile(depth=10))
             stage.frame_age_s = self._frame_age_s
+
+    def _on_input(self, key: Hashable, raw: bool) -> Callable[[Any], None]:
+        """The subscription callback of input `key`: into the join by its header's stamp."""
+        if not raw:
+            return lambda msg: self.join.add(key, cv.to_ns(msg.header.stamp), msg)
+
+        def on_data(data: bytes) -> None:
+            try:
+                stamp_ns = cdr.header_stamp_ns(data)
+            except cdr.CdrError as exc:
+                self.get_logger().warning(f"input {key} dropped: {exc}", throttle_duration_sec=1.0)
+                return
+            self.join.add(key, stamp_ns, data)
+        return on_data
 
     def _on_clock(self, msg: ClockMsg) -> None:
         self._clock_reached[cv.to_ns(msg.clock)] = time.monotonic_ns()

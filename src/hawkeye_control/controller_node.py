@@ -46,7 +46,9 @@ class ControllerStage(Stage):
         self.wants_frame_age = self.latency.compensate_latency
         if self.wants_frame_age:
             logger.info(f"compensating latency: each frame's age + {self.latency.command_delay_s:g} s")
-        self.inputs = {"pose": Port("pose", PoseStamped), "reference": Port("reference", MultiDOFJointTrajectory)}
+        # Both read from their CDR (hawkeye_common.cdr): rclpy's message objects cost more than the law.
+        self.inputs = {"pose": Port("pose", PoseStamped, raw=True),
+                       "reference": Port("reference", MultiDOFJointTrajectory, raw=True)}
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.outputs = [Port("cmd_vel", Twist), Port("lockstep/ack", TwistStamped)]
         self.extras = [Port(f"~/{name}", Vector3Stamped) for name in CONTROLLER_STATE.values()]
@@ -54,7 +56,7 @@ class ControllerStage(Stage):
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         try:
             pose = cv.pose2d(msgs["pose"])
-            ref = cv.reference(msgs["reference"])
+            ref = cv.reference_from_cdr(msgs["reference"])
         except cv.MessageError as exc:
             self.logger.warning(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
             return None

@@ -74,21 +74,24 @@ class StepTables:
         table_row(self.cmd, stamp, (self.n, 2))[i] = (v, w)
 
     def take_uav(self, msg: Any) -> int:
-        """The UAV's ground projection from its odometry; returns the stamp (ns)."""
-        stamp, p = cv.to_ns(msg.header.stamp), msg.pose.pose.position
-        self.set_leader(stamp, (p.x, p.y))
+        """The UAV's ground projection from its odometry (or its CDR); returns the stamp (ns). Raises
+        conversions.MessageError for bytes that are not an odometry."""
+        stamp, pose, _ = cv.odometry_fields(msg)
+        self.set_leader(stamp, pose[:2])
         return stamp
 
     def take_ground_truth(self, i: int, msg: Any) -> int:
-        """USV i's true pose from its ground-truth odometry; returns the stamp."""
-        stamp = cv.to_ns(msg.header.stamp)
-        self.set_usv(stamp, i, cv.odometry_pose2d(msg))
+        """USV i's true pose from its ground-truth odometry (or its CDR); returns the stamp. Raises
+        conversions.MessageError for a malformed one."""
+        pose = cv.odometry_pose2d(msg)
+        stamp = cv.odometry_fields(msg)[0]
+        self.set_usv(stamp, i, pose)
         return stamp
 
     def take_pose(self, i: int, msg: Any) -> int:
-        """USV i's pose estimate (a "not seen" report leaves the row NaN); returns the stamp. Raises
-        conversions.MessageError for a malformed report, which is not taken."""
-        stamp, pose = cv.to_ns(msg.header.stamp), cv.pose2d(msg)
+        """USV i's pose estimate (a PoseStamped or its CDR; a "not seen" report leaves the row NaN); returns the
+        stamp. Raises conversions.MessageError for a malformed report, which is not taken."""
+        stamp, pose = cv.pose_fields(msg)[0], cv.pose2d(msg)
         if pose is not None:
             self.set_estimate(stamp, i, pose)
         return stamp

@@ -9,6 +9,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,12 +52,14 @@ class EvaluatorNode(HawkeyeNode):
         self.sim_report: dict[str, str] | None = None
         self.final_stamp: int | None = None
         self._deadline = math.inf
-        self.create_subscription(Odometry, topics.UAV_ODOM, self._on_uav, topics.STATE_QOS)
+        # Odometries and poses are read from their CDR (hawkeye_common.cdr): rclpy's messages cost more than the
+        # tables.
+        self.create_subscription(Odometry, topics.UAV_ODOM, self._on_uav, topics.STATE_QOS, raw=True)
         for i in range(n):
             self.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: self._on_gt(i, m),
-                                     topics.STATE_QOS)
+                                     topics.STATE_QOS, raw=True)
             self.create_subscription(PoseStamped, topics.pose(i + 1), lambda m, i=i: self._on_pose(i, m),
-                                     topics.STATE_QOS)
+                                     topics.STATE_QOS, raw=True)
             self.create_subscription(TwistStamped, topics.ack(i + 1), lambda m, i=i: self._on_ack(i, m),
                                      topics.STATE_QOS)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 10)
@@ -76,19 +79,24 @@ class EvaluatorNode(HawkeyeNode):
             self.done_pub.publish(Header(stamp=cv.to_stamp(stamp)))
             self.trace.end(stamp)
 
-    def _on_uav(self, msg: Odometry) -> None:
-        self._received(self.tables.take_uav(msg), ("uav",))
-
-    def _on_gt(self, i: int, msg: Odometry) -> None:
-        self._received(self.tables.take_ground_truth(i, msg), ("gt", i))
-
-    def _on_pose(self, i: int, msg: PoseStamped) -> None:
+    def _take(self, what: str, take: Callable[[], int], key: tuple) -> None:
+        """Put a message into the tables (`take` returns its stamp) and note its arrival; a malformed one is logged
+        and dropped."""
         try:
-            stamp = self.tables.take_pose(i, msg)
+            stamp = take()
         except cv.MessageError as exc:
-            self.get_logger().warning(f"usv_{i + 1} pose dropped: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().warning(f"{what} dropped: {exc}", throttle_duration_sec=1.0)
             return
-        self._received(stamp, ("pose", i))
+        self._received(stamp, key)
+
+    def _on_uav(self, data: bytes) -> None:
+        self._take("UAV odometry", lambda: self.tables.take_uav(data), ("uav",))
+
+    def _on_gt(self, i: int, data: bytes) -> None:
+        self._take(f"usv_{i + 1} ground truth", lambda: self.tables.take_ground_truth(i, data), ("gt", i))
+
+    def _on_pose(self, i: int, data: bytes) -> None:
+        self._take(f"usv_{i + 1} pose", lambda: self.tables.take_pose(i, data), ("pose", i))
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
         self._received(self.tables.take_ack(i, msg), ("ack", i))

@@ -75,7 +75,8 @@ class DetectorStage(Stage):
         self.detector: ColourDetector | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self.missing = [0] * n
-        self.inputs = {"image": Port(topics.IMAGE, Image, topics.IMAGE_QOS), "uav": Port(topics.UAV_ODOM, Odometry)}
+        self.inputs = {"image": Port(topics.IMAGE, Image, topics.IMAGE_QOS),
+                       "uav": Port(topics.UAV_ODOM, Odometry, raw=True)}
         # The latest CameraInfo rather than one joined per frame: the intrinsics do not change, and a frame must not
         # wait for a small message that DDS may deliver late (seen here: seconds, until a heartbeat).
         self.latched = {"info": Port(topics.CAMERA_INFO, CameraInfo)}
@@ -102,7 +103,7 @@ class DetectorStage(Stage):
                 self.missing[i] += 1
                 self.logger.warning(f"usv_{i + 1} not seen at t = {stamp_ns * 1e-9:.2f} s", throttle_duration_sec=2.0)
             pose = None if det is None else (det.x, det.y, det.yaw)
-            reports.append(cv.pose_stamped(stamp_ns, pose))
+            reports.append(cv.pose_stamped_cdr(stamp_ns, pose))
         return Answer(reports)
 
 

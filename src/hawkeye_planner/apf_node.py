@@ -1,8 +1,8 @@
 """APF planner node: from the UAV's odometry (the virtual leader is its ground projection) and the USV pose
 estimates of one frame, publishes every USV's reference on `usv_<i>/reference`
 (trajectory_msgs/MultiDOFJointTrajectory: the control point's reference, the slot and the intercept point; see
-hawkeye_common.conversions.reference_msg). The work is hawkeye_planner.planner.FormationPlanner. Sees no ground
-truth."""
+hawkeye_common.conversions.reference_msg; written serialized, reference_cdr). The work is
+hawkeye_planner.planner.FormationPlanner. Sees no ground truth."""
 
 from __future__ import annotations
 
@@ -40,8 +40,9 @@ class PlannerStage(Stage):
                                      params.config(ControlPointConfig), params.config(SafetyConfig, "safety."),
                                      params.config(TrackingLawConfig, "uav."))
         n = self.formation.n_usv
-        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry), **{i: Port(topics.pose(i + 1), PoseStamped)
-                                                                 for i in range(n)}}
+        # All read from their CDR (hawkeye_common.cdr): rclpy's message objects cost more than the planning.
+        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry, raw=True),
+                       **{i: Port(topics.pose(i + 1), PoseStamped, raw=True) for i in range(n)}}
         self.outputs = [Port(topics.reference(i + 1), MultiDOFJointTrajectory) for i in range(n)]
         logger.info(f"{n} USVs, slots {self.formation.slots.tolist()} m, APF a={apf.a} b={apf.b} c={apf.c}")
 
@@ -58,7 +59,7 @@ class PlannerStage(Stage):
             self.logger.warning(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
             return None
         refs = self.core.step(stamp_ns, uav, poses)
-        return Answer([cv.reference_msg(ref, topics.usv_name(i + 1)) for i, ref in enumerate(refs)])
+        return Answer([cv.reference_cdr(ref, topics.usv_name(i + 1)) for i, ref in enumerate(refs)])
 
 
 def main(argv: list[str] | None = None) -> int:

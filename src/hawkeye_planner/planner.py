@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.config import param, require, require_nonnegative, require_positive
-from hawkeye_common.flight_plan import FlightPlanConfig, TrackingLawConfig, tracking_error_ahead
+from hawkeye_common.flight_plan import ErrorAhead, FlightPlanConfig, TrackingLawConfig, error_modes
 from hawkeye_common.interfaces import Reference, UavObservation
 from hawkeye_common.kinematics import wrap_angle
 from hawkeye_common.usv import ControlPointConfig, SafetyConfig, UsvLimits, control_point
@@ -128,7 +128,15 @@ class FormationPlanner:
         self._prev_stamp: int | None = None
         self._prev_acceleration: np.ndarray | None = None  # the UAV's, at the previous frame (for its jerk)
         self._prev_poses = np.full((formation.n_usv, 3), np.nan)  # the estimates of the previous frame
-        self._tau = np.arange(0.0, cfg.intercept_horizon_s, cfg.intercept_step_s)  # the search's times ahead, s
+        self._slots = formation.slots
+        # The search's times ahead (s) in its chunks, each with the way a USV goes meanwhile at v_max (m) and the
+        # tracking error's growth over it.
+        tau_all, self._chunks = np.arange(0.0, cfg.intercept_horizon_s, cfg.intercept_step_s), []
+        start, size = 0, INTERCEPT_CHUNK
+        while start < len(tau_all):
+            tau = tau_all[start:start + size]
+            self._chunks.append((tau, self.v_max_mps * tau, ErrorAhead(tracking, tau)))
+            start, size = start + size, 2 * size
         # _gives[i, j]: USV i gives way to USV j (a pair near each other has exactly one giver; neither when apart).
         self._gives = np.zeros((formation.n_usv, formation.n_usv), dtype=bool)
 
@@ -256,20 +264,18 @@ class FormationPlanner:
         if left.size == 0:
             return Meetings(out, direction)
         cp = control_point(usv_poses[left], self.lookahead_m)  # (M, 2)
-        tau_all, offset, last = self._tau, None, None
-        start, size = 0, INTERCEPT_CHUNK
-        while start < len(tau_all):
-            tau = tau_all[start:start + size]
-            start, size = start + size, 2 * size
+        modal = None if tracking_error is None else error_modes(self.tracking, tracking_error)
+        offset, last = None, None
+        for tau, reach, error_ahead in self._chunks:
             plan, plan_vel = self.flight_plan.track(t + tau)
-            if tracking_error is not None:
-                error, error_rate = tracking_error_ahead(self.tracking, tracking_error, tau)
+            if modal is not None:
+                error, error_rate = error_ahead(modal)
                 plan, plan_vel, offset = plan + error, plan_vel + error_rate, np.zeros(2)
             elif offset is None:
                 offset = leader_xy - plan[0]  # the UAV's present tracking offset, carried forward
             ahead = (self.lookahead_m / np.hypot(plan_vel[:, 0], plan_vel[:, 1]))[:, None] * plan_vel  # l t_hat
-            target = (plan + offset)[None, :, :] + self.formation.slots[left][:, None, :] + ahead[None, :, :]
-            gap = np.linalg.norm(target - cp[:, None, :], axis=2) - self.v_max_mps * tau  # reachable when <= 0
+            target = (plan + offset)[None, :, :] + self._slots[left][:, None, :] + ahead[None, :, :]
+            gap = np.linalg.norm(target - cp[:, None, :], axis=2) - reach  # reachable when <= 0
             met = gap <= 0.0
             found = met.any(axis=1)
             k = met.argmax(axis=1)  # the first sample met, where found

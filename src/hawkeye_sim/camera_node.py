@@ -39,8 +39,8 @@ class CameraStage(Stage):
         n = self.cfg.n_usv
         self.sim = CameraSimulator(self.cfg, self.camera, look.hulls(n, params.config(HullConfig, "hull.")),
                                    tuple(look.sea_rgb), sea)
-        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry), **{i: Port(topics.ground_truth(i + 1), Odometry)
-                                                                 for i in range(n)}}
+        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry, raw=True),
+                       **{i: Port(topics.ground_truth(i + 1), Odometry, raw=True) for i in range(n)}}
         self.outputs = [Port(topics.CAMERA_INFO, CameraInfo), Port(topics.IMAGE, Image, topics.IMAGE_QOS)]
         intr = self.camera.intrinsics
         logger.info(f"{intr.width_px}x{intr.height_px} px, fx = {intr.fx:.2f} px, {n} hulls")
@@ -50,9 +50,13 @@ class CameraStage(Stage):
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         n = self.cfg.n_usv
-        uav = cv.uav_observation(msgs["uav"])
-        states = np.array([cv.odometry_pose2d(msgs[i]) for i in range(n)])
-        rates = np.array([cv.odometry_rates2d(msgs[i]) for i in range(n)]) if self.cfg.exposure_s > 0.0 else None
+        try:
+            uav = cv.uav_observation(msgs["uav"])
+            states = np.array([cv.odometry_pose2d(msgs[i]) for i in range(n)])
+            rates = np.array([cv.odometry_rates2d(msgs[i]) for i in range(n)]) if self.cfg.exposure_s > 0.0 else None
+        except cv.MessageError as exc:
+            self.logger.warning(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
+            return None
         rgb = self.sim.frame(stamp_ns, uav.position, uav.attitude, states, uav.velocity, rates)
         intr = self.camera.intrinsics
         info = cv.camera_info_msg(stamp_ns, OPTICAL_FRAME, intr.width_px, intr.height_px, intr.fx, intr.fy,

@@ -80,16 +80,16 @@ def outputs(n_usv: int) -> list[Port]:
 
 def observations(plant: Plant) -> list[Any]:
     """The messages of the plant's present step, one per `outputs` port: /clock, the UAV's odometry, the USVs'
-    ground truth."""
+    ground truth (the odometries serialized: hawkeye_common.cdr)."""
     t_ns, uav = plant.t_ns, plant.uav
     msgs: list[Any] = [ClockMsg(clock=cv.to_stamp(t_ns)),
-                       cv.odometry(t_ns, "uav/base_link", uav.position, tuple(uav.attitude), uav.velocity,
-                                   uav.angular_velocity)]
+                       cv.odometry_cdr(t_ns, "uav/base_link", uav.position, tuple(uav.attitude), uav.velocity,
+                                       uav.angular_velocity)]
     for i in range(plant.n_usv):
         x, y, yaw = plant.usv[i]
         velocity, w = plant.usv_velocity(i)
-        msgs.append(cv.odometry(t_ns, f"{topics.usv_name(i + 1)}/base_link", np.array([x, y, 0.0]),
-                                (0.0, 0.0, float(yaw)), velocity, np.array([0.0, 0.0, w])))
+        msgs.append(cv.odometry_cdr(t_ns, f"{topics.usv_name(i + 1)}/base_link", np.array([x, y, 0.0]),
+                                    (0.0, 0.0, float(yaw)), velocity, np.array([0.0, 0.0, w])))
     return msgs
 
 

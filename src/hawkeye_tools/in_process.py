@@ -21,7 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.logging import LoggingSeverity, get_logger
 from rclpy.qos import QoSProfile
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from hawkeye_bag.writer import BagWriter, offered_qos_yaml
 from hawkeye_common import topics
@@ -70,6 +70,13 @@ class _Node:
 def _type_name(msg_type: type) -> str:
     module = msg_type.__module__.split(".")
     return f"{module[0]}/{module[1]}/{msg_type.__name__}"
+
+
+def _as_port(msg: Any, port: Port) -> Any:
+    """A published message (or its CDR) as `port` takes it, as DDS would hand it over."""
+    if port.raw:
+        return msg if isinstance(msg, bytes) else serialize_message(msg)
+    return deserialize_message(msg, port.msg_type) if isinstance(msg, bytes) else msg
 
 
 class InProcessGraph:
@@ -163,7 +170,8 @@ class InProcessGraph:
                 self._sequence[topic] = 0
             self._sequence[topic] += 1
             now = time.time_ns()
-            self.bag.write(topic, serialize_message(msg), now, now, sequence=self._sequence[topic])
+            data = msg if isinstance(msg, bytes) else serialize_message(msg)
+            self.bag.write(topic, data, now, now, sequence=self._sequence[topic])
 
     def run(self) -> InProcessResult:
         """Step the scenario to its end (lockstep order: the sim's observations, the stages, the commands)."""
@@ -187,7 +195,7 @@ class InProcessGraph:
                     self._publish("/sim", topic, port, msg, bus)
                 plant.prepare()  # as the sim node does
                 for node in self.nodes:
-                    msgs = {key: bus[topic] for key, topic in node.inputs.items()}
+                    msgs = {key: _as_port(bus[topic], node.stage.inputs[key]) for key, topic in node.inputs.items()}
                     msgs.update({key: self._latest[topic] for key, topic in node.latched.items()})
                     answer = node.stage.step(stamp, msgs)
                     if answer is None:

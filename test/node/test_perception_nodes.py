@@ -138,6 +138,8 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
             ack_pubs[i].publish(a)
 
     spin_until(executor, lambda: gt_pubs[3].get_subscription_count() > 0 and diag_pub.get_subscription_count() > 0)
+    for pub in (uav_pub, *gt_pubs, *pose_pubs):  # bytes that are none of these messages: dropped, nothing else
+        pub.publish(b"\x00\x01\x00\x00\x07")
     for k in range(steps + 1):  # paced like lockstep: the next step once this one has been taken in
         state(k)
         # The evaluator has the whole step (no pose reports in this run, so "whole" = odometry, truth, acks) only

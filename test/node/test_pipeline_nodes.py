@@ -93,6 +93,30 @@ def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, ex
     assert acks[-1].twist.linear.x == 0.0 and acks[-1].twist.angular.z == 0.0
 
 
+def test_controller_drops_reference_bytes_it_cannot_read(ros_context, executor):
+    ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1")
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(ctrl)
+    executor.add_node(driver)
+    pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
+    ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
+    acks = Collector(driver, [(TwistStamped, "/usv_1/lockstep/ack")]).msgs["/usv_1/lockstep/ack"]
+
+    def good(stamp_ns: int) -> bytes:
+        return cv.reference_cdr(cv.Reference(stamp_ns, np.array([3.0, 0.0]), np.array([1.0, 0.0]),
+                                              np.array([2.7, 0.0]), np.array([1.0, 0.0])), "usv_1")
+
+    def send() -> None:
+        # Stamp 0: a truncated reference; stamp 1: no CDR header at all; then stamp 2 whole.
+        for stamp_ns, data in ((0, good(0)[:40]), (1, b"\x07" * 3), (2, good(2))):
+            pose_pub.publish(cv.pose_stamped(stamp_ns, np.zeros(3)))
+            ref_pub.publish(data)
+
+    send()
+    spin_until(executor, lambda: len(acks) >= 1, on_idle=send)
+    assert {cv.to_ns(a.header.stamp) for a in acks} == {2}
+
+
 def test_planner_publishes_a_reference_per_usv(ros_context, executor):
     planner = StageNode(PlannerStage, context=ros_context, parameter_overrides=[Parameter("lookahead_m", value=0.3)])
     driver = rclpy.create_node("driver", context=ros_context)

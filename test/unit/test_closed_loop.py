@@ -222,7 +222,7 @@ class _Hidden:
         self.topic, self.t0, self.t1 = f"/{topics.pose(usv + 1)}", t0, t1
 
     def __call__(self, topic: str, msg: Any) -> Any:
-        stamp = cv.to_ns(msg.header.stamp) if topic == self.topic else None
+        stamp = cv.pose_fields(msg)[0] if topic == self.topic else None  # the detector's report or its CDR
         if stamp is not None and self.t0 <= stamp * 1e-9 < self.t1:
             return cv.pose_stamped(stamp, None)
         return msg

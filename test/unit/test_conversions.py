@@ -7,8 +7,12 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion, Transform, Twist
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from conftest import corrupted
 from hawkeye_common import conversions as cv
 
 G = 9.81  # m/s^2, the gravity of Eq. (9) (hawkeye_common.constants)
@@ -97,6 +101,7 @@ def test_pose_round_trip() -> None:
         assert out is not None
         np.testing.assert_allclose(out[:2], pose[:2], rtol=0, atol=0)
         assert _wrap(out[2] - pose[2]) == pytest.approx(0.0, abs=1e-12)
+        np.testing.assert_array_equal(cv.pose2d(cv.pose_stamped_cdr(stamp, pose)), out)  # read without rclpy
 
 
 def test_not_seen_report_is_all_nan_and_reads_back_as_none() -> None:
@@ -105,6 +110,7 @@ def test_not_seen_report_is_all_nan_and_reads_back_as_none() -> None:
     assert all(math.isnan(v) for v in (p.x, p.y, p.z, q.x, q.y, q.z, q.w))
     assert msg.header.frame_id == "map" and cv.to_ns(msg.header.stamp) == 5_000
     assert cv.pose2d(msg) is None
+    assert cv.pose2d(cv.pose_stamped_cdr(5_000, None)) is None
 
 
 @pytest.mark.parametrize(("x", "y"), [(math.nan, 1.0), (1.0, math.nan), (math.inf, 1.0), (1.0, -math.inf)])
@@ -113,6 +119,8 @@ def test_partly_nan_position_raises(x: float, y: float) -> None:
     msg.pose.position.x, msg.pose.position.y = x, y
     with pytest.raises(cv.MessageError, match="not finite"):
         cv.pose2d(msg)
+    with pytest.raises(cv.MessageError, match="not finite"):
+        cv.pose2d(serialize_message(msg))
 
 
 def test_nan_orientation_with_finite_position_raises() -> None:
@@ -126,6 +134,17 @@ def test_wrong_frame_raises() -> None:
     msg = cv.pose_stamped(0, np.array([1.0, 2.0, 0.3]), frame_id="odom")
     with pytest.raises(cv.MessageError, match="odom"):
         cv.pose2d(msg)
+    with pytest.raises(cv.MessageError, match="odom"):
+        cv.pose2d(cv.pose_stamped_cdr(0, np.array([1.0, 2.0, 0.3]), frame_id="odom"))
+
+
+@settings(max_examples=200, deadline=None)
+@given(corrupted(cv.pose_stamped_cdr(5, np.array([1.0, 2.0, 0.3]))))
+def test_corrupt_pose_bytes_raise_message_error_or_read(data: bytes) -> None:
+    try:
+        cv.pose2d(data)
+    except cv.MessageError:
+        pass
 
 
 # --- odometry ---------------------------------------------------------------------------------------------------
@@ -148,6 +167,24 @@ def test_odometry_round_trip_through_body_twist(attitude: tuple[float, float, fl
     roll, pitch, _ = attitude
     np.testing.assert_allclose(obs.acceleration_xy, [G * pitch, -G * roll], atol=1e-11)
     np.testing.assert_allclose(cv.odometry_pose2d(msg), [3.0, -4.0, attitude[2]], atol=1e-12)
+    # Its CDR, read without rclpy, gives the same to the bit.
+    data = cv.odometry_cdr(123_456_789_000, "uav/base_link", position, attitude, vel, ang)
+    from_bytes = cv.uav_observation(data)
+    assert from_bytes.stamp_ns == obs.stamp_ns and from_bytes.attitude == obs.attitude
+    np.testing.assert_array_equal(np.r_[from_bytes.position, from_bytes.velocity], np.r_[obs.position, obs.velocity])
+    np.testing.assert_array_equal(cv.odometry_pose2d(data), cv.odometry_pose2d(msg))
+    np.testing.assert_array_equal(cv.odometry_rates2d(data), cv.odometry_rates2d(msg))
+
+
+@settings(max_examples=200, deadline=None)
+@given(corrupted(cv.odometry_cdr(5, "usv_1/base_link", np.array([1.0, 2.0, 0.0]), (0.0, 0.0, 0.4),
+                                 np.array([0.5, 0.1, 0.0]), np.zeros(3))))
+def test_corrupt_odometry_bytes_raise_message_error_or_read(data: bytes) -> None:
+    for read in (cv.uav_observation, cv.odometry_pose2d, cv.odometry_rates2d):
+        try:
+            read(data)
+        except cv.MessageError:
+            pass
 
 
 def test_uav_observation_rejects_non_finite() -> None:
@@ -265,6 +302,8 @@ def _broken(kind: str) -> MultiDOFJointTrajectory:
 def test_malformed_reference_raises(kind: str) -> None:
     with pytest.raises(cv.MessageError):
         cv.reference(_broken(kind))
+    with pytest.raises(cv.MessageError):
+        cv.reference_from_cdr(serialize_message(_broken(kind)))
 
 
 def test_reference_with_intercept_round_trips_as_a_third_joint() -> None:
@@ -315,6 +354,52 @@ def test_a_reference_with_an_unknown_joint_kind_is_malformed() -> None:
     msg.joint_names[3] = "usv_2/neighbour/boat_1"
     with pytest.raises(cv.MessageError, match="joint names"):
         cv.reference(msg)
+
+
+_finite = st.floats(-1e6, 1e6)
+_xy = st.tuples(_finite, _finite).map(np.array)
+_state = st.tuples(_finite, _finite, st.floats(-math.pi, math.pi), _finite, _finite, _finite)
+
+
+@st.composite
+def _references(draw: st.DrawFn) -> cv.Reference:
+    others = draw(st.lists(st.integers(0, 9), unique=True, max_size=5))
+    k = draw(st.integers(0, len(others)))
+    return cv.Reference(draw(st.integers(0, 2**31 * 10**9 - 1)), draw(_xy), draw(_xy), draw(_xy), draw(_xy),
+                        draw(st.none() | _xy), own=draw(st.none() | _state.map(np.array)),
+                        neighbours=np.array([draw(_state) for _ in others[:k]]).reshape(-1, 6),
+                        shares=np.array([draw(st.sampled_from([0.0, 0.5, 1.0])) for _ in others[:k]]),
+                        obstacles=np.array([draw(_xy) for _ in others[k:]]).reshape(-1, 2),
+                        neighbour_ids=tuple(others[:k]), obstacle_ids=tuple(others[k:]))
+
+
+def _fields(ref: cv.Reference) -> list:
+    return [ref.stamp_ns, ref.neighbour_ids, ref.obstacle_ids] + [
+        None if v is None else np.asarray(v).tolist() for v in (ref.point, ref.velocity, ref.slot, ref.slot_velocity,
+                                                                ref.intercept, ref.own, ref.neighbours, ref.shares,
+                                                                ref.obstacles)]
+
+
+@settings(max_examples=150, deadline=None)
+@given(_references())
+def test_reference_bytes_read_the_same_through_rclpy_and_directly(ref: cv.Reference) -> None:
+    data = cv.reference_cdr(ref, "usv_2")
+    direct = cv.reference_from_cdr(data)
+    assert _fields(direct) == _fields(cv.reference(deserialize_message(data, MultiDOFJointTrajectory)))
+    assert _fields(direct)[:-6] == _fields(ref)[:-6]  # stamp, ids, point, velocity, slot (exact)
+    if ref.own is not None:
+        np.testing.assert_allclose(direct.own, ref.own, atol=1e-9)  # the yaw through a quaternion
+    np.testing.assert_allclose(direct.neighbours, ref.neighbours, atol=1e-9)
+    np.testing.assert_array_equal(direct.obstacles, ref.obstacles)
+
+
+@settings(max_examples=200, deadline=None)
+@given(corrupted(cv.reference_cdr(_keeping_clear_reference(), "usv_2")))
+def test_corrupt_reference_bytes_raise_message_error_or_read(data: bytes) -> None:
+    try:
+        cv.reference_from_cdr(data)
+    except cv.MessageError:
+        pass
 
 
 def test_odometry_rates2d_turns_the_body_twist_back_to_the_world() -> None:
