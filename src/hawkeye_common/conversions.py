@@ -98,15 +98,25 @@ def pose_fields(msg: PoseStamped | bytes) -> tuple[int, str, tuple[float, ...]]:
 def pose2d(msg: PoseStamped | bytes) -> np.ndarray | None:
     """[x, y, yaw] of a pose report (a PoseStamped or its CDR), or None for a "not seen" report (NaN position).
     Raises MessageError if the message is neither (partly NaN, bad quaternion, wrong frame, not a PoseStamped)."""
-    _, frame_id, (x, y, _, *q) = pose_fields(msg)
+    _, frame_id, pose = pose_fields(msg)
+    return pose_report(frame_id, pose)
+
+
+def pose_report(frame_id: str, pose: Sequence[float]) -> np.ndarray | None:
+    """pose2d of a report's frame and pose fields (pose_fields)."""
+    x, y = pose[0], pose[1]
     if math.isnan(x) and math.isnan(y):
         return None
     if not (math.isfinite(x) and math.isfinite(y)):
         raise MessageError(f"pose position is not finite: ({x}, {y})")
     if frame_id != WORLD_FRAME:
         raise MessageError(f"pose frame_id is '{frame_id}', expected '{WORLD_FRAME}'")
-    _, _, yaw = euler_from_xyzw(*q)
-    return np.array([x, y, yaw])
+    return planar_pose(pose)
+
+
+def planar_pose(pose: Sequence[float]) -> np.ndarray:
+    """[x, y, yaw] of pose fields [x y z qx qy qz qw]; MessageError for a quaternion that is not a unit one."""
+    return np.array([pose[0], pose[1], euler_from_xyzw(*pose[3:7])[2]])
 
 
 # --- odometry -------------------------------------------------------------------------------------------------
@@ -162,8 +172,7 @@ def uav_observation(msg: Odometry | bytes) -> UavObservation:
 
 def odometry_pose2d(msg: Odometry | bytes) -> np.ndarray:
     """[x, y, yaw] of an odometry message or its CDR."""
-    _, pose, _ = odometry_fields(msg)
-    return np.array([pose[0], pose[1], euler_from_xyzw(*pose[3:])[2]])
+    return planar_pose(odometry_fields(msg)[1])
 
 
 def odometry_rates2d(msg: Odometry | bytes) -> np.ndarray:

@@ -83,15 +83,15 @@ class StepTables:
     def take_ground_truth(self, i: int, msg: Any) -> int:
         """USV i's true pose from its ground-truth odometry (or its CDR); returns the stamp. Raises
         conversions.MessageError for a malformed one."""
-        pose = cv.odometry_pose2d(msg)
-        stamp = cv.odometry_fields(msg)[0]
-        self.set_usv(stamp, i, pose)
+        stamp, pose, _ = cv.odometry_fields(msg)
+        self.set_usv(stamp, i, cv.planar_pose(pose))
         return stamp
 
     def take_pose(self, i: int, msg: Any) -> int:
         """USV i's pose estimate (a PoseStamped or its CDR; a "not seen" report leaves the row NaN); returns the
         stamp. Raises conversions.MessageError for a malformed report, which is not taken."""
-        stamp, pose = cv.pose_fields(msg)[0], cv.pose2d(msg)
+        stamp, frame_id, fields = cv.pose_fields(msg)
+        pose = cv.pose_report(frame_id, fields)
         if pose is not None:
             self.set_estimate(stamp, i, pose)
         return stamp
