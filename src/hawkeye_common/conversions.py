@@ -48,11 +48,6 @@ def quaternion_xyzw(roll: float, pitch: float, yaw: float) -> tuple[float, float
             cr * cp * cy + sr * sp * sy)
 
 
-def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> Quaternion:
-    x, y, z, w = quaternion_xyzw(roll, pitch, yaw)
-    return Quaternion(x=x, y=y, z=z, w=w)
-
-
 def euler_from_quaternion(q: Quaternion) -> tuple[float, float, float]:
     """(roll, pitch, yaw) of a unit quaternion; raises MessageError if it is not finite or far from unit norm."""
     return euler_from_xyzw(q.x, q.y, q.z, q.w)

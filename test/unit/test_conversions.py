@@ -28,8 +28,8 @@ def _random_angles(rng: np.random.Generator, n: int) -> np.ndarray:
                             rng.uniform(-math.pi, math.pi, n)])
 
 
-def _matrix_from_quaternion(q: Quaternion) -> np.ndarray:
-    x, y, z, w = q.x, q.y, q.z, q.w
+def _matrix_from_quaternion(q: tuple[float, float, float, float]) -> np.ndarray:
+    x, y, z, w = q
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -59,9 +59,9 @@ def test_stamp_round_trip(ns: int) -> None:
 def test_quaternion_euler_round_trip() -> None:
     rng = np.random.default_rng(7)
     for roll, pitch, yaw in _random_angles(rng, 300):
-        q = cv.quaternion_from_euler(roll, pitch, yaw)
-        assert math.sqrt(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2) == pytest.approx(1.0, abs=1e-12)
-        out = np.array(cv.euler_from_quaternion(q))
+        q = cv.quaternion_xyzw(roll, pitch, yaw)
+        assert math.sqrt(sum(v * v for v in q)) == pytest.approx(1.0, abs=1e-12)
+        out = np.array(cv.euler_from_xyzw(*q))
         np.testing.assert_allclose(_wrap(out - [roll, pitch, yaw]), 0.0, atol=1e-9)
 
 
@@ -71,14 +71,14 @@ def test_rotation_is_orthonormal_and_matches_quaternion() -> None:
         r = cv.rotation_from_euler(roll, pitch, yaw)
         np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
         assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-12)
-        np.testing.assert_allclose(r, _matrix_from_quaternion(cv.quaternion_from_euler(roll, pitch, yaw)),
+        np.testing.assert_allclose(r, _matrix_from_quaternion(cv.quaternion_xyzw(roll, pitch, yaw)),
                                    atol=1e-12)
         np.testing.assert_allclose(r, _matrix_zyx(roll, pitch, yaw), atol=1e-12)
 
 
 def test_pure_yaw_quaternion() -> None:
-    q = cv.quaternion_from_euler(0.0, 0.0, 1.2)
-    np.testing.assert_allclose([q.x, q.y, q.z, q.w], [0.0, 0.0, math.sin(0.6), math.cos(0.6)], atol=1e-15)
+    q = cv.quaternion_xyzw(0.0, 0.0, 1.2)
+    np.testing.assert_allclose(q, [0.0, 0.0, math.sin(0.6), math.cos(0.6)], atol=1e-15)
 
 
 @pytest.mark.parametrize("q", [Quaternion(x=0.0, y=0.0, z=0.0, w=2.0), Quaternion(x=0.0, y=0.0, z=0.0, w=0.0),
