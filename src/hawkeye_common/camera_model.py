@@ -110,6 +110,13 @@ def project(
     return pixels, depth
 
 
+def _ray_matrix(R_wc: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
+    """R_wc K^-1: the world ray direction d = R_wc K^-1 [u, v, 1]^T of pixel (u, v) (Eq. 4-5 inverted)."""
+    return R_wc @ np.array(
+        [[1.0 / intr.fx, 0.0, -intr.cx / intr.fx], [0.0, 1.0 / intr.fy, -intr.cy / intr.fy], [0.0, 0.0, 1.0]]
+    )
+
+
 def ray_plane_intersection(
     pixels: np.ndarray, cam_pos: np.ndarray, R_wc: np.ndarray, intr: CameraIntrinsics, plane_z: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -120,11 +127,8 @@ def ray_plane_intersection(
     pixels = np.asarray(pixels, dtype=float)
     if pixels.ndim != 2 or pixels.shape[1] != 2:
         raise ValueError(f"pixels must have shape (N, 2), got {pixels.shape}")
-    # World ray direction d = R_wc K^-1 [u, v, 1]^T (Eq. 4-5 inverted), affine in (u, v); column-wise
-    # arithmetic because this runs on every renderer sub-sample.
-    m = R_wc @ np.array(
-        [[1.0 / intr.fx, 0.0, -intr.cx / intr.fx], [0.0, 1.0 / intr.fy, -intr.cy / intr.fy], [0.0, 0.0, 1.0]]
-    )
+    # Column-wise arithmetic because this runs on every renderer sub-sample.
+    m = _ray_matrix(R_wc, intr)
     u, v = pixels[:, 0], pixels[:, 1]
     out = np.empty((3, pixels.shape[0])).T  # column-major: contiguous x, y, z columns
     for axis in range(3):
@@ -144,6 +148,42 @@ def ray_plane_intersection(
     d_y += cam_pos[1]
     out[:, 2] = plane_z
     return out, valid
+
+
+def corner_grid_on_plane(
+    box: tuple[int, int, int, int], cam_pos: np.ndarray, R_wc: np.ndarray, intr: CameraIntrinsics, plane_z: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ray_plane_intersection of the pixel corners of box (r0, r1, c0, c1), end-exclusive: the corners (u, v) with
+    u in c0..c1 and v in r0..r1, as x, y (m) and the mask, each (r1 - r0 + 1, c1 - c0 + 1). The same numbers to the
+    bit, from one row and one column of products instead of one per corner."""
+    r0, r1, c0, c1 = box
+    m = _ray_matrix(R_wc, intr)
+    u = np.arange(c0, c1 + 1, dtype=np.float64)
+    v = np.arange(r0, r1 + 1, dtype=np.float64)
+    d_x, d_y, d_z = (np.add.outer(m[axis, 1] * v, m[axis, 0] * u) + m[axis, 2] for axis in range(3))
+    grazing = d_z * d_z <= _PARALLEL_EPS**2 * (d_x * d_x + d_y * d_y + d_z * d_z)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (plane_z - cam_pos[2]) / d_z
+        valid = (s > 0.0) & ~grazing
+        d_x *= s
+        d_y *= s
+    d_x += cam_pos[0]
+    d_y += cam_pos[1]
+    return d_x, d_y, valid
+
+
+def corner_grid_to_ground(
+    box: tuple[int, int, int, int], cam_pos: np.ndarray, R_wc: np.ndarray, intr: CameraIntrinsics,
+    plane_z: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """corner_grid_on_plane's x, y; ValueError, as from pixel_to_ground, if a corner's ray misses the plane."""
+    cam_pos, R_wc = _check_pose(cam_pos, R_wc)
+    x, y, valid = corner_grid_on_plane(box, cam_pos, R_wc, intr, plane_z)
+    if not np.all(valid):
+        row, col = (int(k[0]) for k in np.nonzero(~valid))
+        raise ValueError(f"{int(np.count_nonzero(~valid))} pixel ray(s) do not meet the plane z={plane_z} in front "
+                         f"of the camera (first: pixel {[float(box[2] + col), float(box[0] + row)]})")
+    return x, y
 
 
 def pixel_to_ground(

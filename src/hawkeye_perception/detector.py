@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 
 from hawkeye_common.config import param, require, require_positive
-from hawkeye_common.camera_model import CameraIntrinsics, project, ray_plane_intersection
+from hawkeye_common.camera_model import CameraIntrinsics, corner_grid_on_plane, project, ray_plane_intersection
 from hawkeye_common.appearance import HullAppearance
 
 _KERNEL_3X3 = np.ones((3, 3), dtype=np.uint8)
@@ -648,14 +648,9 @@ class ColourDetector:
         self, cam_pos: np.ndarray, R_wc: np.ndarray, r0: int, r1: int, c0: int, c1: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Ground area (m^2) and ground centroid x, y (m) of every pixel in rows r0:r1, columns c0:c1."""
-        cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
-        ground, valid = ray_plane_intersection(
-            np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, self.intrinsics, 0.0
-        )
+        gx, gy, valid = corner_grid_on_plane((r0, r1, c0, c1), cam_pos, R_wc, self.intrinsics, 0.0)
         if not np.all(valid):
             return None
-        gx = ground[:, 0].reshape(cu.shape)
-        gy = ground[:, 1].reshape(cu.shape)
         # A pixel maps to a ground quadrilateral (a homography keeps lines straight): two triangles give its
         # area and centroid.
         ax, ay = gx[:-1, :-1], gy[:-1, :-1]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.appearance import check_rgb
-from hawkeye_common.camera_model import CameraIntrinsics, pixel_to_ground, project
+from hawkeye_common.camera_model import CameraIntrinsics, corner_grid_to_ground, project
 from hawkeye_sim.pixel_box import bounding_box
 
 
@@ -92,9 +92,8 @@ def occluder_coverage(
         if box is None:
             return None
         r0, r1, c0, c1 = box
-    cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
-    corners = pixel_to_ground(np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, intr)
-    inside = occluder.covers(corners[:, 0], corners[:, 1], cam_pos).reshape(cu.shape)
+    gx, gy = corner_grid_to_ground((r0, r1, c0, c1), cam_pos, R_wc, intr)
+    inside = occluder.covers(gx.ravel(), gy.ravel(), cam_pos).reshape(gx.shape)
     all_in = inside[:-1, :-1] & inside[1:, :-1] & inside[:-1, 1:] & inside[1:, 1:]
     partial = (inside[:-1, :-1] | inside[1:, :-1] | inside[:-1, 1:] | inside[1:, 1:]) & ~all_in
     if np.all(depth > 0.0):

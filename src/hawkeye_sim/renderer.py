@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hawkeye_common.appearance import DEFAULT_SEA_RGB, HullAppearance, check_rgb
-from hawkeye_common.camera_model import CameraIntrinsics, ray_plane_intersection, pixel_to_ground, project
+from hawkeye_common.camera_model import (CameraIntrinsics, corner_grid_to_ground, pixel_to_ground, project,
+                                         ray_plane_intersection)
 from hawkeye_sim.occluder import Occluder, OccluderCoverage, occluder_coverage
 from hawkeye_sim.pixel_box import bounding_box
 
@@ -237,10 +238,9 @@ class HawkEyeRenderer:
         h, w, n = r1 - r0, c1 - c0, self._lattice.shape[0]
         x, y, yaw = state
         c, s = math.cos(yaw), math.sin(yaw)
-        cu, cv = np.meshgrid(np.arange(c0, c1 + 1, dtype=np.float64), np.arange(r0, r1 + 1, dtype=np.float64))
-        corners = pixel_to_ground(np.column_stack((cu.ravel(), cv.ravel())), cam_pos, R_wc, self.intrinsics)
-        dx, dy = corners[:, 0] - x, corners[:, 1] - y
-        along, across = (c * dx + s * dy).reshape(h + 1, w + 1), (-s * dx + c * dy).reshape(h + 1, w + 1)
+        gx, gy = corner_grid_to_ground(box, cam_pos, R_wc, self.intrinsics)
+        dx, dy = gx - x, gy - y
+        along, across = c * dx + s * dy, -s * dx + c * dy
         # Each pixel's extremes over its four corners: along and across are affine on the water plane, so they
         # bound the values at every point of the footprint.
         quad = [(a[:-1, :-1], a[:-1, 1:], a[1:, :-1], a[1:, 1:]) for a in (along, across)]

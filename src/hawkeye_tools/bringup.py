@@ -50,36 +50,46 @@ EVALUATOR_TIMEOUT_S = 30.0
 STACK_DUMP_WAIT_S = 0.5  # for a stuck node's stack to reach the log before it is sent SIGTERM
 
 
-# Nodes off the loop's path (they record and judge, nothing waits for them but the run's end) yield the cores to
-# the pipeline's nodes: on a two-core computer they would otherwise delay its steps.
+# Each process's Linux scheduling policy (one that needs no privileges): the sim, the world and its clock, stays
+# SCHED_OTHER. The pipeline's stages take SCHED_BATCH: a stage woken by a message does not preempt the one that sent
+# it, which finishes its burst (the planner's four references, say) before its consumers take its core, and every
+# stage keeps its fair share of the cores. The nodes off the loop's path (they record and judge; nothing waits for
+# them but the run's end) take SCHED_IDLE: they run on what the others leave and never preempt them, which a
+# niceness of 10 did not achieve (docs/experiments/realtime.md).
 BACKGROUND_NODES = ("recorder", "evaluator")
-BACKGROUND_NICENESS = 10
+STAGE_POLICY, BACKGROUND_POLICY = "batch", "idle"
+_POLICIES = {"batch": getattr(os, "SCHED_BATCH", None), "idle": getattr(os, "SCHED_IDLE", None)}
 CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
 
 
 @dataclass
 class Child:
-    """One process of the run: a node, or a container of `nodes`."""
+    """One process of the run: a node, or a container of `nodes`; `policy`: "other", "batch" or "idle"."""
 
     name: str
     argv: list[str]
     proc: subprocess.Popen | None = None
     reader: threading.Thread | None = None
     expected_exit: bool = False
-    niceness: int = 0
+    policy: str = "other"
     nodes: list[str] = field(default_factory=list)
 
 
-def _child_setup(niceness: int) -> None:
+def _child_setup(policy: str) -> None:
     """In the child before exec: get SIGTERM if the launcher dies, even by SIGKILL (Linux prctl
     PR_SET_PDEATHSIG), so that no node outlives it and keeps publishing into a later run's graph; and take its
-    niceness."""
+    scheduling policy (inherited across exec and by every thread the node starts)."""
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
     except OSError:
         pass
-    if niceness:
-        os.nice(niceness)
+    if policy == "other":
+        return
+    try:
+        os.sched_setscheduler(0, _POLICIES[policy], os.sched_param(0))
+    except (AttributeError, TypeError, OSError):  # a system without the policy
+        if policy == BACKGROUND_POLICY:
+            os.nice(10)
 
 
 def _pump(child: Child, width: int) -> None:
@@ -174,12 +184,13 @@ def build_children(args: argparse.Namespace, specs: list[NodeSpec], overrides_fi
             argv = [sys.executable, "-m", spec.module, *ros_args, "-r", f"__node:={spec.node_name}"]
             if spec.namespace != "/":
                 argv += ["-r", f"__ns:={spec.namespace}"]
-            niceness = BACKGROUND_NICENESS if spec.name in BACKGROUND_NODES else 0
-            children.append(Child(spec.name, argv, niceness=niceness))
+            policy = BACKGROUND_POLICY if spec.name in BACKGROUND_NODES else STAGE_POLICY if spec.stage else "other"
+            children.append(Child(spec.name, argv, policy=policy))
         elif groups[k][0] is spec:
             members = [f"{m.module}:{m.stage}={m.name}" for m in groups[k]]
             children.append(Child(f"container_{k + 1}", [sys.executable, "-m", "hawkeye_common.stage_container",
-                                                         *members, *ros_args], nodes=[m.name for m in groups[k]]))
+                                                         *members, *ros_args], policy=STAGE_POLICY,
+                                  nodes=[m.name for m in groups[k]]))
     return children
 
 
@@ -193,7 +204,7 @@ class Launcher:
         for c in self.children:
             c.proc = subprocess.Popen(c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                       bufsize=1, env=env, start_new_session=True,
-                                      preexec_fn=functools.partial(_child_setup, c.niceness))
+                                      preexec_fn=functools.partial(_child_setup, c.policy))
             c.reader = threading.Thread(target=_pump, args=(c, width), daemon=True)
             c.reader.start()
 

@@ -158,17 +158,24 @@ def test_a_command_delay_needs_the_in_process_mode_and_at_most_a_second(tmp_path
     assert long.returncode == 2 and "must be in [0, 1] s" in long.stderr
 
 
-def test_background_nodes_start_at_their_niceness():
+def test_each_process_takes_its_scheduling_policy(tmp_path):
+    import argparse
     import functools
-    import os
 
-    from hawkeye_tools.bringup import BACKGROUND_NICENESS, BACKGROUND_NODES, _child_setup
+    from hawkeye_tools.bringup import _child_setup, build_children
+    from hawkeye_tools.scenario_nodes import scenario_nodes
 
-    assert set(BACKGROUND_NODES) == {"recorder", "evaluator"}
-    base = os.nice(0)
-    out = subprocess.run([sys.executable, "-c", "import os; print(os.nice(0))"], capture_output=True, text=True,
-                         preexec_fn=functools.partial(_child_setup, BACKGROUND_NICENESS), timeout=60)
-    assert int(out.stdout) == min(base + BACKGROUND_NICENESS, 19)
+    specs = scenario_nodes("camera", 2, record=True)
+    args = argparse.Namespace(container=["usv_*/controller"], config=ROOT / "config" / "paper.yaml", log_level=None)
+    policies = {c.name: c.policy for c in build_children(args, specs, tmp_path / "overrides.yaml")}
+    assert policies == {"recorder": "idle", "evaluator": "idle", "sim": "other", "camera": "batch",
+                        "detector": "batch", "planner": "batch", "container_1": "batch"}
+    expected = {"other": os.sched_getscheduler(0), "batch": os.SCHED_BATCH, "idle": os.SCHED_IDLE}
+    for policy, value in expected.items():
+        out = subprocess.run([sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"],
+                             capture_output=True, text=True, preexec_fn=functools.partial(_child_setup, policy),
+                             timeout=60)
+        assert int(out.stdout) == value, policy
 
 
 def test_containers_group_pipeline_stages_and_refuse_the_rest():

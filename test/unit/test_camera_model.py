@@ -6,14 +6,19 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hawkeye_common.camera_model import (
     CameraIntrinsics,
     camera_rotation,
+    corner_grid_on_plane,
+    corner_grid_to_ground,
     ground_footprint,
     in_view,
     pixel_to_ground,
     project,
+    ray_plane_intersection,
 )
 
 PAPER = CameraIntrinsics.from_perspective_angle(512, 512, 100.0)
@@ -163,6 +168,28 @@ def test_rays_that_miss_the_plane_raise() -> None:
         pixel_to_ground(np.array([[256.0, 256.0]]), cam, camera_rotation(pitch=math.pi / 2), PAPER)
     with pytest.raises(ValueError, match="shape"):
         pixel_to_ground(np.zeros((3, 3)), cam, camera_rotation(), PAPER)
+
+
+@settings(max_examples=60, deadline=None)
+@given(roll=st.floats(-1.5, 1.5), pitch=st.floats(-1.5, 1.5), yaw=st.floats(-math.pi, math.pi),
+       height=st.floats(-5.0, 60.0), r0=st.integers(-20, 530), c0=st.integers(-20, 530), h=st.integers(1, 40),
+       w=st.integers(1, 40), plane_z=st.sampled_from([0.0, 1.5]))
+def test_corner_grid_is_the_rays_of_its_corners_to_the_bit(roll, pitch, yaw, height, r0, c0, h, w, plane_z) -> None:
+    r, cam = camera_rotation(roll, pitch, yaw), np.array([3.0, -7.0, height])
+    x, y, valid = corner_grid_on_plane((r0, r0 + h, c0, c0 + w), cam, r, PAPER, plane_z)
+    cu, cv = np.meshgrid(np.arange(c0, c0 + w + 1.0), np.arange(r0, r0 + h + 1.0))
+    ground, ok = ray_plane_intersection(np.column_stack((cu.ravel(), cv.ravel())), cam, r, PAPER, plane_z)
+    assert x.shape == y.shape == valid.shape == (h + 1, w + 1)
+    np.testing.assert_array_equal(valid.ravel(), ok)
+    np.testing.assert_array_equal(x.ravel()[ok], ground[ok, 0])
+    np.testing.assert_array_equal(y.ravel()[ok], ground[ok, 1])
+    if ok.all():
+        gx, gy = corner_grid_to_ground((r0, r0 + h, c0, c0 + w), cam, r, PAPER, plane_z)
+        np.testing.assert_array_equal(gx, x)
+        np.testing.assert_array_equal(gy, y)
+    else:
+        with pytest.raises(ValueError, match="do not meet"):
+            corner_grid_to_ground((r0, r0 + h, c0, c0 + w), cam, r, PAPER, plane_z)
 
 
 def test_in_view_clipping_and_borders() -> None:
