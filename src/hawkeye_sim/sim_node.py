@@ -12,7 +12,8 @@ arrives, within the step, as a boat's autopilot would; a USV whose answer to the
 the next step's time counts a stale command.
 
 Start and end. Stepping starts once hawkeye_sim.start_barrier lets it: every node named in `wait_for_nodes` has
-announced itself and matched, and the `recorder` records everything. The run ends after its last step is answered.
+announced itself and matched, and the `recorder` records everything (or every one of `recorder_topics`). The run ends
+after its last step is answered.
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ class SimConfig:
                                 "the first step (empty = start at once), e.g. '/evaluator,/usv_1/controller'")
     recorder: str = param("", "fully qualified name of a recorder that must subscribe to every topic the "
                           "nodes of wait_for_nodes and the sim publish before the first step (empty = none)")
+    recorder_topics: tuple[str, ...] = param([], "the only topics, fully qualified, that recorder records and so "
+                                             "must subscribe to (empty = every topic)")
     observer_topic: str = param("", "std_msgs/Header topic of an observer that must have taken in each step before "
                                 "the one after the next (it runs one step behind, beside the loop) and the last "
                                 "step before the run ends (lockstep only; empty = none), e.g. "
@@ -142,7 +145,8 @@ class SimNode(HawkeyeNode):
         self.get_logger().info(
             f"{n} USVs, step {self.plant.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}, "
             f"UAV model {type(self.plant.uav).__name__}")
-        self.barrier = StartBarrier(self, self.cfg.wait_for_nodes.split(","), self.cfg.recorder)
+        self.barrier = StartBarrier(self, self.cfg.wait_for_nodes.split(","), self.cfg.recorder,
+                                    self.cfg.recorder_topics)
         self.create_subscription(DiagnosticStatus, topics.NODE_READY, self._on_ready, topics.NODE_READY_QOS)
         self._start_timer = self.create_timer(0.02, self._start_when_ready, clock=self._wall)
 

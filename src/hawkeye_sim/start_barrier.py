@@ -16,12 +16,15 @@ from hawkeye_common.readiness import Announcement
 
 class StartBarrier:
     """What still holds back `node`'s first step: the announcements of the nodes `wanted` (fully qualified names),
-    the graph as `node` sees it, and optionally a `recorder` (fully qualified name) that must record everything."""
+    the graph as `node` sees it, and optionally a `recorder` (fully qualified name) that must record everything, or
+    only `recorded` topics (fully qualified names) if any are given."""
 
-    def __init__(self, node: HawkeyeNode, wanted: Iterable[str], recorder: str | None = None) -> None:
+    def __init__(self, node: HawkeyeNode, wanted: Iterable[str], recorder: str | None = None,
+                 recorded: Iterable[str] = ()) -> None:
         self.node = node
         self.wanted = {"/" + name.strip().lstrip("/") for name in wanted if name.strip()}
         self.recorder = "/" + recorder.lstrip("/") if recorder else None
+        self.recorded = frozenset(recorded)
         self.announcements: dict[str, Announcement] = {}
 
     def take(self, msg: DiagnosticStatus) -> bool:
@@ -57,7 +60,8 @@ class StartBarrier:
         matched.update({name: dict(self.announcements[name].subscribers_matched) for name in self.wanted})
         for topic in sorted(set().union(*matched.values())):
             subscribers = self._subscribers(topic)
-            if self.recorder is not None and self.recorder not in subscribers:
+            if (self.recorder is not None and self.recorder not in subscribers
+                    and (not self.recorded or topic in self.recorded)):
                 pending.append(f"{self.recorder} on {topic}")
             pending += [f"{name} to match {len(subscribers)} subscriptions on {topic}"
                         for name, counts in matched.items() if counts.get(topic, len(subscribers)) < len(subscribers)]

@@ -29,10 +29,12 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from rclpy.expand_topic_name import expand_topic_name
 
 from hawkeye_common.config import ConfigError, MappingParams
 from hawkeye_common.dds import default_environment
@@ -112,6 +114,9 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
     sim: dict = {"wait_for_nodes": ",".join(fully_qualified(n) for n in nodes),
                  "recorder": fully_qualified("recorder") if bag_dir is not None else "",
                  "observer_topic": "evaluator/step_done"}
+    recorded = recorded_topics(args.config)
+    if bag_dir is not None and recorded:
+        sim["recorder_topics"] = recorded
     if args.duration is not None:
         sim["duration_s"] = float(args.duration)
     if args.realtime:
@@ -124,6 +129,16 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
     if latency:
         out[CONTROLLERS] = latency
     return {name: {"ros__parameters": params} for name, params in out.items()}
+
+
+def recorded_topics(config: Path) -> list[str]:
+    """The topics the scenario's recorder section limits it to, fully qualified as the recorder (in `/`) resolves
+    them; empty when it records every topic."""
+    names = parameters_of(fully_qualified("recorder"), [read_params_file(config)]).get("topics") or []
+    try:
+        return [expand_topic_name(str(name), "recorder", "/") for name in names]
+    except (ValueError, RuntimeError) as exc:
+        raise ConfigError("topics", f"invalid topic name in the recorder's section: {exc}") from None
 
 
 def controller_latency(args: argparse.Namespace) -> dict:
@@ -267,7 +282,7 @@ def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: P
     summary["real_time_factor"] = round(summary["sim_time_s"] / summary.pop("stepping_wall_time_s"), 3)
     summary["bag"] = str(bag_dir) if bag_dir is not None else None
     if bag_dir is not None:
-        summary["recording"] = recording_summary(read_info(bag_dir))
+        summary["recording"] = recording_summary(read_info(bag_dir), recorded_topics(config))
     summary["scenario"] = str(config)
     summary["mode"] = mode
     summary["timing"] = timing
@@ -283,14 +298,16 @@ def report(summary: dict, summary_path: Path) -> None:
     print(f"[bringup] summary written to {summary_path}", flush=True)
 
 
-def recording_summary(info: BagInfo) -> dict:
-    """Recorded against published messages per topic; `complete` when equal on every topic a node reported."""
+def recording_summary(info: BagInfo, only: Collection[str] = ()) -> dict:
+    """Recorded against published messages per topic; `complete` when equal on every topic a node reported (of
+    `only`, the topics the recorder was limited to, if given)."""
     recorded = {t.name: t.count for t in info.topics}
+    published = {t: n for t, n in info.published.items() if not only or t in only}
     return {
         "messages": info.message_count,
-        "complete": bool(info.published) and not info.incomplete(),
-        "topics": {topic: {"recorded": recorded.get(topic, 0), "published": info.published.get(topic)}
-                   for topic in sorted(recorded.keys() | info.published.keys())},
+        "complete": bool(published) and all(recorded.get(t, 0) == n for t, n in published.items()),
+        "topics": {topic: {"recorded": recorded.get(topic, 0), "published": published.get(topic)}
+                   for topic in sorted(recorded.keys() | published.keys())},
     }
 
 
@@ -402,6 +419,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bringup, shared = load_scenario(args.config)
         check_perception(args.config, bringup)
+        recorded_topics(args.config)
     except ScenarioError as exc:
         print(f"[bringup] {exc}", file=sys.stderr)
         return 2

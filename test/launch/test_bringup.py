@@ -61,6 +61,25 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert (tmp_path / "analysis" / "report.md").exists()
 
 
+def test_a_recorder_limited_to_some_topics_records_those_and_the_run_starts(tmp_path):
+    scenario = tmp_path / "limited.yaml"
+    topics = ["/diagnostics", "usv_1/cmd_vel", "/clock"]
+    scenario.write_text((ROOT / "config" / "paper_ideal.yaml").read_text()
+                        + yaml.safe_dump({"/recorder": {"ros__parameters": {"topics": topics}}}))
+    summary_path, bag = tmp_path / "summary.json", tmp_path / "bag"
+    proc = _bringup("--config", str(scenario), "--duration", "1", "--domain-id", "150", "--summary",
+                    str(summary_path), "--bag", str(bag), timeout=120)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    recording = json.loads(summary_path.read_text())["recording"]
+    recorded = {t for t, c in recording["topics"].items() if c["recorded"]}
+    assert recorded == {"/diagnostics", "/usv_1/cmd_vel", "/clock"}
+    assert recording["complete"] and recording["topics"]["/usv_1/cmd_vel"]["published"] >= 21
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(scenario.read_text().replace("usv_1/cmd_vel", "usv 1/cmd_vel"))
+    refused = _bringup("--config", str(bad), "--no-record", timeout=60)
+    assert refused.returncode == 2 and "parameter 'topics': invalid topic name in the recorder" in refused.stderr
+
+
 def test_bad_scenario_is_refused_with_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("/bringup:\n  ros__parameters:\n    perception: sonar\n/**:\n  ros__parameters:\n    n_usv: 4\n")

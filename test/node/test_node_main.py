@@ -7,6 +7,7 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
@@ -77,8 +78,6 @@ def test_a_node_counts_announces_and_reports_what_it_publishes(ros_context, exec
 
 
 def test_a_node_on_sim_time_stops_re_announcing_once_the_sim_steps(ros_context, executor) -> None:
-    from rosgraph_msgs.msg import Clock as ClockMsg
-
     talker = HawkeyeNode("talker", context=ros_context, parameter_overrides=[Parameter("use_sim_time", value=True)])
     talker.create_counted_publisher(String, "chatter", 10)
     clock = rclpy.create_node("clock", context=ros_context)
@@ -119,6 +118,21 @@ def test_sim_holds_the_first_step_until_waited_nodes_announce_and_the_recorder_s
             watcher.create_subscription(pub.msg_type, pub.topic_name, lambda _m: None, STATE_QOS)
     spin_until(executor, lambda: len(odom) >= 1)
     assert checks[-1] == []
+    assert sim._started
+
+
+def test_a_recorder_limited_to_some_topics_holds_the_first_step_for_those_alone(ros_context, executor) -> None:
+    sim = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("wait_for_nodes", value="/watcher"), Parameter("recorder", value="/watcher"),
+        Parameter("recorder_topics", value=["/clock"]), Parameter("duration_s", value=1.0)])
+    watcher = HawkeyeNode("watcher", context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(watcher)
+    watcher.announce_ready()
+    spin_until(executor, lambda: sim.barrier.pending() == ["/watcher on /clock"])
+    assert not sim._started
+    clock = _listen(watcher, ClockMsg, "/clock", 10)
+    spin_until(executor, lambda: len(clock) >= 1)
     assert sim._started
 
 
