@@ -107,14 +107,14 @@ def fully_qualified(child_name: str) -> str:
 
 
 def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None,
-              nodes: list[str]) -> dict:
+              nodes: list[str], recorded: list[str]) -> dict:
     """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
     node sections (a `-p` argument would not: it applies as `/**` and loses to them). `nodes` are the run's
-    nodes other than the sim, which waits for all of them (and for the recorder's subscriptions)."""
+    nodes other than the sim, which waits for all of them (and for the recorder's subscriptions, to `recorded`
+    alone if the scenario limits it, see recorded_topics)."""
     sim: dict = {"wait_for_nodes": ",".join(fully_qualified(n) for n in nodes),
                  "recorder": fully_qualified("recorder") if bag_dir is not None else "",
                  "observer_topic": "evaluator/step_done"}
-    recorded = recorded_topics(args.config)
     if bag_dir is not None and recorded:
         sim["recorder_topics"] = recorded
     if args.duration is not None:
@@ -272,17 +272,18 @@ class Launcher:
 
 
 def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: Path, mode: str,
-                   timing: dict | None = None) -> dict:
+                   timing: dict | None = None, recorded: Collection[str] = ()) -> dict:
     """The run's summary: the evaluator's metrics, the run's wall time (start-up and shut-down included), the
-    real-time factor while stepping, the bag and how complete it is, the scenario, the mode ("graph" or
-    "in_process") and where the time went (hawkeye_tools.step_timing; None in process: no per-node traces)."""
+    real-time factor while stepping, the bag and how complete it is (on the `recorded` topics if the scenario limits
+    the recorder), the scenario, the mode ("graph" or "in_process") and where the time went
+    (hawkeye_tools.step_timing; None in process: no per-node traces)."""
     summary = dict(metrics)
     summary["wall_time_s"] = round(wall_s, 3)
     # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
     summary["real_time_factor"] = round(summary["sim_time_s"] / summary.pop("stepping_wall_time_s"), 3)
     summary["bag"] = str(bag_dir) if bag_dir is not None else None
     if bag_dir is not None:
-        summary["recording"] = recording_summary(read_info(bag_dir), recorded_topics(config))
+        summary["recording"] = recording_summary(read_info(bag_dir), recorded)
     summary["scenario"] = str(config)
     summary["mode"] = mode
     summary["timing"] = timing
@@ -380,7 +381,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | None) -> int:
+def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | None, recorded: list[str]) -> int:
     """The scenario in this process (hawkeye_tools.in_process); the same summary as the graph's."""
     from hawkeye_tools.in_process import InProcessError, InProcessGraph
 
@@ -406,7 +407,8 @@ def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | Non
     except InProcessError as exc:
         print(f"[bringup] FAILED: {exc}", file=sys.stderr, flush=True)
         return 1
-    summary = finish_summary(result.metrics, time.monotonic() - t0, bag_dir, args.config, "in_process")
+    summary = finish_summary(result.metrics, time.monotonic() - t0, bag_dir, args.config, "in_process",
+                             recorded=recorded)
     summary_path.parent.mkdir(parents=True, exist_ok=True)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     report(summary, summary_path)
@@ -419,7 +421,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bringup, shared = load_scenario(args.config)
         check_perception(args.config, bringup)
-        recorded_topics(args.config)
+        recorded = recorded_topics(args.config)
     except ScenarioError as exc:
         print(f"[bringup] {exc}", file=sys.stderr)
         return 2
@@ -439,7 +441,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
     if args.in_process:
-        return in_process(args, summary_path, bag_dir)
+        return in_process(args, summary_path, bag_dir, recorded)
     metrics_path.parent.mkdir(parents=True, exist_ok=True)
     metrics_path.unlink(missing_ok=True)
 
@@ -458,7 +460,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[bringup] {exc}", file=sys.stderr)
         return 2
     overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir,
-                                                       [spec.name for spec in specs if spec.name != "sim"])))
+                                                       [spec.name for spec in specs if spec.name != "sim"],
+                                                       recorded)))
     launcher = Launcher(children)
 
     def on_signal(signum, _frame) -> None:
@@ -505,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[bringup] FAILED: recorder exited with code {recorder.proc.returncode}", file=sys.stderr)
         return 1
     summary = finish_summary(json.loads(metrics_path.read_text()), wall, bag_dir, args.config, "graph",
-                             timing_summary(load_traces(trace_dir)))
+                             timing_summary(load_traces(trace_dir)), recorded)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     metrics_path.unlink()
     overrides_file.unlink()
