@@ -306,7 +306,7 @@ def recording_summary(info: BagInfo, only: Collection[str] = ()) -> dict:
     published = {t: n for t, n in info.published.items() if not only or t in only}
     return {
         "messages": info.message_count,
-        "complete": bool(published) and all(recorded.get(t, 0) == n for t, n in published.items()),
+        "complete": bool(published) and not info.incomplete().keys() & published.keys(),
         "topics": {topic: {"recorded": recorded.get(topic, 0), "published": published.get(topic)}
                    for topic in sorted(recorded.keys() | published.keys())},
     }
