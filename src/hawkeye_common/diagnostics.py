@@ -13,6 +13,9 @@ from hawkeye_common.conversions import to_stamp
 HARDWARE_ID = "hawkeye"
 # DiagnosticStatus.name of a node's final report: "<node fqn>: published messages", one KeyValue per topic.
 PUBLISHED_SUFFIX = ": published messages"
+# DiagnosticStatus.name of a node's count of the messages it refused: "<node fqn>: refused inputs", one KeyValue per
+# topic and reason ("<topic>: <reason>"), WARN once it has refused any.
+REFUSED_SUFFIX = ": refused inputs"
 # DiagnosticStatus.name of the sim's end-of-run report (steps, sim_time_s, stale_commands, ...), stamped with the
 # last step's time.
 RUN_COMPLETE = "sim: run complete"
@@ -37,6 +40,24 @@ def published_counts(reports: Iterable[DiagnosticStatus]) -> dict[str, int]:
         for topic, n in counts.items():
             total[topic] = total.get(topic, 0) + n
     return total
+
+
+def refused_report(node: str, counts: Mapping[tuple[str, str], int], stamp_ns: int) -> DiagnosticArray:
+    """`node`'s count of the messages it refused, per (topic, reason)."""
+    total = sum(counts.values())
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN if total else DiagnosticStatus.OK,
+                              name=node + REFUSED_SUFFIX, message=f"{total} messages refused", hardware_id=HARDWARE_ID,
+                              values=[KeyValue(key=f"{topic}: {reason}", value=str(n))
+                                      for (topic, reason), n in sorted(counts.items())])
+    report = DiagnosticArray(status=[status])
+    report.header.stamp = to_stamp(stamp_ns)
+    return report
+
+
+def refused_counts(reports: Iterable[DiagnosticStatus]) -> dict[str, dict[str, int]]:
+    """Per node, its refused messages per "<topic>: <reason>" (each node's last report)."""
+    return {status.name.removesuffix(REFUSED_SUFFIX): {kv.key: int(kv.value) for kv in status.values}
+            for status in reports if status.name.endswith(REFUSED_SUFFIX)}
 
 
 def run_complete_report(stamp_ns: int, values: Mapping[str, object]) -> DiagnosticArray:

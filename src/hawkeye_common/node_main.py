@@ -35,7 +35,8 @@ from hawkeye_common import topics
 from hawkeye_common.config import ConfigError
 from hawkeye_common.conversions import to_ns
 from hawkeye_common.dds import default_environment
-from hawkeye_common.diagnostics import published_report
+from hawkeye_common.diagnostics import published_report, refused_report
+from hawkeye_common.throttled_log import ThrottledLogger
 from hawkeye_common.memory import retain_freed_memory
 from hawkeye_common.readiness import Announcement
 from hawkeye_common.timing import StepTrace
@@ -46,6 +47,7 @@ EXIT_CONFIG = 2
 # Wall time a stopping node gives reliable readers (the recorder) to acknowledge its last messages.
 FINAL_DELIVERY_TIMEOUT_S = 5.0
 ANNOUNCE_PERIOD_S = 0.1  # how often match counts are checked for a change
+REFUSED_REPORT_PERIOD_S = 1.0  # how often a node's count of refused messages is published, when it has changed
 # On this signal a node prints every thread's Python stack to stderr and goes on: the launcher sends it to a node
 # that has not stopped within its SIGINT grace, to show where it is stuck (faulthandler works inside C calls too).
 STACK_DUMP_SIGNAL = signal.SIGUSR1
@@ -99,6 +101,23 @@ class HawkeyeNode(Node):
         self._announced: Announcement | None = None
         self._announce_timer: Timer | None = None
         self.trace = StepTrace.from_environment(self.fully_qualified_name)
+        self.log = ThrottledLogger(self.get_logger())  # for what may repeat at a high rate
+        self.refused: dict[tuple[str, str], int] = {}  # (topic, reason) -> messages refused
+        self._refused_reported: dict[tuple[str, str], int] = {}
+        self.create_timer(REFUSED_REPORT_PERIOD_S, self._report_refused, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def refuse(self, topic: str, reason: str, detail: str = "") -> None:
+        """Count a message on `topic` refused for `reason` (on /diagnostics, at most every REFUSED_REPORT_PERIOD_S and
+        at the end) and say so in the log, throttled."""
+        self.refused[(topic, reason)] = self.refused.get((topic, reason), 0) + 1
+        self.log.warning(f"message on {topic} refused: {reason}{': ' + detail if detail else ''} "
+                         f"({sum(self.refused.values())} refused so far)", throttle_duration_sec=1.0)
+
+    def _report_refused(self) -> None:
+        if self.refused != self._refused_reported:
+            self._refused_reported = dict(self.refused)
+            self.diagnostics_pub.publish(refused_report(self.fully_qualified_name, self.refused,
+                                                        self.get_clock().now().nanoseconds))
 
     def create_counted_publisher(self, msg_type: Any, topic: str, qos: Any) -> CountedPublisher:
         pub = CountedPublisher(self.create_publisher(msg_type, topic, qos))
@@ -177,7 +196,9 @@ class HawkeyeNode(Node):
 
     def report_published(self, timeout_s: float = FINAL_DELIVERY_TIMEOUT_S) -> bool:
         """Publish the final per-topic counts on /diagnostics (this report included), then wait until reliable
-        readers acknowledged every message; False if some did not within `timeout_s`."""
+        readers acknowledged every message; False if some did not within `timeout_s`. The count of refused
+        messages goes out before, if it has changed."""
+        self._report_refused()
         counts = self.published
         counts[topics.DIAGNOSTICS] = counts.get(topics.DIAGNOSTICS, 0) + 1
         self.diagnostics_pub.publish(published_report(self.fully_qualified_name, counts,

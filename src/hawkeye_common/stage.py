@@ -22,13 +22,20 @@ from hawkeye_common.topics import STATE_QOS
 @dataclass(frozen=True)
 class Port:
     """A topic a stage reads or writes: its name as the node names it (relative, `~/private` or absolute), its
-    message type and QoS. An input with `raw` reaches `step` serialized (CDR bytes, as rclpy's raw subscriptions
-    give it); any output may be answered with its CDR bytes instead of a message."""
+    message type and QoS. An input with `raw` is taken serialized (CDR bytes, as rclpy's raw subscriptions give
+    it); any output may be answered with its CDR bytes instead of a message. An input's `read` turns the message
+    (or its bytes) into what `step` takes, and raises ValueError (hawkeye_common.conversions.MessageError) for one
+    it cannot use: that message is refused where it arrives and takes no part in any step."""
 
     topic: str
     msg_type: type
     qos: QoSProfile = field(default_factory=lambda: STATE_QOS)
     raw: bool = False
+    read: Callable[[Any], Any] | None = None
+
+    def take(self, msg: Any) -> Any:
+        """What `step` gets of `msg`: `read(msg)`, or the message itself."""
+        return msg if self.read is None else self.read(msg)
 
 
 @dataclass(frozen=True)

@@ -1,25 +1,49 @@
 """A Stage (hawkeye_common.stage) as a ROS node: one subscription per port, inputs joined by stamp, answers published
-and cached for re-sent steps."""
+and cached for re-sent steps.
+
+Every input is judged where it arrives. A message that its port cannot read, or whose stamp is older than the step last
+taken (for a latched input: than the message kept) or more than `max_stamp_lead_s` ahead of the node's clock, is
+refused: counted per topic and reason on /diagnostics (hawkeye_common.diagnostics.REFUSED_SUFFIX), logged (throttled),
+and it takes no part in any step. On sim time a step is taken only once /clock has reached its stamp, so that no
+message, whatever its stamp, can complete a step the sim has not published."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Hashable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from hawkeye_common import cdr
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
-from hawkeye_common.config import Params
-from hawkeye_common.lockstep import OutputCache, StampJoin
+from hawkeye_common.config import Params, param, require_nonnegative
+from hawkeye_common.lockstep import AHEAD_OF_CLOCK, OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
-from hawkeye_common.stage import Stage, StageFactory
+from hawkeye_common.stage import Port, Stage, StageFactory
 
 _CLOCK_HISTORY = 64  # stamps whose /clock arrival is kept (3 s at 20 Hz)
+# Reasons for refusing a message besides the join's (hawkeye_common.lockstep): its port cannot read it; a latched
+# input's stamp is older than the one its node keeps.
+MALFORMED = "malformed"
+OLDER_THAN_KEPT = "stamp older than the message kept"
+STEP_REFUSED = "(step)"  # the topic under which a node counts the stamps its stage refused as a whole
+
+
+@dataclass(frozen=True)
+class InputConfig:
+    max_stamp_lead_s: float = param(0.5, "an input stamped further ahead of the node's clock is refused: on sim "
+                                    "time, what a step's messages may run ahead of its /clock; on the system clock, "
+                                    "how far the clocks of the hosts may disagree", "s")
+
+    def __post_init__(self) -> None:
+        require_nonnegative(self, "max_stamp_lead_s")
 
 
 class StageNode(HawkeyeNode):
@@ -28,35 +52,44 @@ class StageNode(HawkeyeNode):
     def __init__(self, factory: StageFactory, **kwargs: Any) -> None:
         super().__init__(factory.name, **kwargs)
         params: Params = NodeParams(self)
-        self.stage: Stage = factory(params, self.get_logger())
+        self.stage: Stage = factory(params, self.log)
         stage = self.stage
+        inputs = params.config(InputConfig)
+        sim_time = bool(self.get_parameter("use_sim_time").value)
         self.out = OutputCache([self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.outputs])
         self.extra_pubs = [self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.extras]
         self._latched: dict[Hashable, Any] = {key: None for key in stage.latched}
         self._answer_stamp = self.latest_only(self._answer) if stage.latest_only else self._answer
-        self.join = StampJoin(stage.inputs, self._on_complete, self.out.publish)
+        self._lead_ns = round(inputs.max_stamp_lead_s * 1e9)
+        self.join = StampJoin(stage.inputs, self._on_complete, self.out.publish, lead_ns=self._lead_ns,
+                              hold=sim_time)
         for key, port in stage.inputs.items():
-            self.create_subscription(port.msg_type, port.topic, self._on_input(key, port.raw), port.qos, raw=port.raw)
+            sub = self.create_subscription(port.msg_type, port.topic, lambda m: None, port.qos, raw=port.raw)
+            sub.callback = self._on_input(key, port, sub.topic_name)  # refusals name the topic as resolved
         for key, port in stage.latched.items():
-            self.create_subscription(port.msg_type, port.topic, lambda m, key=key: self._on_latched(key, m),
-                                     port.qos)
+            sub = self.create_subscription(port.msg_type, port.topic, lambda m: None, port.qos)
+            sub.callback = self._on_latched(key, port, sub.topic_name)
+        if sim_time:  # a step whose inputs came before its /clock is taken when the clock gets there
+            self._jump = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None, on_clock_change=False),
+                post_callback=lambda _jump: self.join.advance(self.get_clock().now().nanoseconds))
         self._clock_reached: dict[int, int] = {}  # stamp ns -> steady ns when the clock reached it
         if stage.wants_frame_age:
             self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, QoSProfile(depth=10))
             stage.frame_age_s = self._frame_age_s
 
-    def _on_input(self, key: Hashable, raw: bool) -> Callable[[Any], None]:
-        """The subscription callback of input `key`: into the join by its header's stamp."""
-        if not raw:
-            return lambda msg: self.join.add(key, cv.to_ns(msg.header.stamp), msg)
-
-        def on_data(data: bytes) -> None:
+    def _on_input(self, key: Hashable, port: Port, topic: str) -> Callable[[Any], None]:
+        """The subscription callback of input `key`: read, then into the join by its header's stamp."""
+        def on_data(msg: Any) -> None:
             try:
-                stamp_ns = cdr.header_stamp_ns(data)
-            except cdr.CdrError as exc:
-                self.get_logger().warning(f"input {key} dropped: {exc}", throttle_duration_sec=1.0)
+                stamp_ns = cdr.header_stamp_ns(msg) if port.raw else cv.to_ns(msg.header.stamp)
+                value = port.take(msg)
+            except ValueError as exc:
+                self.refuse(topic, MALFORMED, str(exc))
                 return
-            self.join.add(key, stamp_ns, data)
+            refused = self.join.add(key, stamp_ns, value, self.get_clock().now().nanoseconds)
+            if refused is not None:
+                self.refuse(topic, refused, f"stamped {stamp_ns * 1e-9:.3f} s")
         return on_data
 
     def _on_clock(self, msg: ClockMsg) -> None:
@@ -70,16 +103,35 @@ class StageNode(HawkeyeNode):
         reached = self._clock_reached.get(stamp_ns)
         return 0.0 if reached is None else max(time.monotonic_ns() - reached, 0) * 1e-9
 
-    def _on_latched(self, key: Hashable, msg: Any) -> None:
-        first = self._latched[key] is None
-        self._latched[key] = msg
-        if first and all(v is not None for v in self._latched.values()):
-            self.join.retry()  # a stamp completed before this first message is still pending
+    def _on_latched(self, key: Hashable, port: Port, topic: str) -> Callable[[Any], None]:
+        """The subscription callback of latched input `key`: read, then kept as the latest, if its stamp is not
+        older than the one kept and not more than the lead ahead of the clock."""
+        kept_ns: list[int] = []
+
+        def on_msg(msg: Any) -> None:
+            stamp_ns = cv.to_ns(msg.header.stamp)
+            try:
+                value = port.take(msg)
+            except ValueError as exc:
+                self.refuse(topic, MALFORMED, str(exc))
+                return
+            if stamp_ns > self.get_clock().now().nanoseconds + self._lead_ns:
+                self.refuse(topic, AHEAD_OF_CLOCK, f"stamped {stamp_ns * 1e-9:.3f} s")
+                return
+            if kept_ns and stamp_ns < kept_ns[0]:
+                self.refuse(topic, OLDER_THAN_KEPT, f"stamped {stamp_ns * 1e-9:.3f} s")
+                return
+            kept_ns[:] = [stamp_ns]
+            first = self._latched[key] is None
+            self._latched[key] = value
+            if first and all(v is not None for v in self._latched.values()):
+                self.join.retry()  # a stamp completed before this first message is still pending
+        return on_msg
 
     def _on_complete(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> bool:
         waiting = [self.stage.latched[k].topic for k, v in self._latched.items() if v is None]
         if waiting:
-            self.get_logger().info(f"waiting for {', '.join(waiting)}", throttle_duration_sec=2.0)
+            self.log.info(f"waiting for {', '.join(waiting)}", throttle_duration_sec=2.0)
             return False  # keep the inputs: the first latched message retries them
         self.trace.mark(stamp_ns, "ready")
         self._answer_stamp(stamp_ns, msgs)
@@ -89,6 +141,7 @@ class StageNode(HawkeyeNode):
         self.trace.mark(stamp_ns, "start")
         answer = self.stage.step(stamp_ns, {**msgs, **self._latched})
         if answer is None:
+            self.refuse(STEP_REFUSED, "inputs refused by the stage", f"stamped {stamp_ns * 1e-9:.3f} s")
             return
         self.out.set(list(answer.messages))
         self.trace.mark(stamp_ns, "answered")

@@ -47,22 +47,16 @@ class ControllerStage(Stage):
         if self.wants_frame_age:
             logger.info(f"compensating latency: each frame's age + {self.latency.command_delay_s:g} s")
         # Both read from their CDR (hawkeye_common.cdr): rclpy's message objects cost more than the law.
-        self.inputs = {"pose": Port("pose", PoseStamped, raw=True),
-                       "reference": Port("reference", MultiDOFJointTrajectory, raw=True)}
+        self.inputs = {"pose": Port("pose", PoseStamped, raw=True, read=cv.pose2d),
+                       "reference": Port("reference", MultiDOFJointTrajectory, raw=True, read=cv.reference_from_cdr)}
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.outputs = [Port("cmd_vel", Twist), Port("lockstep/ack", TwistStamped)]
         self.extras = [Port(f"~/{name}", Vector3Stamped) for name in CONTROLLER_STATE.values()]
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
-        try:
-            pose = cv.pose2d(msgs["pose"])
-            ref = cv.reference_from_cdr(msgs["reference"])
-        except cv.MessageError as exc:
-            self.logger.warning(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
-            return None
         latency = self.latency
         delay = self.frame_age_s(stamp_ns) + latency.command_delay_s if latency.compensate_latency else 0.0
-        cmd = self.core.step(stamp_ns, pose, ref, delay)
+        cmd = self.core.step(stamp_ns, msgs["pose"], msgs["reference"], delay)
         if cmd.sighting is Sighting.LOST:
             self.logger.warning("own USV not seen: stopping", throttle_duration_sec=2.0)
         elif cmd.sighting is Sighting.PREDICTED:

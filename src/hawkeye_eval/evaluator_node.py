@@ -85,7 +85,7 @@ class EvaluatorNode(HawkeyeNode):
         try:
             stamp = take()
         except cv.MessageError as exc:
-            self.get_logger().warning(f"{what} dropped: {exc}", throttle_duration_sec=1.0)
+            self.log.warning(f"{what} dropped: {exc}", throttle_duration_sec=1.0)
             return
         self._received(stamp, key)
 

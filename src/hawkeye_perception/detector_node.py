@@ -75,23 +75,18 @@ class DetectorStage(Stage):
         self.detector: ColourDetector | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self.missing = [0] * n
-        self.inputs = {"image": Port(topics.IMAGE, Image, topics.IMAGE_QOS),
-                       "uav": Port(topics.UAV_ODOM, Odometry, raw=True)}
+        self.inputs = {"image": Port(topics.IMAGE, Image, topics.IMAGE_QOS, read=cv.image_array),
+                       "uav": Port(topics.UAV_ODOM, Odometry, raw=True, read=cv.uav_observation)}
         # The latest CameraInfo rather than one joined per frame: the intrinsics do not change, and a frame must not
         # wait for a small message that DDS may deliver late (seen here: seconds, until a heartbeat).
-        self.latched = {"info": Port(topics.CAMERA_INFO, CameraInfo)}
+        self.latched = {"info": Port(topics.CAMERA_INFO, CameraInfo, read=cv.camera_intrinsics)}
         self.outputs = [Port(topics.pose(i + 1), PoseStamped) for i in range(n)]
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
-        try:
-            intr = cv.camera_intrinsics(msgs["info"])
-            rgb = cv.image_array(msgs["image"])
-            if rgb.shape[:2] != (intr.height_px, intr.width_px):
-                raise cv.MessageError(f"image is {rgb.shape[1]}x{rgb.shape[0]} but camera_info says "
-                                      f"{intr.width_px}x{intr.height_px}")
-            uav = cv.uav_observation(msgs["uav"])
-        except cv.MessageError as exc:
-            self.logger.warning(f"frame at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
+        intr, rgb, uav = msgs["info"], msgs["image"], msgs["uav"]
+        if rgb.shape[:2] != (intr.height_px, intr.width_px):
+            self.logger.warning(f"frame at {stamp_ns * 1e-9:.3f} s dropped: image is {rgb.shape[1]}x{rgb.shape[0]} "
+                                f"but camera_info says {intr.width_px}x{intr.height_px}", throttle_duration_sec=1.0)
             return None
         if self.detector is None or intr != self._intrinsics:
             self.detector = ColourDetector(intr, self.hulls, tuple(self.look.sea_rgb), self.det_cfg)

@@ -41,24 +41,17 @@ class PlannerStage(Stage):
                                      params.config(TrackingLawConfig, "uav."))
         n = self.formation.n_usv
         # All read from their CDR (hawkeye_common.cdr): rclpy's message objects cost more than the planning.
-        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry, raw=True),
-                       **{i: Port(topics.pose(i + 1), PoseStamped, raw=True) for i in range(n)}}
+        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry, raw=True, read=cv.uav_observation),
+                       **{i: Port(topics.pose(i + 1), PoseStamped, raw=True, read=cv.pose2d) for i in range(n)}}
         self.outputs = [Port(topics.reference(i + 1), MultiDOFJointTrajectory) for i in range(n)]
         logger.info(f"{n} USVs, slots {self.formation.slots.tolist()} m, APF a={apf.a} b={apf.b} c={apf.c}")
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
-        n = self.formation.n_usv
-        try:
-            uav = cv.uav_observation(msgs["uav"])
-            poses = np.full((n, 3), np.nan)
-            for i in range(n):
-                pose = cv.pose2d(msgs[i])
-                if pose is not None:
-                    poses[i] = pose
-        except cv.MessageError as exc:
-            self.logger.warning(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
-            return None
-        refs = self.core.step(stamp_ns, uav, poses)
+        poses = np.full((self.formation.n_usv, 3), np.nan)  # NaN rows: not seen
+        for i in range(len(poses)):
+            if msgs[i] is not None:
+                poses[i] = msgs[i]
+        refs = self.core.step(stamp_ns, msgs["uav"], poses)
         return Answer([cv.reference_cdr(ref, topics.usv_name(i + 1)) for i, ref in enumerate(refs)])
 
 

@@ -25,6 +25,11 @@ from hawkeye_sim.sea import RandomSea, SeaConfig
 OPTICAL_FRAME = "uav/camera_optical_frame"
 
 
+def _hull_state(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """A hull's [x, y, yaw] and [vx, vy, yaw rate] (world frame) from its ground truth's CDR."""
+    return cv.odometry_pose2d(data), cv.odometry_rates2d(data)
+
+
 class CameraStage(Stage):
     name = "camera"
     latest_only = True
@@ -39,8 +44,8 @@ class CameraStage(Stage):
         n = self.cfg.n_usv
         self.sim = CameraSimulator(self.cfg, self.camera, look.hulls(n, params.config(HullConfig, "hull.")),
                                    tuple(look.sea_rgb), sea)
-        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry, raw=True),
-                       **{i: Port(topics.ground_truth(i + 1), Odometry, raw=True) for i in range(n)}}
+        self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry, raw=True, read=cv.uav_observation),
+                       **{i: Port(topics.ground_truth(i + 1), Odometry, raw=True, read=_hull_state) for i in range(n)}}
         self.outputs = [Port(topics.CAMERA_INFO, CameraInfo), Port(topics.IMAGE, Image, topics.IMAGE_QOS)]
         intr = self.camera.intrinsics
         logger.info(f"{intr.width_px}x{intr.height_px} px, fx = {intr.fx:.2f} px, {n} hulls")
@@ -50,13 +55,9 @@ class CameraStage(Stage):
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         n = self.cfg.n_usv
-        try:
-            uav = cv.uav_observation(msgs["uav"])
-            states = np.array([cv.odometry_pose2d(msgs[i]) for i in range(n)])
-            rates = np.array([cv.odometry_rates2d(msgs[i]) for i in range(n)]) if self.cfg.exposure_s > 0.0 else None
-        except cv.MessageError as exc:
-            self.logger.warning(f"inputs at {stamp_ns * 1e-9:.3f} s dropped: {exc}", throttle_duration_sec=1.0)
-            return None
+        uav = msgs["uav"]
+        states = np.array([msgs[i][0] for i in range(n)])
+        rates = np.array([msgs[i][1] for i in range(n)]) if self.cfg.exposure_s > 0.0 else None
         rgb = self.sim.frame(stamp_ns, uav.position, uav.attitude, states, uav.velocity, rates)
         intr = self.camera.intrinsics
         info = cv.camera_info_msg(stamp_ns, OPTICAL_FRAME, intr.width_px, intr.height_px, intr.fx, intr.fy,

@@ -33,11 +33,12 @@ class IdealSensorStage(Stage):
     def __init__(self, params: Params, logger: Logger) -> None:
         super().__init__()
         n = params.config(IdealSensorConfig).n_usv
-        self.inputs = {i: Port(topics.ground_truth(i + 1), Odometry, raw=True) for i in range(n)}
+        self.inputs = {i: Port(topics.ground_truth(i + 1), Odometry, raw=True, read=cv.odometry_pose2d)
+                       for i in range(n)}
         self.outputs = [Port(topics.pose(i + 1), PoseStamped) for i in range(n)]
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
-        return Answer([cv.pose_stamped_cdr(stamp_ns, cv.odometry_pose2d(msgs[i])) for i in range(len(self.outputs))])
+        return Answer([cv.pose_stamped_cdr(stamp_ns, msgs[i]) for i in range(len(self.outputs))])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -152,13 +152,13 @@ class SimNode(HawkeyeNode):
 
     def _on_ready(self, msg: DiagnosticStatus) -> None:
         if not self.barrier.take(msg):
-            self.get_logger().warning(f"malformed announcement of {msg.name!r} dropped", throttle_duration_sec=5.0)
+            self.log.warning(f"malformed announcement of {msg.name!r} dropped", throttle_duration_sec=5.0)
 
     def _start_when_ready(self) -> None:
         pending = self.barrier.pending()
         if pending:
-            self.get_logger().info(f"waiting for {', '.join(pending[:4])}{' ...' if len(pending) > 4 else ''}",
-                                   throttle_duration_sec=2.0)
+            self.log.info(f"waiting for {', '.join(pending[:4])}{' ...' if len(pending) > 4 else ''}",
+                          throttle_duration_sec=2.0)
             return
         self._start_timer.cancel()
         self.stop_announcing()  # the barrier, the one reader of the announcements, has passed
@@ -233,7 +233,7 @@ class SimNode(HawkeyeNode):
         refused = self.plant.advance(switches)
         if refused:
             self.rejected_commands += refused
-            self.get_logger().warning(f"{refused} non-finite cmd_vel ignored", throttle_duration_sec=1.0)
+            self.log.warning(f"{refused} non-finite cmd_vel ignored", throttle_duration_sec=1.0)
         self.trace.mark(self.plant.t_ns, "start", started)
         self._publish_step()
 
@@ -266,8 +266,8 @@ class SimNode(HawkeyeNode):
             if not self._observed():
                 missing.append(self.cfg.observer_topic)
             self.resends += 1
-            self.get_logger().warning(f"step {self.plant.k} (t = {self.plant.t_ns * 1e-9:.2f} s) unanswered by "
-                                      f"{missing}; re-sending", throttle_duration_sec=5.0)
+            self.log.warning(f"step {self.plant.k} (t = {self.plant.t_ns * 1e-9:.2f} s) unanswered by "
+                             f"{missing}; re-sending", throttle_duration_sec=5.0)
             self._publish_step()
 
     def _finish(self) -> None:

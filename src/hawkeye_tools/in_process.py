@@ -31,6 +31,7 @@ from hawkeye_common.diagnostics import published_report, run_complete_report
 from hawkeye_common.memory import retain_freed_memory
 from hawkeye_common.scenario import load_scenario, parameters_of, read_params_file
 from hawkeye_common.stage import Port, Stage
+from hawkeye_common.throttled_log import ThrottledLogger
 from hawkeye_common.usv import UsvLimits
 from hawkeye_eval.evaluate import DEFAULT_BAND_M, RunRecord, StepTables, evaluate_run
 from hawkeye_planner.formation import FormationConfig
@@ -131,7 +132,7 @@ class InProcessGraph:
         logger = get_logger(spec.name.replace("/", "."))
         if log_level is not None:
             logger.set_level(LoggingSeverity[log_level.upper()])
-        stage = factory(MappingParams(params), logger)
+        stage = factory(MappingParams(params), ThrottledLogger(logger))
 
         def resolve(port: Port) -> str:
             return expand_topic_name(port.topic, spec.node_name, spec.namespace)
@@ -186,7 +187,7 @@ class InProcessGraph:
         on_the_way: deque[list[tuple[float, int, float, float]]] = deque()  # each step's commands, in order
         # Each command acts from its arrival, `late` steps on and a fraction f into that step.
         late, f = divmod(self.command_delay_s / plant.cfg.step_s, 1.0)
-        evaluator = get_logger("evaluator")
+        evaluator = ThrottledLogger(get_logger("evaluator"))
         start = time.monotonic()
         try:
             while True:
@@ -195,8 +196,14 @@ class InProcessGraph:
                     self._publish("/sim", topic, port, msg, bus)
                 plant.prepare()  # as the sim node does
                 for node in self.nodes:
-                    msgs = {key: _as_port(bus[topic], node.stage.inputs[key]) for key, topic in node.inputs.items()}
-                    msgs.update({key: self._latest[topic] for key, topic in node.latched.items()})
+                    ports = {**node.stage.inputs, **node.stage.latched}
+                    try:
+                        msgs = {key: ports[key].take(_as_port(bus[topic], ports[key]))
+                                for key, topic in node.inputs.items()}
+                        msgs.update({key: ports[key].take(self._latest[topic]) for key, topic in node.latched.items()})
+                    except ValueError as exc:
+                        raise InProcessError(f"{node.spec.name} refused its inputs at t = {stamp * 1e-9:.2f} s: "
+                                             f"{exc}") from None
                     answer = node.stage.step(stamp, msgs)
                     if answer is None:
                         raise InProcessError(f"{node.spec.name} rejected its inputs at t = {stamp * 1e-9:.2f} s")

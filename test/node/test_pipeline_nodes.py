@@ -360,3 +360,56 @@ def test_a_controller_compensating_latency_times_each_frame_from_its_clock(ros_c
     assert not plain.stage.wants_frame_age and plain.stage.frame_age_s(stamp) == 0.0
     for n in (plain, node, driver):
         n.destroy_node()
+
+
+def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_ones(ros_context, executor):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+
+    from hawkeye_common.diagnostics import refused_counts
+    from hawkeye_common.lockstep import AHEAD_OF_CLOCK, OLD_STAMP
+    from hawkeye_common.stage_node import MALFORMED
+
+    ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1",
+                     parameter_overrides=[Parameter("use_sim_time", value=True)])
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(ctrl)
+    executor.add_node(driver)
+    clock = driver.create_publisher(Clock, topics.CLOCK, 10)
+    pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
+    ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
+    acks = Collector(driver, [(TwistStamped, "/usv_1/lockstep/ack")]).msgs["/usv_1/lockstep/ack"]
+    reports: list = []
+    driver.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, lambda m: reports.extend(m.status), 50)
+    spin_until(executor, lambda: pose_pub.get_subscription_count() and ref_pub.get_subscription_count()
+               and ctrl.out.publishers[1].get_subscription_count() and clock.get_subscription_count())
+
+    def reference(stamp_ns: int) -> bytes:
+        return cv.reference_cdr(cv.Reference(stamp_ns, np.array([3.0, 0.0]), np.array([1.0, 0.0]),
+                                             np.array([2.7, 0.0]), np.array([1.0, 0.0])), "usv_1")
+
+    def send(stamp_ns: int, ref: bytes | None = None) -> None:
+        pose_pub.publish(cv.pose_stamped(stamp_ns, np.zeros(3)))
+        ref_pub.publish(reference(stamp_ns) if ref is None else ref)
+
+    now = 1_000_000_000
+    clock.publish(Clock(clock=cv.to_stamp(now)))
+    spin_until(executor, lambda: ctrl.get_clock().now().nanoseconds == now)
+    wall = 1_797_000_000 * 1_000_000_000  # a publisher on the system clock, against sim time
+    send(wall)
+    send(now, ref=reference(now)[:40])  # a truncated reference
+    pose_pub.publish(cv.pose_stamped(now, np.array([np.inf, 0.0, 0.0])))
+    send(now)  # the good ones, after the bad
+    spin_until(executor, lambda: len(acks) == 1)
+    assert cv.to_ns(acks[0].header.stamp) == now
+    send(now - 50_000_000)  # older than the step taken
+    # A step's inputs that come before its clock wait for it.
+    send(now + 50_000_000)
+    spin_until(executor, lambda: ctrl.join.held == [now + 50_000_000])
+    clock.publish(Clock(clock=cv.to_stamp(now + 50_000_000)))
+    spin_until(executor, lambda: len(acks) == 2)
+    expected = {f"/usv_1/pose: {AHEAD_OF_CLOCK}": 1, f"/usv_1/reference: {AHEAD_OF_CLOCK}": 1,
+                f"/usv_1/reference: {MALFORMED}": 1, f"/usv_1/pose: {MALFORMED}": 1,
+                f"/usv_1/pose: {OLD_STAMP}": 1, f"/usv_1/reference: {OLD_STAMP}": 1}
+    spin_until(executor, lambda: refused_counts(reports).get("/usv_1/controller") == expected)
+    assert ctrl.refused == {tuple(k.split(": ", 1)): n for k, n in expected.items()}

@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from hawkeye_common.lockstep import StampJoin
+from hawkeye_common.lockstep import AHEAD_OF_CLOCK, OLD_STAMP, StampJoin
 
 KEYS = ("uav", 0, 1)
 
@@ -102,14 +102,12 @@ def test_repeat_without_callback_is_harmless() -> None:
     assert len(rec.completed) == 1
 
 
-def test_stamps_older_than_last_completed_are_dropped() -> None:
+def test_stamps_older_than_last_completed_are_refused() -> None:
     rec = Recorder()
-    rec.send_all(200)
-    assert rec.join.dropped == 0
-    rec.send_all(100)
+    assert [rec.join.add(key, 200, "x") for key in KEYS] == [None] * len(KEYS)
+    assert [rec.join.add(key, 100, "x") for key in KEYS] == [OLD_STAMP] * len(KEYS)
     assert [s for s, _ in rec.completed] == [200]
     assert rec.repeats == []
-    assert rec.join.dropped == len(KEYS)
     assert rec.join.last_completed == 200
 
 
@@ -133,7 +131,7 @@ def test_pending_history_is_bounded() -> None:
     for stamp in range(1, 11):
         rec.join.add("uav", stamp, "x")
     assert len(rec.join._pending) <= history
-    assert rec.join.dropped == 10 - history
+    assert rec.join.evicted == 10 - history
     # The oldest incomplete stamps were forgotten: completing them is no longer possible ...
     rec.join.add(0, 1, "x")
     rec.join.add(1, 1, "x")
@@ -177,3 +175,43 @@ def test_a_refused_stamp_stays_pending_until_retry_succeeds() -> None:
     assert calls == [10, 20, 20, 20] and join.last_completed == 20
     join.retry()  # nothing pending any more
     assert calls == [10, 20, 20, 20]
+
+
+def test_stamps_too_far_ahead_of_the_clock_are_refused_and_change_nothing() -> None:
+    completed: list[int] = []
+    join = StampJoin(KEYS, lambda s, d: completed.append(s), lead_ns=100)
+    # A complete set from a clock far ahead (the wall clock, against sim time) would end every later step.
+    assert [join.add(key, 10**18, "x", now_ns=1000) for key in KEYS] == [AHEAD_OF_CLOCK] * len(KEYS)
+    assert [join.add(key, 1100, "x", now_ns=1000) for key in KEYS] == [None] * len(KEYS)  # at the window's edge
+    assert join.add("uav", 1101, "x") == AHEAD_OF_CLOCK  # against the clock as last given
+    assert completed == [1100]
+
+
+def test_a_held_join_completes_a_stamp_only_once_the_clock_has_reached_it() -> None:
+    completed: list[int] = []
+    join = StampJoin(KEYS, lambda s, d: completed.append(s), lead_ns=10_000, hold=True)
+    for key in KEYS:
+        join.add(key, 150, "early", now_ns=100)
+    assert completed == [] and join.held == [150]
+    join.advance(120)
+    assert completed == [] and join.held == [150]
+    for key in KEYS:  # the step before it still completes: the held one did not end it
+        join.add(key, 120, "x", now_ns=120)
+    assert completed == [120] and join.held == [150]
+    join.advance(150)  # the clock got there after the inputs
+    assert completed == [120, 150] and join.held == []
+    for key in KEYS:
+        join.add(key, 200, "x", now_ns=200)  # inputs after their clock: at once
+    assert completed == [120, 150, 200]
+
+
+def test_what_comes_ahead_of_the_clock_cannot_push_out_the_step_in_hand() -> None:
+    completed: list[tuple[int, dict]] = []
+    join = StampJoin(KEYS, lambda s, d: completed.append((s, dict(d))), history=3, lead_ns=10**9, hold=True)
+    join.add("uav", 1000, "real", now_ns=1000)
+    for stamp in range(1001, 1100):  # a flood of single messages stamped ahead
+        join.add(0, stamp, "stray", now_ns=1000)
+    join.add(0, 1000, "real")
+    join.add(1, 1000, "real")
+    assert completed == [(1000, {"uav": "real", 0: "real", 1: "real"})]
+    assert join.evicted == 99 - 2
