@@ -64,6 +64,8 @@ class Stage:
     outputs: `step`'s answer, one message per port; re-published as they were when the stamp is re-sent.
     extras: published after the answer, once, off the lockstep's critical path (controller internals for plots).
     wants_frame_age: the node sets `frame_age_s`, which a step may call.
+    input_timeout_s: > 0: once the last step taken is older than this on the node's clock, the node publishes
+    `timed_out`'s messages, again and again, until a step is taken (a safe state while inputs do not come).
     latest_only: a node that falls behind skips to its newest complete stamp (real-time pacing); in lockstep, with
     one step in flight, every stamp runs.
     """
@@ -80,11 +82,16 @@ class Stage:
         # stands still until a step is answered (in process); a StageNode measures it if the stage wants it.
         self.wants_frame_age = False
         self.frame_age_s: Callable[[int], float] = lambda stamp_ns: 0.0
+        self.input_timeout_s = 0.0
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         """The answer to the inputs of `stamp_ns` (keys of `inputs` and `latched`), or None when they are rejected
         (the stage logs why): nothing is published for that stamp."""
         raise NotImplementedError
+
+    def timed_out(self) -> Sequence[tuple[int, Any]]:
+        """What to publish, as (output index, message), while no step's inputs have come for `input_timeout_s`."""
+        return ()
 
 
 class StageFactory(Protocol):

@@ -73,6 +73,10 @@ class StageNode(HawkeyeNode):
             self._jump = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None, on_clock_change=False),
                 post_callback=lambda _jump: self.join.advance(self.get_clock().now().nanoseconds))
+        if stage.input_timeout_s > 0.0:  # on the node's clock: in lockstep, time waits for the inputs
+            self._timed_out = False
+            self._since_ns = self.get_clock().now().nanoseconds  # before the first step: since the node began
+            self.create_timer(stage.input_timeout_s / 4, self._check_inputs)
         self._clock_reached: dict[int, int] = {}  # stamp ns -> steady ns when the clock reached it
         if stage.wants_frame_age:
             self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, QoSProfile(depth=10))
@@ -91,6 +95,21 @@ class StageNode(HawkeyeNode):
             if refused is not None:
                 self.refuse(topic, refused, f"stamped {stamp_ns * 1e-9:.3f} s")
         return on_data
+
+    def _check_inputs(self) -> None:
+        last = self.join.last_completed
+        age_s = (self.get_clock().now().nanoseconds - (self._since_ns if last is None else last)) * 1e-9
+        if age_s <= self.stage.input_timeout_s:
+            if self._timed_out:
+                self._timed_out = False
+                self.get_logger().info("inputs again")
+            return
+        if not self._timed_out:
+            self._timed_out = True
+            self.get_logger().warning(f"no inputs for {age_s:.2f} s (more than input_timeout_s = "
+                                      f"{self.stage.input_timeout_s:g} s): publishing the stage's safe state")
+        for index, msg in self.stage.timed_out():
+            self.out.publishers[index].publish(msg)
 
     def _on_clock(self, msg: ClockMsg) -> None:
         self._clock_reached[cv.to_ns(msg.clock)] = time.monotonic_ns()

@@ -7,7 +7,8 @@ baseline (hawkeye_control.baselines); a USV reported "not seen" is controlled on
 `predict_horizon_s` (0 by default), then commanded to stop with its controller state held (and not published)
 until it is seen again; `wave_filter.*` acts on the low-frequency part of the position; with
 `compensate_latency` (the launcher's real time) the law acts on the pose and reference predicted to when the
-command reaches the hull, from the frame's age (the steady clock since /clock reached its stamp). Sees no ground
+command reaches the hull, from the frame's age (the steady clock since /clock reached its stamp). With no inputs
+for `input_timeout_s` (the planner or the detector gone), it commands a stop until they come again. Sees no ground
 truth."""
 
 from __future__ import annotations
@@ -38,11 +39,13 @@ class ControllerStage(Stage):
     def __init__(self, params: Params, logger: Logger) -> None:
         super().__init__()
         self.logger = logger
+        loss = params.config(LossConfig)
         self.core = UsvController(params.config(FsmcConfig), params.config(ControlLawConfig),
                                   params.config(UsvLimits), params.config(ControlPointConfig),
-                                  params.config(LossConfig), params.config(WaveFilterConfig, "wave_filter."),
+                                  loss, params.config(WaveFilterConfig, "wave_filter."),
                                   params.config(SafetyConfig, "safety."), params.config(HullConfig, "hull."))
         self.latency = params.config(LatencyConfig)
+        self.input_timeout_s = loss.input_timeout_s
         self.wants_frame_age = self.latency.compensate_latency
         if self.wants_frame_age:
             logger.info(f"compensating latency: each frame's age + {self.latency.command_delay_s:g} s")
@@ -70,6 +73,10 @@ class ControllerStage(Stage):
             return Answer([ack.twist, ack])
         return Answer([ack.twist, ack],
                       lambda: [cv.vector_stamped(stamp_ns, getattr(out, key)) for key in CONTROLLER_STATE])
+
+
+    def timed_out(self) -> list[tuple[int, Any]]:
+        return [(0, Twist())]  # stop; no ack: no step was answered
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,10 +28,13 @@ class LossConfig:
     predict_horizon_s: float = param(0.0, "while its USV is not seen, control on the pose dead-reckoned from the "
                                      "last estimate and the commands for at most this long, then stop (0 = stop "
                                      "at once)", "s")
+    input_timeout_s: float = param(0.5, "once no step's inputs (pose and reference) have come for this long on the "
+                                   "node's clock, command a stop and say so, until they come again (0 = never)", "s")
 
     def __post_init__(self) -> None:
-        require(math.isfinite(self.predict_horizon_s) and self.predict_horizon_s >= 0.0, "predict_horizon_s",
-                f"must be finite and >= 0, got {self.predict_horizon_s!r}")
+        for key in ("predict_horizon_s", "input_timeout_s"):
+            value = getattr(self, key)
+            require(math.isfinite(value) and value >= 0.0, key, f"must be finite and >= 0, got {value!r}")
 
 
 class PosePredictor:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hawkeye_common.config import Params, param, require, require_positive
+from hawkeye_common.config import Params, param, require, require_nonnegative, require_positive
 from hawkeye_common.flight_plan import FlightPlanConfig
 from hawkeye_common.usv import UsvLimits, saturate
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
@@ -32,9 +32,13 @@ class PlantConfig:
     usv_initial_poses: tuple[float, ...] = param(
         [-20.0, -2.5, 0.0, -20.0, 7.5, 0.0, -20.0, -7.5, 0.0, -20.0, 2.5, 0.0],
         "initial [x, y, yaw] of USV 1..N, flattened", "m, m, rad")
+    command_timeout_s: float = param(1.0, "each USV's autopilot stops it (zero speed and turn rate) once no command "
+                                     "has come for this long, as a real autopilot's failsafe does, checked at each "
+                                     "step's start; the next command moves it again (0 = never)", "s")
 
     def __post_init__(self) -> None:
         require_positive(self, "step_s")
+        require_nonnegative(self, "command_timeout_s")
         require(self.usv_dynamics in DYNAMICS, "usv_dynamics",
                 f"must be one of {DYNAMICS}, got {self.usv_dynamics!r}")
         require(len(self.usv_initial_poses) >= 3 and len(self.usv_initial_poses) % 3 == 0, "usv_initial_poses",
@@ -57,7 +61,8 @@ def make_uav(cfg: UavConfig, plan: FlightPlanConfig) -> UavModel | RigidBodyUav:
 
 class Plant:
     """State: the step count k (time k step_s), the UAV, the USV poses usv (N, 3) [x, y, yaw], the commands (N, 2)
-    [v, w] held over the current step, and the sea's drift velocity (N, 2) over the step that ended."""
+    [v, w] held over the current step, when each USV's last command came (s), which USVs their autopilots have
+    stopped for want of commands (`stopped`, N), and the sea's drift velocity (N, 2) over the step that ended."""
 
     def __init__(self, cfg: PlantConfig, uav: UavConfig, plan: FlightPlanConfig, limits: UsvLimits, sea: SeaConfig,
                  fossen: FossenUsvConfig | None = None) -> None:
@@ -69,6 +74,8 @@ class Plant:
         self.usv = np.asarray(cfg.usv_initial_poses, float).reshape(n, 3)
         self.k = 0
         self.commands = np.zeros((n, 2))
+        self.commanded_s = np.zeros(n)
+        self.stopped = np.zeros(n, dtype=bool)
         self.drift = np.zeros((n, 2))
         self._uav_next: tuple[int, UavModel | RigidBodyUav] | None = None  # (k, the UAV at k + 1)
 
@@ -88,12 +95,14 @@ class Plant:
     def t_ns(self) -> int:
         return self.k * self.cfg.step_ns
 
-    def command(self, i: int, v: float, w: float) -> bool:
-        """Hold (v m/s, w rad/s) for USV i from the next step on; a non-finite command is refused (False) and the
-        previous one kept."""
+    def command(self, i: int, v: float, w: float, at_s: float | None = None) -> bool:
+        """Hold (v m/s, w rad/s) for USV i from now on (at `at_s`, s; default the present step's time); a
+        non-finite command is refused (False) and the previous one kept."""
         if not (math.isfinite(v) and math.isfinite(w)):
             return False
         self.commands[i] = [v, w]
+        self.commanded_s[i] = self.k * self.cfg.step_s if at_s is None else at_s
+        self.stopped[i] = False
         return True
 
     def advance(self, switches: Sequence[tuple[float, int, float, float]] = ()) -> int:
@@ -109,9 +118,14 @@ class Plant:
             if not f < 1.0:
                 raise ValueError(f"a command switch at f = {f} of the step belongs to a later step")
             if f <= 0.0:
-                refused += not self.command(i, v_cmd, w_cmd)
+                refused += not self.command(i, v_cmd, w_cmd, t)
             else:
                 cuts.append((f, i, v_cmd, w_cmd))
+        timeout = self.cfg.command_timeout_s
+        if timeout > 0.0:
+            silent = (t - self.commanded_s >= timeout - 1e-9) & ~self.stopped
+            self.commands[silent] = 0.0
+            self.stopped |= silent
         if self.fossen is None:
             self.drift = self.sea.velocity_disturbance(t + 0.5 * dt, self.usv[:, :2])
         start = 0.0
@@ -120,7 +134,7 @@ class Plant:
                 self._integrate(t + start * dt, (f - start) * dt)
                 start = f
             if i >= 0:
-                refused += not self.command(i, v_cmd, w_cmd)
+                refused += not self.command(i, v_cmd, w_cmd, t + f * dt)
         if self._uav_next is not None and self._uav_next[0] == self.k:
             self.uav = self._uav_next[1]
         else:

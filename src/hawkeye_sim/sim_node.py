@@ -230,7 +230,13 @@ class SimNode(HawkeyeNode):
             switches = self._switches()
         else:  # the answers to the step, from its start
             switches = [(0.0, i, *twist_command(t)) for i, t in enumerate(self._last_twist) if t is not None]
+        stopped = self.plant.stopped.copy()
         refused = self.plant.advance(switches)
+        for i in range(self.plant.n_usv):
+            if self.plant.stopped[i] != stopped[i]:
+                self.get_logger().warning(
+                    f"usv_{i + 1}: no cmd_vel for {self.plant.cfg.command_timeout_s:g} s, its autopilot stops it"
+                    if self.plant.stopped[i] else f"usv_{i + 1}: cmd_vel again, its autopilot follows it")
         if refused:
             self.rejected_commands += refused
             self.log.warning(f"{refused} non-finite cmd_vel ignored", throttle_duration_sec=1.0)

@@ -49,8 +49,9 @@ def _uav(stamp_ns: int, xy=(0.0, 0.0), vel=(0.0, 0.0)) -> Odometry:
 
 
 def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, executor):
+    # On the system clock, against stamps from 0: without inputs for input_timeout_s it would command stops too.
     ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1",
-                          parameter_overrides=[Parameter("lookahead_m", value=0.3)])
+                     parameter_overrides=[Parameter("lookahead_m", value=0.3), Parameter("input_timeout_s", value=0.0)])
     driver = rclpy.create_node("driver", context=ros_context)
     executor.add_node(ctrl)
     executor.add_node(driver)
@@ -413,3 +414,41 @@ def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_on
                 f"/usv_1/pose: {OLD_STAMP}": 1, f"/usv_1/reference: {OLD_STAMP}": 1}
     spin_until(executor, lambda: refused_counts(reports).get("/usv_1/controller") == expected)
     assert ctrl.refused == {tuple(k.split(": ", 1)): n for k, n in expected.items()}
+
+
+def test_a_controller_without_inputs_commands_a_stop_until_they_come_again(ros_context, executor):
+    from rosgraph_msgs.msg import Clock
+
+    ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1", parameter_overrides=[
+        Parameter("use_sim_time", value=True), Parameter("input_timeout_s", value=0.5)])
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(ctrl)
+    executor.add_node(driver)
+    clock = driver.create_publisher(Clock, topics.CLOCK, 10)
+    pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
+    ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
+    out = Collector(driver, [(Twist, "/usv_1/cmd_vel"), (TwistStamped, "/usv_1/lockstep/ack")])
+    cmds, acks = out.msgs["/usv_1/cmd_vel"], out.msgs["/usv_1/lockstep/ack"]
+    spin_until(executor, lambda: clock.get_subscription_count() and pose_pub.get_subscription_count()
+               and ref_pub.get_subscription_count() and ctrl.out.publishers[0].get_subscription_count())
+
+    def at(t_s: float) -> int:
+        stamp_ns = round(t_s * 1e9)
+        clock.publish(Clock(clock=cv.to_stamp(stamp_ns)))
+        spin_until(executor, lambda: ctrl.get_clock().now().nanoseconds == stamp_ns)
+        return stamp_ns
+
+    at(1.0)  # the run's first second went by without a step
+    spin_until(executor, lambda: len(cmds) >= 1)
+    assert cmds[-1] == Twist() and acks == []
+    stamp = at(1.05)
+    pose_pub.publish(cv.pose_stamped(stamp, np.zeros(3)))
+    ref_pub.publish(cv.reference_cdr(cv.Reference(stamp, np.array([3.0, 0.0]), np.array([1.0, 0.0]),
+                                                  np.array([2.7, 0.0]), np.array([1.0, 0.0])), "usv_1"))
+    spin_until(executor, lambda: len(acks) == 1)
+    spin_until(executor, lambda: cmds[-1] == acks[0].twist)
+    assert acks[0].twist.linear.x > 0.0  # moving again
+    n = len(cmds)
+    at(1.8)  # 0.75 s without inputs
+    spin_until(executor, lambda: len(cmds) > n and cmds[-1] == Twist())
+    assert len(acks) == 1

@@ -16,8 +16,9 @@ from hawkeye_sim.uav import UavConfig
 DT = 0.05
 
 
-def _plant(dynamics: str = "kinematic") -> Plant:
-    cfg = PlantConfig(step_s=DT, usv_dynamics=dynamics, usv_initial_poses=(0.0, 0.0, 0.0, 10.0, 0.0, np.pi / 2))
+def _plant(dynamics: str = "kinematic", **settings: float) -> Plant:
+    cfg = PlantConfig(step_s=DT, usv_dynamics=dynamics, usv_initial_poses=(0.0, 0.0, 0.0, 10.0, 0.0, np.pi / 2),
+                      **settings)
     return Plant(cfg, UavConfig(), FlightPlanConfig(), UsvLimits(), SeaConfig(),
                  FossenUsvConfig() if dynamics == "fossen" else None)
 
@@ -106,3 +107,19 @@ def test_the_uav_integrated_ahead_of_the_step_is_the_uav_the_step_would_give(mod
         assert np.array_equal(ahead.uav.state, plain.uav.state)
         assert np.array_equal(ahead.uav.attitude, plain.uav.attitude) and np.array_equal(ahead.usv, plain.usv)
     assert np.linalg.norm(ahead.uav.position[:2] - np.asarray(UavConfig().start_xy)) > 0.1  # it flew
+
+
+def test_an_autopilot_without_commands_stops_its_usv_until_the_next_one() -> None:
+    plant = _plant(command_timeout_s=0.5)
+    plant.command(0, 1.0, 0.0)
+    plant.command(1, 1.0, 0.0)
+    for _ in range(10):  # 0.5 s: USV 0 keeps its last command, USV 1 is commanded every step
+        plant.advance([(0.0, 1, 1.0, 0.0)])
+    assert not plant.stopped.any()
+    x0 = plant.usv[0, 0]
+    plant.advance([(0.0, 1, 1.0, 0.0)])  # 0.5 s after its last command: stopped from this step's start
+    assert plant.stopped.tolist() == [True, False]
+    assert plant.usv[0, 0] == x0 and plant.commands[0].tolist() == [0.0, 0.0]
+    plant.advance([(0.5, 0, 0.8, 0.0), (0.0, 1, 1.0, 0.0)])  # a command halfway through the step
+    assert not plant.stopped.any()
+    assert plant.usv[0, 0] == pytest.approx(x0 + 0.8 * 0.025)
