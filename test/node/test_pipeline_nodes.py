@@ -363,92 +363,85 @@ def test_a_controller_compensating_latency_times_each_frame_from_its_clock(ros_c
         n.destroy_node()
 
 
+class _SimTimeController:
+    """USV 1's controller on sim time, with a driver that publishes its /clock and inputs and collects its cmd_vel
+    and acks."""
+
+    def __init__(self, ros_context, executor, *params: Parameter) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        self.executor, self.Clock = executor, Clock
+        self.node = StageNode(ControllerStage, context=ros_context, namespace="/usv_1",
+                              parameter_overrides=[Parameter("use_sim_time", value=True), *params])
+        self.driver = rclpy.create_node("driver", context=ros_context)
+        executor.add_node(self.node)
+        executor.add_node(self.driver)
+        self.clock = self.driver.create_publisher(Clock, topics.CLOCK, 10)
+        self.pose_pub = self.driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
+        self.ref_pub = self.driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
+        out = Collector(self.driver, [(Twist, "/usv_1/cmd_vel"), (TwistStamped, "/usv_1/lockstep/ack")])
+        self.cmds, self.acks = out.msgs["/usv_1/cmd_vel"], out.msgs["/usv_1/lockstep/ack"]
+        spin_until(executor, lambda: all(p.get_subscription_count() for p in (self.clock, self.pose_pub, self.ref_pub))
+                   and all(p.get_subscription_count() for p in self.node.out.publishers))
+
+    def at(self, t_ns: int) -> None:
+        """The sim's clock to t_ns, once the controller has it."""
+        self.clock.publish(self.Clock(clock=cv.to_stamp(t_ns)))
+        spin_until(self.executor, lambda: self.node.get_clock().now().nanoseconds == t_ns)
+
+    @staticmethod
+    def reference(stamp_ns: int) -> bytes:
+        return cv.reference_cdr(cv.Reference(stamp_ns, np.array([3.0, 0.0]), np.array([1.0, 0.0]),
+                                             np.array([2.7, 0.0]), np.array([1.0, 0.0])), "usv_1")
+
+    def send(self, stamp_ns: int, ref: bytes | None = None) -> None:
+        self.pose_pub.publish(cv.pose_stamped(stamp_ns, np.zeros(3)))
+        self.ref_pub.publish(self.reference(stamp_ns) if ref is None else ref)
+
+
 def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_ones(ros_context, executor):
     from diagnostic_msgs.msg import DiagnosticArray
-    from rosgraph_msgs.msg import Clock
 
     from hawkeye_common.diagnostics import refused_counts
     from hawkeye_common.lockstep import AHEAD_OF_CLOCK, OLD_STAMP
     from hawkeye_common.stage_node import MALFORMED
 
-    ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1",
-                     parameter_overrides=[Parameter("use_sim_time", value=True)])
-    driver = rclpy.create_node("driver", context=ros_context)
-    executor.add_node(ctrl)
-    executor.add_node(driver)
-    clock = driver.create_publisher(Clock, topics.CLOCK, 10)
-    pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
-    ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
-    acks = Collector(driver, [(TwistStamped, "/usv_1/lockstep/ack")]).msgs["/usv_1/lockstep/ack"]
+    c = _SimTimeController(ros_context, executor)
     reports: list = []
-    driver.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, lambda m: reports.extend(m.status), 50)
-    spin_until(executor, lambda: pose_pub.get_subscription_count() and ref_pub.get_subscription_count()
-               and ctrl.out.publishers[1].get_subscription_count() and clock.get_subscription_count())
-
-    def reference(stamp_ns: int) -> bytes:
-        return cv.reference_cdr(cv.Reference(stamp_ns, np.array([3.0, 0.0]), np.array([1.0, 0.0]),
-                                             np.array([2.7, 0.0]), np.array([1.0, 0.0])), "usv_1")
-
-    def send(stamp_ns: int, ref: bytes | None = None) -> None:
-        pose_pub.publish(cv.pose_stamped(stamp_ns, np.zeros(3)))
-        ref_pub.publish(reference(stamp_ns) if ref is None else ref)
-
+    c.driver.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, lambda m: reports.extend(m.status), 50)
     now = 1_000_000_000
-    clock.publish(Clock(clock=cv.to_stamp(now)))
-    spin_until(executor, lambda: ctrl.get_clock().now().nanoseconds == now)
+    c.at(now)
     wall = 1_797_000_000 * 1_000_000_000  # a publisher on the system clock, against sim time
-    send(wall)
-    send(now, ref=reference(now)[:40])  # a truncated reference
-    pose_pub.publish(cv.pose_stamped(now, np.array([np.inf, 0.0, 0.0])))
-    send(now)  # the good ones, after the bad
-    spin_until(executor, lambda: len(acks) == 1)
-    assert cv.to_ns(acks[0].header.stamp) == now
-    send(now - 50_000_000)  # older than the step taken
+    c.send(wall)
+    c.send(now, ref=c.reference(now)[:40])  # a truncated reference
+    c.pose_pub.publish(cv.pose_stamped(now, np.array([np.inf, 0.0, 0.0])))
+    c.send(now)  # the good ones, after the bad
+    spin_until(executor, lambda: len(c.acks) == 1)
+    assert cv.to_ns(c.acks[0].header.stamp) == now
+    c.send(now - 50_000_000)  # older than the step taken
     # A step's inputs that come before its clock wait for it.
-    send(now + 50_000_000)
-    spin_until(executor, lambda: ctrl.join.held == [now + 50_000_000])
-    clock.publish(Clock(clock=cv.to_stamp(now + 50_000_000)))
-    spin_until(executor, lambda: len(acks) == 2)
+    c.send(now + 50_000_000)
+    spin_until(executor, lambda: c.node.join.held == [now + 50_000_000])
+    c.clock.publish(c.Clock(clock=cv.to_stamp(now + 50_000_000)))
+    spin_until(executor, lambda: len(c.acks) == 2)
     expected = {f"/usv_1/pose: {AHEAD_OF_CLOCK}": 1, f"/usv_1/reference: {AHEAD_OF_CLOCK}": 1,
                 f"/usv_1/reference: {MALFORMED}": 1, f"/usv_1/pose: {MALFORMED}": 1,
                 f"/usv_1/pose: {OLD_STAMP}": 1, f"/usv_1/reference: {OLD_STAMP}": 1}
     spin_until(executor, lambda: refused_counts(reports).get("/usv_1/controller") == expected)
-    assert ctrl.refused == {tuple(k.split(": ", 1)): n for k, n in expected.items()}
+    assert c.node.refused == {tuple(k.split(": ", 1)): n for k, n in expected.items()}
 
 
 def test_a_controller_without_inputs_commands_a_stop_until_they_come_again(ros_context, executor):
-    from rosgraph_msgs.msg import Clock
-
-    ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1", parameter_overrides=[
-        Parameter("use_sim_time", value=True), Parameter("input_timeout_s", value=0.5)])
-    driver = rclpy.create_node("driver", context=ros_context)
-    executor.add_node(ctrl)
-    executor.add_node(driver)
-    clock = driver.create_publisher(Clock, topics.CLOCK, 10)
-    pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", STATE_QOS)
-    ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", STATE_QOS)
-    out = Collector(driver, [(Twist, "/usv_1/cmd_vel"), (TwistStamped, "/usv_1/lockstep/ack")])
-    cmds, acks = out.msgs["/usv_1/cmd_vel"], out.msgs["/usv_1/lockstep/ack"]
-    spin_until(executor, lambda: clock.get_subscription_count() and pose_pub.get_subscription_count()
-               and ref_pub.get_subscription_count() and ctrl.out.publishers[0].get_subscription_count())
-
-    def at(t_s: float) -> int:
-        stamp_ns = round(t_s * 1e9)
-        clock.publish(Clock(clock=cv.to_stamp(stamp_ns)))
-        spin_until(executor, lambda: ctrl.get_clock().now().nanoseconds == stamp_ns)
-        return stamp_ns
-
-    at(1.0)  # the run's first second went by without a step
-    spin_until(executor, lambda: len(cmds) >= 1)
-    assert cmds[-1] == Twist() and acks == []
-    stamp = at(1.05)
-    pose_pub.publish(cv.pose_stamped(stamp, np.zeros(3)))
-    ref_pub.publish(cv.reference_cdr(cv.Reference(stamp, np.array([3.0, 0.0]), np.array([1.0, 0.0]),
-                                                  np.array([2.7, 0.0]), np.array([1.0, 0.0])), "usv_1"))
-    spin_until(executor, lambda: len(acks) == 1)
-    spin_until(executor, lambda: cmds[-1] == acks[0].twist)
-    assert acks[0].twist.linear.x > 0.0  # moving again
-    n = len(cmds)
-    at(1.8)  # 0.75 s without inputs
-    spin_until(executor, lambda: len(cmds) > n and cmds[-1] == Twist())
-    assert len(acks) == 1
+    c = _SimTimeController(ros_context, executor, Parameter("input_timeout_s", value=0.5))
+    c.at(1_000_000_000)  # the run's first second went by without a step
+    spin_until(executor, lambda: len(c.cmds) >= 1)
+    assert c.cmds[-1] == Twist() and c.acks == []
+    c.at(1_050_000_000)
+    c.send(1_050_000_000)
+    spin_until(executor, lambda: len(c.acks) == 1)
+    spin_until(executor, lambda: c.cmds[-1] == c.acks[0].twist)
+    assert c.acks[0].twist.linear.x > 0.0  # moving again
+    n = len(c.cmds)
+    c.at(1_800_000_000)  # 0.75 s without inputs
+    spin_until(executor, lambda: len(c.cmds) > n and c.cmds[-1] == Twist())
+    assert len(c.acks) == 1
