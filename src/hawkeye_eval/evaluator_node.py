@@ -25,6 +25,7 @@ from hawkeye_common.config import param, require, require_positive
 from hawkeye_common.diagnostics import run_complete_values
 from hawkeye_common.node_main import EXIT_FAILURE, EXIT_OK, HawkeyeNode, run
 from hawkeye_common.ros_params import declare_config
+from hawkeye_common.stage_node import MALFORMED
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_common.usv import UsvLimits
 from hawkeye_eval.evaluate import DEFAULT_BAND_M, IncompleteRun, StepTables, evaluate_run
@@ -79,24 +80,24 @@ class EvaluatorNode(HawkeyeNode):
             self.done_pub.publish(Header(stamp=cv.to_stamp(stamp)))
             self.trace.end(stamp)
 
-    def _take(self, what: str, take: Callable[[], int], key: tuple) -> None:
-        """Put a message into the tables (`take` returns its stamp) and note its arrival; a malformed one is logged
-        and dropped."""
+    def _take(self, topic: str, take: Callable[[], int], key: tuple) -> None:
+        """Put a message into the tables (`take` returns its stamp) and note its arrival; a malformed one is
+        refused (counted on /diagnostics, logged) and dropped."""
         try:
             stamp = take()
-        except cv.MessageError as exc:
-            self.log.warning(f"{what} dropped: {exc}", throttle_duration_sec=1.0)
+        except ValueError as exc:  # conversions.MessageError, cdr.CdrError
+            self.refuse(topic, MALFORMED, str(exc))
             return
         self._received(stamp, key)
 
     def _on_uav(self, data: bytes) -> None:
-        self._take("UAV odometry", lambda: self.tables.take_uav(data), ("uav",))
+        self._take("/" + topics.UAV_ODOM, lambda: self.tables.take_uav(data), ("uav",))
 
     def _on_gt(self, i: int, data: bytes) -> None:
-        self._take(f"usv_{i + 1} ground truth", lambda: self.tables.take_ground_truth(i, data), ("gt", i))
+        self._take("/" + topics.ground_truth(i + 1), lambda: self.tables.take_ground_truth(i, data), ("gt", i))
 
     def _on_pose(self, i: int, data: bytes) -> None:
-        self._take(f"usv_{i + 1} pose", lambda: self.tables.take_pose(i, data), ("pose", i))
+        self._take("/" + topics.pose(i + 1), lambda: self.tables.take_pose(i, data), ("pose", i))
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
         self._received(self.tables.take_ack(i, msg), ("ack", i))

@@ -21,6 +21,7 @@ from hawkeye_common.diagnostics import RUN_COMPLETE
 from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
 from hawkeye_perception.detector_node import DetectorStage
 from hawkeye_sim.camera_node import CameraStage
+from hawkeye_common.stage_node import MALFORMED
 from hawkeye_eval.evaluator_node import EvaluatorNode
 
 TRUTH = np.array([[-20.0, -2.5, 0.0], [-12.3, 7.52, 0.4], [-20.0, -7.5, -0.3], [-18.77, 2.5, 3.0]])
@@ -156,6 +157,8 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
     diag_pub.publish(diag)
     spin_until(executor, node.finished.done)
     assert node.finished.result() == 0
+    assert node.refused == {("/" + t, MALFORMED): 1 for t in
+                            (topics.UAV_ODOM, *(f(i) for f in (topics.ground_truth, topics.pose) for i in range(1, 5)))}
     m = json.loads(out.read_text())
     assert m["convergence_time_s"] == 10.0 and m["band_m"] == 0.01
     assert m["convergence_times_s"]["0.05"] == 10.0
