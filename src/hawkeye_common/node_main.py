@@ -36,9 +36,9 @@ from hawkeye_common.config import ConfigError
 from hawkeye_common.conversions import to_ns
 from hawkeye_common.dds import default_environment
 from hawkeye_common.diagnostics import published_report, refused_report
-from hawkeye_common.throttled_log import ThrottledLogger
 from hawkeye_common.memory import retain_freed_memory
 from hawkeye_common.readiness import Announcement
+from hawkeye_common.throttled_log import ThrottledLogger
 from hawkeye_common.timing import StepTrace
 
 EXIT_OK = 0

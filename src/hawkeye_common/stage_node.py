@@ -38,6 +38,8 @@ STEP_REFUSED = "(step)"  # the topic under which a node counts the stamps its st
 
 @dataclass(frozen=True)
 class InputConfig:
+    """How far ahead of its clock a stage node takes what it is sent."""
+
     max_stamp_lead_s: float = param(0.5, "an input stamped further ahead of the node's clock is refused: on sim "
                                     "time, what a step's messages may run ahead of its /clock; on the system clock, "
                                     "how far the clocks of the hosts may disagree", "s")

@@ -74,7 +74,6 @@ class ControllerStage(Stage):
         return Answer([ack.twist, ack],
                       lambda: [cv.vector_stamped(stamp_ns, getattr(out, key)) for key in CONTROLLER_STATE])
 
-
     def timed_out(self) -> list[tuple[int, Any]]:
         return [(0, Twist())]  # stop; no ack: no step was answered
 
