@@ -65,12 +65,13 @@ class StageNode(HawkeyeNode):
         self._lead_ns = round(inputs.max_stamp_lead_s * 1e9)
         self.join = StampJoin(stage.inputs, self._on_complete, self.out.publish, lead_ns=self._lead_ns,
                               hold=sim_time)
-        for key, port in stage.inputs.items():
-            sub = self.create_subscription(port.msg_type, port.topic, lambda m: None, port.qos, raw=port.raw)
-            sub.callback = self._on_input(key, port, sub.topic_name)  # refusals name the topic as resolved
+        for key, port in stage.inputs.items():  # refusals name the topic as resolved
+            self.create_subscription(port.msg_type, port.topic,
+                                     self._on_input(key, port, self.resolve_topic_name(port.topic)), port.qos,
+                                     raw=port.raw)
         for key, port in stage.latched.items():
-            sub = self.create_subscription(port.msg_type, port.topic, lambda m: None, port.qos)
-            sub.callback = self._on_latched(key, port, sub.topic_name)
+            self.create_subscription(port.msg_type, port.topic,
+                                     self._on_latched(key, port, self.resolve_topic_name(port.topic)), port.qos)
         if sim_time:  # a step whose inputs came before its /clock is taken when the clock gets there
             self._jump = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None, on_clock_change=False),
