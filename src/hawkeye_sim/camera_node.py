@@ -30,6 +30,11 @@ def _hull_state(data: bytes) -> tuple[np.ndarray, np.ndarray]:
     return cv.odometry_pose2d(data), cv.odometry_rates2d(data)
 
 
+def _hull_pose(data: bytes) -> tuple[np.ndarray, None]:
+    """_hull_state without the rates, for a camera that needs none (no exposure blur)."""
+    return cv.odometry_pose2d(data), None
+
+
 class CameraStage(Stage):
     name = "camera"
     latest_only = True
@@ -44,8 +49,9 @@ class CameraStage(Stage):
         n = self.cfg.n_usv
         self.sim = CameraSimulator(self.cfg, self.camera, look.hulls(n, params.config(HullConfig, "hull.")),
                                    tuple(look.sea_rgb), sea)
+        hull = _hull_state if self.cfg.exposure_s > 0.0 else _hull_pose
         self.inputs = {"uav": Port(topics.UAV_ODOM, Odometry, raw=True, read=cv.uav_observation),
-                       **{i: Port(topics.ground_truth(i + 1), Odometry, raw=True, read=_hull_state) for i in range(n)}}
+                       **{i: Port(topics.ground_truth(i + 1), Odometry, raw=True, read=hull) for i in range(n)}}
         self.outputs = [Port(topics.CAMERA_INFO, CameraInfo), Port(topics.IMAGE, Image, topics.IMAGE_QOS)]
         intr = self.camera.intrinsics
         logger.info(f"{intr.width_px}x{intr.height_px} px, fx = {intr.fx:.2f} px, {n} hulls")
