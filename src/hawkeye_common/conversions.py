@@ -29,6 +29,26 @@ class MessageError(ValueError):
     """A received message is malformed (wrong size, encoding, non-finite where a number is required)."""
 
 
+class ImplausibleError(MessageError):
+    """A received message is well formed but holds a value no real boat or UAV has (beyond MAX_ABS_POSITION_M or
+    MAX_ABS_SPEED_MPS)."""
+
+
+# The largest magnitudes a position (m) or a velocity (m/s, rad/s) read from a message may have: beyond any radio
+# link's reach and any boat's or UAV's speed, and far below where the planner's and the controllers' arithmetic
+# overflows (a pose at 1e300 m does).
+MAX_ABS_POSITION_M = 1e6
+MAX_ABS_SPEED_MPS = 1e3
+
+
+def _plausible(what: str, positions: Sequence[float], speeds: Sequence[float] = ()) -> None:
+    """ImplausibleError if a (finite) position or speed of `what` is beyond its bound."""
+    if any(abs(v) > MAX_ABS_POSITION_M for v in positions):
+        raise ImplausibleError(f"{what} position beyond +/-{MAX_ABS_POSITION_M:g} m: {tuple(positions)}")
+    if any(abs(v) > MAX_ABS_SPEED_MPS for v in speeds):
+        raise ImplausibleError(f"{what} velocity beyond +/-{MAX_ABS_SPEED_MPS:g} m/s or rad/s: {tuple(speeds)}")
+
+
 # --- time -----------------------------------------------------------------------------------------------------
 def to_ns(stamp: Time) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
@@ -106,6 +126,7 @@ def pose_report(frame_id: str, pose: Sequence[float]) -> np.ndarray | None:
         raise MessageError(f"pose position is not finite: ({x}, {y})")
     if frame_id != WORLD_FRAME:
         raise MessageError(f"pose frame_id is '{frame_id}', expected '{WORLD_FRAME}'")
+    _plausible("pose", (x, y))
     return planar_pose(pose)
 
 
@@ -161,13 +182,18 @@ def uav_observation(msg: Odometry | bytes) -> UavObservation:
     velocity_body = np.array(twist[:3])
     if not (np.all(np.isfinite(position)) and np.all(np.isfinite(velocity_body))):
         raise MessageError("UAV odometry has non-finite position or velocity")
+    _plausible("UAV odometry", position, velocity_body)
     attitude = euler_from_xyzw(*pose[3:])
     return UavObservation(stamp_ns, position, rotation_from_euler(*attitude) @ velocity_body, attitude)
 
 
 def odometry_pose2d(msg: Odometry | bytes) -> np.ndarray:
-    """[x, y, yaw] of an odometry message or its CDR."""
-    return planar_pose(odometry_fields(msg)[1])
+    """[x, y, yaw] of an odometry message or its CDR; MessageError for a non-finite or implausible position."""
+    pose = odometry_fields(msg)[1]
+    if not (math.isfinite(pose[0]) and math.isfinite(pose[1])):
+        raise MessageError(f"odometry position is not finite: ({pose[0]}, {pose[1]})")
+    _plausible("odometry", pose[:2])
+    return planar_pose(pose)
 
 
 def odometry_rates2d(msg: Odometry | bytes) -> np.ndarray:
@@ -319,6 +345,7 @@ def _reference(stamp_ns: int, joint_names: list[str], points: list[tuple[Sequenc
              tw[0], tw[1], tw[5]) for tf, tw, kind in zip(transforms, velocities, kinds)]
     if not all(math.isfinite(v) for row in rows for v in row):
         raise MessageError("reference holds non-finite values")
+    _plausible("reference", [v for row in rows for v in row[:2]], [v for row in rows for v in row[3:]])
     intercept = np.array(rows[2][:2]) if n > 2 and kinds[2] == REFERENCE_JOINTS[2] else None
     own = [row for row, kind in zip(rows, kinds) if kind == HULL_JOINT]
     if len(own) > 1:

@@ -31,10 +31,14 @@ def published_report(node: str, counts: Mapping[str, int], stamp_ns: int) -> Dia
     return report
 
 
-def published_counts(reports: Iterable[DiagnosticStatus]) -> dict[str, int]:
-    """Messages published per topic, summed over the nodes' final reports (the last report of each node wins)."""
-    per_node = {status.name: {kv.key: int(kv.value) for kv in status.values}
-                for status in reports if status.name.endswith(PUBLISHED_SUFFIX)}
+def published_per_node(reports: Iterable[DiagnosticStatus]) -> dict[str, dict[str, int]]:
+    """Per node (fully qualified name), the messages it published per topic (its last final report)."""
+    return {status.name.removesuffix(PUBLISHED_SUFFIX): {kv.key: int(kv.value) for kv in status.values}
+            for status in reports if status.name.endswith(PUBLISHED_SUFFIX)}
+
+
+def published_total(per_node: Mapping[str, Mapping[str, int]]) -> dict[str, int]:
+    """Messages published per topic, summed over the nodes (published_per_node)."""
     total: dict[str, int] = {}
     for counts in per_node.values():
         for topic, n in counts.items():

@@ -25,7 +25,9 @@ class StampJoin:
     What arrives is judged against the node's clock where `add` is given it (`now_ns`): a stamp more than `lead_ns`
     ahead of it is refused, and with `hold` a complete stamp still ahead of it waits until `advance` brings the
     clock there (sim time, which moves in steps: a stray message can then never complete a step the sim has not
-    reached). Stamps older than the newest completed one are refused too. At most `history` incomplete stamps are
+    reached; until a clock is given, it stands at 0, as sim time does before its first /clock, and no stamp is
+    too far ahead: a node started in the middle of a run takes the step in hand once its clock gets there). Stamps
+    older than the newest completed one are refused too. At most `history` incomplete stamps are
     kept; beyond that the one farthest ahead of the clock goes first, else the oldest, so that what is sent ahead of
     time cannot push out the step in hand."""
 
@@ -89,7 +91,7 @@ class StampJoin:
             self._complete(max(complete))
 
     def _due(self, stamp_ns: int) -> bool:
-        return not self._hold or self._now_ns is None or stamp_ns <= self._now_ns
+        return not self._hold or stamp_ns <= (self._now_ns or 0)  # a clock not given yet stands at 0
 
     def _evict(self) -> None:
         ahead = [s for s in self._pending if self._now_ns is not None and s > self._now_ns]

@@ -5,7 +5,8 @@ Every input is judged where it arrives. A message that its port cannot read, or 
 taken (for a latched input: than the message kept) or more than `max_stamp_lead_s` ahead of the node's clock, is
 refused: counted per topic and reason on /diagnostics (hawkeye_common.diagnostics.REFUSED_SUFFIX), logged (throttled),
 and it takes no part in any step. On sim time a step is taken only once /clock has reached its stamp, so that no
-message, whatever its stamp, can complete a step the sim has not published."""
+message, whatever its stamp, can complete a step the sim has not published; before the first /clock no stamp is too
+far ahead, so that a node restarted in the middle of a run takes the step the sim re-sends to it."""
 
 from __future__ import annotations
 
@@ -29,9 +30,10 @@ from hawkeye_common.ros_params import NodeParams
 from hawkeye_common.stage import Port, Stage, StageFactory
 
 _CLOCK_HISTORY = 64  # stamps whose /clock arrival is kept (3 s at 20 Hz)
-# Reasons for refusing a message besides the join's (hawkeye_common.lockstep): its port cannot read it; a latched
-# input's stamp is older than the one its node keeps.
+# Reasons for refusing a message besides the join's (hawkeye_common.lockstep): its port cannot read it, or reads a
+# value beyond the bounds of hawkeye_common.conversions; a latched input's stamp is older than the one its node keeps.
 MALFORMED = "malformed"
+IMPLAUSIBLE = "implausible value"
 OLDER_THAN_KEPT = "stamp older than the message kept"
 STEP_REFUSED = "(step)"  # the topic under which a node counts the stamps its stage refused as a whole
 
@@ -57,7 +59,7 @@ class StageNode(HawkeyeNode):
         self.stage: Stage = factory(params, self.log)
         stage = self.stage
         inputs = params.config(InputConfig)
-        sim_time = bool(self.get_parameter("use_sim_time").value)
+        sim_time = self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self.out = OutputCache([self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.outputs])
         self.extra_pubs = [self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.extras]
         self._latched: dict[Hashable, Any] = {key: None for key in stage.latched}
@@ -90,14 +92,31 @@ class StageNode(HawkeyeNode):
         def on_data(msg: Any) -> None:
             try:
                 stamp_ns = cdr.header_stamp_ns(msg) if port.raw else cv.to_ns(msg.header.stamp)
-                value = port.take(msg)
             except ValueError as exc:
                 self.refuse(topic, MALFORMED, str(exc))
                 return
-            refused = self.join.add(key, stamp_ns, value, self.get_clock().now().nanoseconds)
+            taken, value = self._read(port, msg, topic)
+            if not taken:
+                return
+            refused = self.join.add(key, stamp_ns, value, self._now_ns())
             if refused is not None:
                 self.refuse(topic, refused, f"stamped {stamp_ns * 1e-9:.3f} s")
         return on_data
+
+    def _read(self, port: Port, msg: Any, topic: str) -> tuple[bool, Any]:
+        """(True, what `port` reads of `msg`), or (False, None) with the message refused."""
+        try:
+            return True, port.take(msg)
+        except cv.ImplausibleError as exc:
+            self.refuse(topic, IMPLAUSIBLE, str(exc))
+        except ValueError as exc:
+            self.refuse(topic, MALFORMED, str(exc))
+        return False, None
+
+    def _now_ns(self) -> int | None:
+        """The node's clock, None on sim time before its first /clock (a node started in the middle of a run)."""
+        now_ns = self.get_clock().now().nanoseconds
+        return None if now_ns == 0 and self._sim_time else now_ns
 
     def _check_inputs(self) -> None:
         last = self.join.last_completed
@@ -132,12 +151,11 @@ class StageNode(HawkeyeNode):
 
         def on_msg(msg: Any) -> None:
             stamp_ns = cv.to_ns(msg.header.stamp)
-            try:
-                value = port.take(msg)
-            except ValueError as exc:
-                self.refuse(topic, MALFORMED, str(exc))
+            taken, value = self._read(port, msg, topic)
+            if not taken:
                 return
-            if stamp_ns > self.get_clock().now().nanoseconds + self._lead_ns:
+            now_ns = self._now_ns()
+            if now_ns is not None and stamp_ns > now_ns + self._lead_ns:
                 self.refuse(topic, AHEAD_OF_CLOCK, f"stamped {stamp_ns * 1e-9:.3f} s")
                 return
             if kept_ns and stamp_ns < kept_ns[0]:

@@ -1,7 +1,9 @@
 """Evaluator node: records ground truth, perception estimates and commands per sim step (acknowledging each complete
 step on `evaluator/step_done`) and, when the sim reports the end of the run on /diagnostics, writes the run's
-metrics as JSON (`output`) and ends. It is the only consumer of ground truth besides the camera simulation and the
-recorder."""
+metrics as JSON (`output`) and ends. Anything on the domain can publish that report, so it is believed only once it
+has stood for REPORT_SETTLE_S of wall time with no later step completing, and refused when it is stamped more than
+REPORT_LEAD_S after the newest step or while another report is pending. It is the only consumer of ground truth
+besides the camera simulation and the recorder."""
 
 from __future__ import annotations
 
@@ -30,6 +32,13 @@ from hawkeye_planner.formation import FormationConfig
 from hawkeye_common.usv import UsvLimits
 from hawkeye_eval.evaluate import DEFAULT_BAND_M, IncompleteRun, StepTables, evaluate_run
 
+REPORT_SETTLE_S = 0.5  # wall time a run-complete report must stand, no later step completing, before it is believed
+REPORT_LEAD_S = 0.5  # how far past the newest step a run-complete report may be stamped (its step may come after it)
+# Why a run-complete report was refused (counted on /diagnostics under the topic /diagnostics).
+REPORT_AHEAD = "run complete stamped ahead of the run"
+REPORT_PENDING = "run complete while another is pending"
+REPORT_OVERTAKEN = "run complete followed by a later step"
+
 
 @dataclass(frozen=True)
 class EvaluatorConfig:
@@ -53,6 +62,8 @@ class EvaluatorNode(HawkeyeNode):
         self.sim_report: dict[str, str] | None = None
         self.final_stamp: int | None = None
         self._deadline = math.inf
+        self._reported_at = 0.0  # monotonic s
+        self._newest: int | None = None  # the newest step stamp received
         # Odometries and poses are read from their CDR (hawkeye_common.cdr): rclpy's messages cost more than the
         # tables.
         self.create_subscription(Odometry, topics.UAV_ODOM, self._on_uav, topics.STATE_QOS, raw=True)
@@ -76,9 +87,15 @@ class EvaluatorNode(HawkeyeNode):
         re-sent step is acknowledged again)."""
         got = self._got.setdefault(stamp, set())
         got.add(key)
+        self._newest = stamp if self._newest is None else max(self._newest, stamp)
         if len(got) == 1 + 3 * self.n:
             self.done_pub.publish(Header(stamp=cv.to_stamp(stamp)))
             self.trace.end(stamp)
+            if self.final_stamp is not None and stamp > self.final_stamp:  # the run went on: that was not its end
+                self.refuse(topics.DIAGNOSTICS, REPORT_OVERTAKEN,
+                            f"stamped {self.final_stamp * 1e-9:.3f} s, then a whole step at {stamp * 1e-9:.3f} s")
+                self.final_stamp = self.sim_report = None
+                self._deadline = math.inf
 
     def _take(self, topic: str, take: Callable[[], int], key: tuple) -> None:
         """Put a message into the tables (`take` returns its stamp) and note its arrival; a malformed one is
@@ -104,9 +121,18 @@ class EvaluatorNode(HawkeyeNode):
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         report = run_complete_values(msg)
-        if report is not None and self.sim_report is None:
-            self.final_stamp, self.sim_report = report
-            self._deadline = time.monotonic() + self.cfg.completion_timeout_s
+        if report is None or (self.final_stamp is not None and report[0] == self.final_stamp):
+            return
+        stamp, values = report
+        reason = (REPORT_PENDING if self.final_stamp is not None
+                  else REPORT_AHEAD if self._newest is None or stamp > self._newest + round(REPORT_LEAD_S * 1e9)
+                  else None)
+        if reason is not None:
+            self.refuse(topics.DIAGNOSTICS, reason, f"stamped {stamp * 1e-9:.3f} s")
+            return
+        self.final_stamp, self.sim_report = stamp, values
+        self._reported_at = time.monotonic()
+        self._deadline = self._reported_at + self.cfg.completion_timeout_s
 
     def _complete(self) -> bool:
         return len(self._got.get(self.final_stamp, ())) == 1 + 3 * self.n
@@ -114,8 +140,9 @@ class EvaluatorNode(HawkeyeNode):
     def _check_complete(self) -> None:
         if self.sim_report is None:
             return
-        timed_out = time.monotonic() > self._deadline
-        if not (self._complete() or timed_out):
+        now = time.monotonic()
+        timed_out = now > self._deadline
+        if not ((self._complete() and now - self._reported_at >= REPORT_SETTLE_S) or timed_out):
             return
         try:
             summary = evaluate_run(self.tables, self.final_stamp, self.sim_report, self.formation.slots,

@@ -7,9 +7,11 @@ Pacing. `lockstep`: step k+1 is integrated only once every controller has answer
 `usv_<i>/lockstep/ack` carries the step's stamp and the same Twist as its cmd_vel); a step whose answers do not
 arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic` set, an observer (the evaluator)
 must also have taken in step k-1 (so that it works beside step k rather than on the loop's path), and the last
-step before the run ends. `realtime`: steps follow the wall clock; each cmd_vel is applied from the moment it
-arrives, within the step, as a boat's autopilot would; a USV whose answer to the previous step has not arrived at
-the next step's time counts a stale command.
+step before the run ends. A node of `wait_for_nodes` that announces itself while a step waits (it was restarted)
+gets the step re-sent at once, once it has matched its publishers, and again every REJOIN_WAIT_S until answered.
+`realtime`: steps follow the wall clock; each cmd_vel is applied from the moment it arrives, within the step, as a
+boat's autopilot would; a USV whose answer to the previous step has not arrived at the next step's time counts a
+stale command.
 
 Start and end. Stepping starts once hawkeye_sim.start_barrier lets it: every node named in `wait_for_nodes` has
 announced itself and matched, and the `recorder` records everything (or every one of `recorder_topics`). The run ends
@@ -43,6 +45,8 @@ from hawkeye_sim.plant import Plant
 from hawkeye_sim.start_barrier import StartBarrier
 
 PACINGS = ("lockstep", "realtime")
+TOO_MANY_COMMANDS = "more than max_commands_per_step"  # why the sim refused a cmd_vel
+REJOIN_WAIT_S = 0.25  # wall time a lockstep step must have waited before a node's announcement re-sends it
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,9 @@ class SimConfig:
     duration_s: float = param(60.0, "simulated time after which the sim ends the run", "s")
     pacing: str = param("lockstep", "'lockstep' (deterministic, as fast as the graph can go) or 'realtime'")
     lockstep_timeout_s: float = param(2.0, "wall time after which an unanswered step is re-sent", "s")
+    max_commands_per_step: int = param(4, "cmd_vel messages a USV's autopilot takes per published step (a re-sent "
+                                       "step counts afresh); more are refused, so that a flood of them cannot "
+                                       "slow the world's steps")
     progress_period_s: float = param(5.0, "simulated time between progress log lines", "s")
     wait_for_nodes: str = param("", "comma-separated fully qualified names of nodes that must have announced "
                                 "themselves on hawkeye/node_ready, with their subscriptions in the graph, before "
@@ -67,7 +74,7 @@ class SimConfig:
                                 "'evaluator/step_done'")
 
     def __post_init__(self) -> None:
-        require_positive(self, "duration_s", "lockstep_timeout_s", "progress_period_s")
+        require_positive(self, "duration_s", "lockstep_timeout_s", "progress_period_s", "max_commands_per_step")
         require(self.pacing in PACINGS, "pacing", f"must be one of {PACINGS}, got {self.pacing!r}")
 
     def is_last(self, t_ns: int) -> bool:
@@ -121,6 +128,7 @@ class SimNode(HawkeyeNode):
         self._last_twist: list[Twist | None] = [None] * n
         self._arrived: list[tuple[float, int, Twist]] = []  # real time: (monotonic s, USV, cmd_vel) not yet applied
         self._ack: list[tuple[int, tuple[float, ...]] | None] = [None] * n
+        self._commands_taken = [0] * n  # cmd_vel messages taken since the step was published
         self.stale_commands = 0
         self.resends = 0
         self.rejected_commands = 0
@@ -140,8 +148,10 @@ class SimNode(HawkeyeNode):
         self._observer_stamp: int | None = None
         if self.cfg.observer_topic:
             self.create_subscription(Header, self.cfg.observer_topic, self._on_observer, topics.STATE_QOS)
+        self._rejoining = False  # a node announced itself while the step in hand waited (lockstep)
         if self.cfg.pacing == "lockstep":
             self.create_timer(self.cfg.lockstep_timeout_s / 4, self._check_timeout, clock=self._wall)
+            self.create_timer(REJOIN_WAIT_S, self._resend_for_rejoin, clock=self._wall)
         self.get_logger().info(
             f"{n} USVs, step {self.plant.cfg.step_s} s, duration {self.cfg.duration_s} s, pacing {self.cfg.pacing}, "
             f"UAV model {type(self.plant.uav).__name__}")
@@ -153,6 +163,27 @@ class SimNode(HawkeyeNode):
     def _on_ready(self, msg: DiagnosticStatus) -> None:
         if not self.barrier.take(msg):
             self.log.warning(f"malformed announcement of {msg.name!r} dropped", throttle_duration_sec=5.0)
+            return
+        if self._rejoins(msg.name):
+            self._rejoining = True
+            self.get_logger().info(f"{msg.name} announced itself while step {self.plant.k} waits (restarted?): "
+                                   f"re-sending the step every {REJOIN_WAIT_S:g} s until it is answered")
+            self._resend_for_rejoin()
+
+    def _resend_for_rejoin(self) -> None:
+        """Re-send the waiting step for a node that rejoined, until it is answered: the node's subscriptions have
+        matched, but the writers at their other ends may match them a little later."""
+        if self._rejoining and not self._done and time.monotonic() - self._sent_at >= REJOIN_WAIT_S:
+            self.resends += 1
+            self._publish_step()
+
+    def _rejoins(self, name: str) -> bool:
+        """In lockstep, a node of the run (re)started while a step has waited for answers for REJOIN_WAIT_S, and
+        matched a publisher on each of its subscriptions: it can take the step if it is sent again now."""
+        if (self.cfg.pacing != "lockstep" or not self._started or self._done or name not in self.barrier.wanted
+                or time.monotonic() - self._sent_at < REJOIN_WAIT_S):
+            return False
+        return all(n > 0 for n in self.barrier.announcements[name].publishers_matched.values())
 
     def _start_when_ready(self) -> None:
         pending = self.barrier.pending()
@@ -170,6 +201,10 @@ class SimNode(HawkeyeNode):
 
     # --- inputs ------------------------------------------------------------------------------------------------
     def _on_cmd(self, i: int, msg: Twist) -> None:
+        self._commands_taken[i] += 1
+        if self._commands_taken[i] > self.cfg.max_commands_per_step:
+            self.refuse("/" + topics.cmd_vel(i + 1), TOO_MANY_COMMANDS, f"at step {self.plant.k}")
+            return
         self._last_twist[i] = msg
         if self.cfg.pacing == "realtime":
             self._arrived.append((time.monotonic(), i, msg))
@@ -226,6 +261,7 @@ class SimNode(HawkeyeNode):
 
     def _advance(self) -> None:
         started = time.monotonic_ns()
+        self._rejoining = False
         if self.cfg.pacing == "realtime":
             switches = self._switches()
         else:  # the answers to the step, from its start
@@ -253,6 +289,7 @@ class SimNode(HawkeyeNode):
         return [((at - begins) / dt, i, *twist_command(msg)) for at, i, msg in now]
 
     def _publish_step(self) -> None:
+        self._commands_taken = [0] * self.plant.n_usv
         for pub, msg in zip(self.pubs, observations(self.plant)):
             pub.publish(msg)
         self.trace.end(self.plant.t_ns)  # published

@@ -28,7 +28,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from hawkeye_common.dds import default_environment
-from hawkeye_common.diagnostics import published_counts
+from hawkeye_common.diagnostics import published_per_node, published_total
 from hawkeye_common.topics import DIAGNOSTICS
 from hawkeye_bag.layout import mcap_file
 from hawkeye_bag.messages import MessageDefinitionError, message_class
@@ -64,6 +64,8 @@ class BagInfo:
     topics: list[TopicInfo]
     # Messages published per topic, from the nodes' final reports in the bag (topics without a report are absent).
     published: dict[str, int] = field(default_factory=dict)
+    # The same per node (fully qualified name -> topic -> messages).
+    published_by: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
     def message_count(self) -> int:
@@ -107,7 +109,7 @@ def read_info(bag_dir: Path) -> BagInfo:
     """Summary of a bag from its MCAP summary section (channels, schemas, statistics); for a file without one
     (the recorder was killed) from the records that can still be read."""
     path = _mcap_file(bag_dir)
-    published: dict[str, int] = {}
+    published_by: dict[str, dict[str, int]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
         try:
@@ -115,7 +117,7 @@ def read_info(bag_dir: Path) -> BagInfo:
         except Exception:  # the mcap reader raises several types for a damaged or unfinished file
             summary = None
         if summary is not None and summary.statistics is not None:
-            published = _published_in(reader)
+            published_by = _published_in(reader)
     if summary is None or summary.statistics is None:
         topics, start, end, _clean = salvage(path)
         return BagInfo([path.name + " (not finalised: completed chunks only)"], path.stat().st_size, "mcap",
@@ -130,18 +132,19 @@ def read_info(bag_dir: Path) -> BagInfo:
         distro = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}).get(
             "ros_distro", distro)
     return BagInfo([path.name], path.stat().st_size, "mcap", distro, stats.message_start_time,
-                   stats.message_end_time, sorted(topics, key=lambda t: t.name), published)
+                   stats.message_end_time, sorted(topics, key=lambda t: t.name), published_total(published_by),
+                   published_by)
 
 
-def _published_in(reader) -> dict[str, int]:
-    """Per-topic publish counts from the nodes' final reports on /diagnostics (hawkeye_common.node_main)."""
+def _published_in(reader) -> dict[str, dict[str, int]]:
+    """Per node, per-topic publish counts from the nodes' final reports on /diagnostics (hawkeye_common.node_main)."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.serialization import deserialize_message
 
     reports = []
     for _schema, _channel, message in reader.iter_messages(topics=[DIAGNOSTICS]):
         reports.extend(deserialize_message(message.data, DiagnosticArray).status)
-    return published_counts(reports)
+    return published_per_node(reports)
 
 
 def _human_size(n: int) -> str:

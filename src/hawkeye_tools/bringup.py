@@ -8,11 +8,14 @@ Each node is started as `python -m <module> --ros-args --params-file <scenario> 
 like a ROS component container) instead. The
 scenario file is an ordinary ROS 2 params file; its `/bringup` section (ignored by the nodes) says which perception
 to run (`camera` or `ideal`) and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
-SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. `--in-process`
+SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. A pipeline stage
+that dies is started again after `--respawn-delay` (as a ROS launch file's `respawn`, `respawn_delay`), by default
+in real time only; one that dies more than `--max-restarts` times within a minute stops the run. `--in-process`
 runs the same stages in this one process instead, in lockstep and without DDS (hawkeye_tools.in_process), with the
 same results; it records only with `--bag`. Before any node starts, a camera scenario's hull colours are checked
 as the detector checks them at start-up. Exit status: 0 on a complete run, 1 if a node failed, 2 on a bad scenario
-file (hull colours the detector cannot tell apart included), 130 when interrupted.
+file (hull colours the detector cannot tell apart included), 130 when interrupted. The summary counts each
+process's restarts.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,11 +65,13 @@ BACKGROUND_NODES = ("recorder", "evaluator")
 STAGE_POLICY, BACKGROUND_POLICY = "batch", "idle"
 _POLICIES = {"batch": getattr(os, "SCHED_BATCH", None), "idle": getattr(os, "SCHED_IDLE", None)}
 CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
+RESTART_WINDOW_S = 60.0  # wall time over which --max-restarts counts a node's deaths
 
 
 @dataclass
 class Child:
-    """One process of the run: a node, or a container of `nodes`; `policy`: "other", "batch" or "idle"."""
+    """One process of the run: a node, or a container of `nodes`; `policy`: "other", "batch" or "idle";
+    `respawn`: started again when it dies (RespawnPolicy)."""
 
     name: str
     argv: list[str]
@@ -75,6 +80,21 @@ class Child:
     expected_exit: bool = False
     policy: str = "other"
     nodes: list[str] = field(default_factory=list)
+    stage: bool = False
+    respawn: bool = False
+    restarts: int = 0
+    deaths: list[float] = field(default_factory=list)  # monotonic s
+    respawn_at: float | None = None  # monotonic s
+
+
+@dataclass(frozen=True)
+class RespawnPolicy:
+    """When a dead child marked `respawn` starts again: `delay_s` after its death, unless that would be more than
+    `max_restarts` restarts within `window_s` (then the run stops)."""
+
+    delay_s: float = 0.5
+    max_restarts: int = 3
+    window_s: float = RESTART_WINDOW_S
 
 
 def _child_setup(policy: str) -> None:
@@ -200,40 +220,96 @@ def build_children(args: argparse.Namespace, specs: list[NodeSpec], overrides_fi
             if spec.namespace != "/":
                 argv += ["-r", f"__ns:={spec.namespace}"]
             policy = BACKGROUND_POLICY if spec.name in BACKGROUND_NODES else STAGE_POLICY if spec.stage else "other"
-            children.append(Child(spec.name, argv, policy=policy))
+            children.append(Child(spec.name, argv, policy=policy, stage=bool(spec.stage)))
         elif groups[k][0] is spec:
             members = [f"{m.module}:{m.stage}={m.name}" for m in groups[k]]
             children.append(Child(f"container_{k + 1}", [sys.executable, "-m", "hawkeye_common.stage_container",
                                                          *members, *ros_args], policy=STAGE_POLICY,
-                                  nodes=[m.name for m in groups[k]]))
+                                  nodes=[m.name for m in groups[k]], stage=True))
     return children
 
 
+def mark_respawn(children: list[Child], patterns: str | None) -> None:
+    """Mark the children that respawn: those with a node matching one of the comma-separated `patterns` (fnmatch;
+    "*": every pipeline stage; None or empty: none). A container respawns, all its stages at once, if one of them
+    matches. ValueError for a pattern that matches nothing or a node that is no stage: the sim holds the world,
+    the evaluator and the recorder the run's record, none of which a new process could take up."""
+    for pattern in filter(None, (p.strip() for p in (patterns or "").split(","))):
+        matched = [c for c in children if any(fnmatch.fnmatchcase(n, pattern) for n in c.nodes or [c.name])]
+        if not matched:
+            raise ValueError(f"--respawn: {pattern!r} matches none of the nodes "
+                             f"{', '.join(n for c in children for n in c.nodes or [c.name])}")
+        for c in matched:
+            if not c.stage:
+                if pattern == "*":
+                    continue
+                raise ValueError(f"--respawn: {c.name} is not a pipeline stage and cannot be respawned: a new "
+                                 "process would not have its state")
+            c.respawn = True
+
+
+def _exit_status(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with code {code}"
+
+
 class Launcher:
-    def __init__(self, children: list[Child]) -> None:
+    def __init__(self, children: list[Child], respawn: RespawnPolicy | None = None) -> None:
         self.children = children
+        self.respawn = respawn or RespawnPolicy()
         self.interrupted = False
+        self._env: dict[str, str] = {}
+        self._width = 0
 
     def start(self, env: dict[str, str]) -> None:
-        width = max(len(c.name) for c in self.children) + 2
+        self._env = env
+        self._width = max(len(c.name) for c in self.children) + 2
         for c in self.children:
-            c.proc = subprocess.Popen(c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                      bufsize=1, env=env, start_new_session=True,
-                                      preexec_fn=functools.partial(_child_setup, c.policy))
-            c.reader = threading.Thread(target=_pump, args=(c, width), daemon=True)
-            c.reader.start()
+            self._spawn(c)
+
+    def _spawn(self, c: Child) -> None:
+        c.proc = subprocess.Popen(c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                  bufsize=1, env=self._env, start_new_session=True,
+                                  preexec_fn=functools.partial(_child_setup, c.policy))
+        c.reader = threading.Thread(target=_pump, args=(c, self._width), daemon=True)
+        c.reader.start()
 
     def child(self, name: str) -> Child:
         return next(c for c in self.children if c.name == name)
 
-    def unexpected_exit(self) -> Child | None:
+    def supervise(self, now: float) -> str | None:
+        """Restart the dead children that respawn, once their delay is over; None, or why the run must stop: a
+        child that died and does not respawn, or that died more than max_restarts times within the window."""
+        policy = self.respawn
         for c in self.children:
-            if c.proc is not None and c.proc.poll() is not None and not c.expected_exit:
-                return c
+            if c.respawn_at is not None:
+                if now >= c.respawn_at:
+                    c.respawn_at = None
+                    c.restarts += 1
+                    self._spawn(c)
+                    print(f"[bringup] {c.name} restarted (pid {c.proc.pid}), restart {c.restarts}", flush=True)
+                continue
+            if c.proc is None or c.proc.poll() is None or c.expected_exit:
+                continue
+            status = _exit_status(c.proc.returncode)
+            if not c.respawn:
+                return f"{c.name} {status}"
+            c.deaths = [t for t in c.deaths if now - t <= policy.window_s] + [now]
+            if len(c.deaths) > policy.max_restarts:
+                return (f"{c.name} {status}: {len(c.deaths)} deaths within {policy.window_s:g} s, more than "
+                        f"--max-restarts {policy.max_restarts}: not restarting it again")
+            c.respawn_at = now + policy.delay_s
+            print(f"[bringup] {c.name} {status}; restarting it in {policy.delay_s:g} s", flush=True)
         return None
 
     def stop(self, grace_s: float = 10.0) -> None:
         """Stop every child; the recorder last, so that it takes in the others' final messages and reports."""
+        for c in self.children:
+            c.respawn_at = None
         last = [c for c in self.children if c.name == "recorder"]
         self._stop([c for c in self.children if c not in last], grace_s)
         self._stop(last, grace_s)
@@ -272,20 +348,24 @@ class Launcher:
 
 
 def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: Path, mode: str,
-                   timing: dict | None = None, recorded: Collection[str] = ()) -> dict:
+                   timing: dict | None = None, recorded: Collection[str] = (),
+                   restarts: Mapping[str, int] | None = None, restarted_nodes: Collection[str] = ()) -> dict:
     """The run's summary: the evaluator's metrics, the run's wall time (start-up and shut-down included), the
     real-time factor while stepping, the bag and how complete it is (on the `recorded` topics if the scenario limits
-    the recorder), the scenario, the mode ("graph" or "in_process") and where the time went
-    (hawkeye_tools.step_timing; None in process: no per-node traces)."""
+    the recorder; not on those published by one of `restarted_nodes`, fully qualified: a killed process leaves no
+    count), the scenario, the mode ("graph" or "in_process"), the restarts of each process that respawns
+    (`restarts`: name -> count) and where the time went (hawkeye_tools.step_timing; None in process: no per-node
+    traces)."""
     summary = dict(metrics)
     summary["wall_time_s"] = round(wall_s, 3)
     # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
     summary["real_time_factor"] = round(summary["sim_time_s"] / summary.pop("stepping_wall_time_s"), 3)
     summary["bag"] = str(bag_dir) if bag_dir is not None else None
     if bag_dir is not None:
-        summary["recording"] = recording_summary(read_info(bag_dir), recorded)
+        summary["recording"] = recording_summary(read_info(bag_dir), recorded, restarted_nodes)
     summary["scenario"] = str(config)
     summary["mode"] = mode
+    summary["restarts"] = dict(restarts or {})
     summary["timing"] = timing
     return summary
 
@@ -299,11 +379,13 @@ def report(summary: dict, summary_path: Path) -> None:
     print(f"[bringup] summary written to {summary_path}", flush=True)
 
 
-def recording_summary(info: BagInfo, only: Collection[str] = ()) -> dict:
+def recording_summary(info: BagInfo, only: Collection[str] = (), restarted_nodes: Collection[str] = ()) -> dict:
     """Recorded against published messages per topic; `complete` when equal on every topic a node reported (of
-    `only`, the topics the recorder was limited to, if given)."""
+    `only`, the topics the recorder was limited to, if given), except those a restarted node (of `restarted_nodes`,
+    fully qualified) published: its killed process never reported what it had published."""
     recorded = {t.name: t.count for t in info.topics}
-    published = {t: n for t, n in info.published.items() if not only or t in only}
+    uncounted = {t for node in restarted_nodes for t in info.published_by.get(node, {})}
+    published = {t: n for t, n in info.published.items() if (not only or t in only) and t not in uncounted}
     return {
         "messages": info.message_count,
         "complete": bool(published) and not info.incomplete().keys() & published.keys(),
@@ -337,6 +419,7 @@ def print_table(summary: dict) -> None:
         ("perception RMS error", summary["perception_rms_error_m"], "m"),
         ("heading RMS error", summary["heading_rms_error_rad"], "rad"),
         ("stale commands", summary["stale_commands"], ""),
+        ("restarts", ", ".join(f"{name} {n}" for name, n in summary["restarts"].items() if n) or "none", ""),
         ("sim time / wall time of the run", f"{summary['sim_time_s']:.2f} / {summary['wall_time_s']:.2f}", "s"),
         ("real-time factor while stepping", summary["real_time_factor"], ""),
     ]
@@ -360,6 +443,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="run these pipeline stages (comma-separated names or patterns, e.g. "
                         "'camera,detector,planner' or 'usv_*/controller') as nodes of one process; repeatable "
                         "(default: one process per node)")
+    p.add_argument("--respawn", nargs="?", const="*", metavar="NODES",
+                   help="start these pipeline stages again when they die (comma-separated names or patterns; "
+                        "without NODES: every stage); default: every stage in real time, none in lockstep")
+    p.add_argument("--no-respawn", action="store_true", help="restart no node: the first death stops the run")
+    p.add_argument("--respawn-delay", type=float, default=RespawnPolicy.delay_s, metavar="S",
+                   help="seconds between a node's death and its restart (default %(default)s)")
+    p.add_argument("--max-restarts", type=int, default=RespawnPolicy.max_restarts, metavar="N",
+                   help=f"a node that dies more than N times within {RESTART_WINDOW_S:g} s stops the run "
+                        "(default %(default)s)")
     p.add_argument("--in-process", action="store_true",
                    help="run every stage in this process, in lockstep and without DDS (records only with --bag)")
     p.add_argument("--command-delay", type=float, default=0.0, metavar="S",
@@ -374,6 +466,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("--in-process runs every stage in this process already; --container is for the graph")
     if args.in_process and args.domain_id is not None:
         p.error("--in-process uses no DDS domain")
+    if args.respawn is not None and args.no_respawn:
+        p.error("--respawn and --no-respawn exclude each other")
+    if args.in_process and args.respawn is not None:
+        p.error("--in-process runs no processes to respawn")
+    if not args.respawn_delay >= 0.0:
+        p.error("--respawn-delay must be >= 0")
+    if args.max_restarts < 0:
+        p.error("--max-restarts must be >= 0")
     if args.command_delay and not args.in_process:
         p.error("--command-delay needs --in-process (in the graph, commands arrive when they arrive)")
     if not args.command_delay >= 0.0:
@@ -456,13 +556,15 @@ def main(argv: list[str] | None = None) -> int:
     specs = scenario_nodes(bringup.get("perception", "camera"), int(shared["n_usv"]), bag_dir is not None)
     try:
         children = build_children(args, specs, overrides_file)
+        mark_respawn(children, None if args.no_respawn else args.respawn if args.respawn is not None
+                     else "*" if args.realtime else None)
     except ValueError as exc:
         print(f"[bringup] {exc}", file=sys.stderr)
         return 2
     overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir,
                                                        [spec.name for spec in specs if spec.name != "sim"],
                                                        recorded)))
-    launcher = Launcher(children)
+    launcher = Launcher(children, RespawnPolicy(args.respawn_delay, args.max_restarts))
 
     def on_signal(signum, _frame) -> None:
         launcher.interrupted = True
@@ -471,6 +573,10 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     described = [f"{c.name} ({', '.join(c.nodes)})" if c.nodes else c.name for c in children]
     print(f"[bringup] scenario {args.config.name}: {', '.join(described)}", flush=True)
+    respawned = [c.name for c in children if c.respawn]
+    if respawned:
+        print(f"[bringup] restarted when they die (after {args.respawn_delay:g} s, at most {args.max_restarts} "
+              f"times in {RESTART_WINDOW_S:g} s): {', '.join(respawned)}", flush=True)
     t0 = time.monotonic()
     launcher.start(env)
     sim, evaluator = launcher.child("sim"), launcher.child("evaluator")
@@ -479,9 +585,8 @@ def main(argv: list[str] | None = None) -> int:
     sim_done_at: float | None = None
     while not launcher.interrupted:
         time.sleep(0.05)
-        dead = launcher.unexpected_exit()
-        if dead is not None:
-            failed = f"{dead.name} exited unexpectedly with code {dead.proc.returncode}"
+        failed = launcher.supervise(time.monotonic())
+        if failed:
             break
         if sim.proc.poll() not in (None, 0):
             failed = f"sim failed with code {sim.proc.returncode}"
@@ -508,7 +613,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[bringup] FAILED: recorder exited with code {recorder.proc.returncode}", file=sys.stderr)
         return 1
     summary = finish_summary(json.loads(metrics_path.read_text()), wall, bag_dir, args.config, "graph",
-                             timing_summary(load_traces(trace_dir)), recorded)
+                             timing_summary(load_traces(trace_dir)), recorded,
+                             {c.name: c.restarts for c in children if c.respawn},
+                             [fully_qualified(n) for c in children if c.restarts for n in c.nodes or [c.name]])
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     metrics_path.unlink()
     overrides_file.unlink()

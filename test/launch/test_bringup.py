@@ -211,3 +211,128 @@ def test_containers_group_pipeline_stages_and_refuse_the_rest():
             containers(patterns, specs)
     bad = _bringup("--container", "camera,sim", "--no-record", timeout=60)
     assert bad.returncode == 2 and "sim is not a pipeline stage" in bad.stderr
+
+
+def _supervise_until(launcher, done, timeout_s: float = 30.0) -> str | None:
+    deadline = time.monotonic() + timeout_s
+    while not done():
+        failed = launcher.supervise(time.monotonic())
+        if failed:
+            return failed
+        assert time.monotonic() < deadline, "supervision did not get there"
+        time.sleep(0.02)
+    return None
+
+
+def test_a_child_that_dies_is_restarted_after_its_delay_and_one_that_keeps_dying_stops_the_run(tmp_path, capsys):
+    from hawkeye_tools.bringup import Child, Launcher, RespawnPolicy
+
+    marker = tmp_path / "died_once"
+    # Dies at its first start, then runs until stopped.
+    flaky = Child("flaky", [sys.executable, "-c", f"import pathlib, sys, time\np = pathlib.Path({str(marker)!r})\n"
+                            "if not p.exists():\n    p.touch()\n    sys.exit(3)\nprint('up', flush=True)\n"
+                            "time.sleep(60)\n"], respawn=True, stage=True)
+    launcher = Launcher([flaky], RespawnPolicy(delay_s=0.3, max_restarts=1))
+    launcher.start(dict(os.environ))
+    try:
+        died_at = []
+        assert _supervise_until(launcher, lambda: flaky.respawn_at is not None and not died_at.append(
+            time.monotonic())) is None
+        assert _supervise_until(launcher, lambda: flaky.restarts == 1) is None
+        assert time.monotonic() - died_at[0] >= 0.3 - 0.05
+        seen: list[str] = []
+        assert _supervise_until(launcher, lambda: seen.append(capsys.readouterr().out) or "up" in seen[-1]) is None
+        assert flaky.proc.poll() is None
+    finally:
+        launcher.stop(grace_s=1.0)
+    out = "".join(seen) + capsys.readouterr().out
+    assert "[bringup] flaky exited with code 3; restarting it in 0.3 s" in out
+    assert f"[bringup] flaky restarted (pid {flaky.proc.pid}), restart 1" in out
+
+    # Always dies: restarted max_restarts times, then the run stops, saying why.
+    doomed = Child("doomed", [sys.executable, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)"],
+                   respawn=True, stage=True)
+    plain = Child("plain", [sys.executable, "-c", "import sys; sys.exit(4)"])
+    launcher = Launcher([doomed], RespawnPolicy(delay_s=0.0, max_restarts=2))
+    launcher.start(dict(os.environ))
+    failed = _supervise_until(launcher, lambda: False)
+    assert failed == ("doomed killed by SIGKILL: 3 deaths within 60 s, more than --max-restarts 2: not restarting "
+                      "it again") and doomed.restarts == 2
+    launcher = Launcher([plain])  # not marked: its first death stops the run
+    launcher.start(dict(os.environ))
+    assert _supervise_until(launcher, lambda: False) == "plain exited with code 4" and plain.restarts == 0
+
+
+def test_only_pipeline_stages_respawn():
+    import argparse
+
+    from hawkeye_tools.bringup import build_children, mark_respawn
+    from hawkeye_tools.scenario_nodes import scenario_nodes
+
+    specs = scenario_nodes("camera", 2, record=True)
+    args = argparse.Namespace(container=["usv_*/controller"], config=ROOT / "config" / "paper.yaml", log_level=None)
+
+    def marked(patterns):
+        children = build_children(args, specs, Path("overrides.yaml"))
+        mark_respawn(children, patterns)
+        return [c.name for c in children if c.respawn]
+
+    assert marked("*") == ["camera", "detector", "planner", "container_1"]
+    assert marked("planner,usv_2/controller") == ["planner", "container_1"]  # a container restarts as a whole
+    assert marked(None) == marked("") == []
+    for patterns, message in (("sim", "sim is not a pipeline stage"), ("recorder", "recorder is not"),
+                              ("usv_9/*", r"'usv_9/\*' matches none")):
+        with pytest.raises(ValueError, match=message):
+            marked(patterns)
+    for argv, message in ((["--respawn", "--no-respawn"], "exclude each other"),
+                          (["--in-process", "--respawn"], "no processes to respawn"),
+                          (["--respawn-delay", "-1"], "--respawn-delay must be >= 0"),
+                          (["--max-restarts", "-1"], "--max-restarts must be >= 0")):
+        bad = _bringup(*argv, "--no-record", timeout=60)
+        assert bad.returncode == 2 and message in bad.stderr, argv
+    bad = _bringup("--respawn", "evaluator", "--no-record", timeout=60)
+    assert bad.returncode == 2 and "evaluator is not a pipeline stage" in bad.stderr
+
+
+def test_a_killed_controller_is_restarted_and_rejoins_the_lockstep_at_the_step_it_left(tmp_path):
+    """The sim's re-send timeout is out of reach: the restarted node's own announcement has the step re-sent."""
+    import re
+    import signal
+
+    cfg = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
+    cfg["/sim"]["ros__parameters"]["lockstep_timeout_s"] = 600.0
+    cfg["/sim"]["ros__parameters"]["progress_period_s"] = 2.0
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(yaml.safe_dump(cfg))
+    summary_path = tmp_path / "summary.json"
+    proc = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bringup", "--config", str(scenario), "--respawn",
+                             "usv_*/controller", "--duration", "6", "--domain-id", "151", "--summary",
+                             str(summary_path), "--bag", str(tmp_path / "bag")], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            if "[sim]" in line and re.search(r"t = +2\.00 s", line):
+                # Every node's command line names this run's overrides file, which lives in tmp_path.
+                pids = subprocess.run(["pgrep", "-f", f"{tmp_path}.*__node:=controller -r __ns:=/usv_2$"],
+                                      capture_output=True, text=True).stdout.split()
+                assert len(pids) == 1, pids
+                os.kill(int(pids[0]), signal.SIGKILL)
+                break
+        out, _ = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+    out = "".join(lines) + out
+    assert proc.returncode == 0, out[-3000:]
+    assert "[bringup] usv_2/controller killed by SIGKILL; restarting it in 0.5 s" in out
+    assert "/usv_2/controller announced itself while step" in out
+    summary = json.loads(summary_path.read_text())
+    assert summary["restarts"] == {f"usv_{i}/controller": int(i == 2) for i in range(1, 5)}
+    assert summary["sim_time_s"] == 6.0 and summary["stale_commands"] == 0
+    assert "restarts                                 usv_2/controller 1" in out
+    # The killed process never reported what it published: its topics are not judged, the others are.
+    recording = summary["recording"]
+    assert recording["complete"], recording
+    assert recording["topics"]["/usv_2/cmd_vel"]["published"] is None
+    assert recording["topics"]["/usv_1/cmd_vel"]["published"] == recording["topics"]["/usv_1/cmd_vel"]["recorded"]

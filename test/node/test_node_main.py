@@ -13,7 +13,7 @@ from std_msgs.msg import String
 
 from conftest import spin_until
 from hawkeye_common import topics
-from hawkeye_common.diagnostics import PUBLISHED_SUFFIX, RUN_COMPLETE, published_counts
+from hawkeye_common.diagnostics import PUBLISHED_SUFFIX, RUN_COMPLETE, published_per_node, published_total
 from hawkeye_common.node_main import HawkeyeNode
 from hawkeye_common.readiness import Announcement
 from hawkeye_common.topics import STATE_QOS
@@ -31,7 +31,8 @@ def test_published_counts_sums_the_last_report_of_each_node() -> None:
         _status("/b" + PUBLISHED_SUFFIX, {"/x": 5, "/y": 2}),
         _status("/a" + PUBLISHED_SUFFIX, {"/x": 3, "/z": 1}),  # a's later report replaces its first
     ]
-    assert published_counts(reports) == {"/x": 8, "/y": 2, "/z": 1}
+    assert published_per_node(reports) == {"/a": {"/x": 3, "/z": 1}, "/b": {"/x": 5, "/y": 2}}
+    assert published_total(published_per_node(reports)) == {"/x": 8, "/y": 2, "/z": 1}
 
 
 def _listen(node, msg_type, topic: str, qos) -> list:

@@ -22,7 +22,7 @@ from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
 from hawkeye_perception.detector_node import DetectorStage
 from hawkeye_sim.camera_node import CameraStage
 from hawkeye_common.stage_node import MALFORMED
-from hawkeye_eval.evaluator_node import EvaluatorNode
+from hawkeye_eval.evaluator_node import REPORT_AHEAD, REPORT_OVERTAKEN, REPORT_PENDING, EvaluatorNode
 
 TRUTH = np.array([[-20.0, -2.5, 0.0], [-12.3, 7.52, 0.4], [-20.0, -7.5, -0.3], [-18.77, 2.5, 3.0]])
 
@@ -109,6 +109,17 @@ def test_detector_drops_a_malformed_image_and_keeps_going(ros_context, executor)
     assert cv.pose2d(got[-1]) is None  # an empty sea: not seen, nothing invented
 
 
+def run_complete(stamp_ns: int, steps: int) -> DiagnosticArray:
+    """The sim's end-of-run report as a stranger could send it too."""
+    diag = DiagnosticArray()
+    diag.header.stamp = cv.to_stamp(stamp_ns)
+    diag.status = [DiagnosticStatus(name=RUN_COMPLETE, values=[
+        KeyValue(key="steps", value=str(steps)), KeyValue(key="sim_time_s", value=str(stamp_ns * 1e-9)),
+        KeyValue(key="stale_commands", value="0"), KeyValue(key="resent_steps", value="0"),
+        KeyValue(key="pacing", value="lockstep"), KeyValue(key="wall_time_s", value="12.5")])]
+    return diag
+
+
 def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_path):
     out = tmp_path / "metrics.json"
     node = EvaluatorNode(context=ros_context, parameter_overrides=[Parameter("output", value=str(out)),
@@ -148,17 +159,22 @@ def test_evaluator_writes_metrics_from_ground_truth(ros_context, executor, tmp_p
         for i in range(1, 5):
             pose_pubs[i - 1].publish(cv.pose_stamped(k * dt_ns, None))
         spin_until(executor, lambda: k * dt_ns in done, on_idle=lambda: state(k))
-    diag = DiagnosticArray()
-    diag.header.stamp = cv.to_stamp(steps * dt_ns)
-    diag.status = [DiagnosticStatus(name=RUN_COMPLETE, values=[
-        KeyValue(key="steps", value=str(steps)), KeyValue(key="sim_time_s", value="50.0"),
-        KeyValue(key="stale_commands", value="0"), KeyValue(key="resent_steps", value="0"),
-        KeyValue(key="pacing", value="lockstep"), KeyValue(key="wall_time_s", value="12.5")])]
-    diag_pub.publish(diag)
+        if k == 250:  # a stranger says the run is over in its middle: the next whole step refutes it
+            diag_pub.publish(run_complete(k * dt_ns, k))
+            spin_until(executor, lambda: node.final_stamp == 250 * dt_ns)
+            diag_pub.publish(run_complete(249 * dt_ns, k))  # while that one is pending
+            spin_until(executor, lambda: (topics.DIAGNOSTICS, REPORT_PENDING) in node.refused)
+        if k == 260:  # far ahead of the run
+            diag_pub.publish(run_complete(10**15, k))
+            spin_until(executor, lambda: (topics.DIAGNOSTICS, REPORT_AHEAD) in node.refused)
+        assert not node.finished.done()
+    diag_pub.publish(run_complete(steps * dt_ns, steps))
     spin_until(executor, node.finished.done)
     assert node.finished.result() == 0
-    assert node.refused == {("/" + t, MALFORMED): 1 for t in
-                            (topics.UAV_ODOM, *(f(i) for f in (topics.ground_truth, topics.pose) for i in range(1, 5)))}
+    assert node.refused == {**{("/" + t, MALFORMED): 1 for t in (topics.UAV_ODOM, *(
+        f(i) for f in (topics.ground_truth, topics.pose) for i in range(1, 5)))},
+        (topics.DIAGNOSTICS, REPORT_OVERTAKEN): 1, (topics.DIAGNOSTICS, REPORT_PENDING): 1,
+        (topics.DIAGNOSTICS, REPORT_AHEAD): 1}
     m = json.loads(out.read_text())
     assert m["convergence_time_s"] == 10.0 and m["band_m"] == 0.01
     assert m["convergence_times_s"]["0.05"] == 10.0

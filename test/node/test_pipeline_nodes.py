@@ -23,7 +23,7 @@ from hawkeye_common.topics import STATE_QOS
 from hawkeye_control.controller_node import ControllerStage
 from hawkeye_planner.apf_node import PlannerStage
 from hawkeye_sim.ideal_sensor_node import IdealSensorStage
-from hawkeye_sim.sim_node import SimNode
+from hawkeye_sim.sim_node import TOO_MANY_COMMANDS, SimNode
 
 SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])
 
@@ -166,9 +166,9 @@ def test_ideal_sensor_republishes_ground_truth_as_pose_reports(ros_context, exec
         np.testing.assert_allclose(cv.pose2d(out.msgs[topics.pose(i + 1)][0]), truth[i], atol=1e-12)
 
 
-def _run_sim_at_1_mps(ros_context, executor, *params: Parameter) -> tuple[SimNode, Collector]:
-    """A two-USV sim of 0.5 s whose USVs are answered with v = 1 m/s, w = 0 at every step; the Collector holds the
-    ground truth and the UAV's odometry."""
+def _run_sim_at_1_mps(ros_context, executor, *params: Parameter, strays: int = 0) -> tuple[SimNode, Collector]:
+    """A two-USV sim of 0.5 s whose USVs are answered with v = 1 m/s, w = 0 at every step, and then sent `strays`
+    more cmd_vel of v = 3 m/s; the Collector holds the ground truth and the UAV's odometry."""
     sim = SimNode(context=ros_context, parameter_overrides=[
         Parameter("duration_s", value=0.5), Parameter("lockstep_timeout_s", value=0.5),
         Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0, 0.0, 5.0, math.pi / 2]), *params])
@@ -187,6 +187,10 @@ def _run_sim_at_1_mps(ros_context, executor, *params: Parameter) -> tuple[SimNod
         a = TwistStamped()
         a.header.stamp, a.twist = m.header.stamp, tw
         ack[i].publish(a)
+        stray = Twist()
+        stray.linear.x = 3.0
+        for _ in range(strays):
+            cmd[i].publish(stray)
 
     for i in (0, 1):
         driver.create_subscription(Odometry, topics.ground_truth(i + 1), lambda m, i=i: answer(m, i), STATE_QOS)
@@ -206,6 +210,15 @@ def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
 
     spin_until(executor, lambda: stamps() and stamps()[-1] == 500_000_000)
     assert stamps() == [k * 50_000_000 for k in range(11)]
+
+
+def test_the_sim_takes_at_most_max_commands_per_step_of_each_usv(ros_context, executor):
+    """After the answer, a flood of other commands: the autopilot follows the first few and refuses the rest."""
+    sim, _ = _run_sim_at_1_mps(ros_context, executor, Parameter("max_commands_per_step", value=1), strays=5)
+    assert sim.finished.result() == 0 and sim.plant.k == 10
+    np.testing.assert_allclose(sim.plant.usv[0], [0.5, 0.0, 0.0], atol=1e-12)  # as without the strays
+    refused = sim.refused[("/" + topics.cmd_vel(1), TOO_MANY_COMMANDS)]
+    assert 5 * 10 <= refused <= 5 * 11 + 5 * sim.resends  # the last step's answer may come after its publication
 
 
 def test_sim_with_fossen_dynamics_and_waves_moves_the_hulls_as_the_core_does(ros_context, executor):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -356,16 +357,18 @@ def test_a_reference_with_an_unknown_joint_kind_is_malformed() -> None:
         cv.reference(msg)
 
 
-_finite = st.floats(-1e6, 1e6)
+_finite = st.floats(-cv.MAX_ABS_POSITION_M, cv.MAX_ABS_POSITION_M)
+_speed = st.floats(-cv.MAX_ABS_SPEED_MPS, cv.MAX_ABS_SPEED_MPS)
 _xy = st.tuples(_finite, _finite).map(np.array)
-_state = st.tuples(_finite, _finite, st.floats(-math.pi, math.pi), _finite, _finite, _finite)
+_vxy = st.tuples(_speed, _speed).map(np.array)
+_state = st.tuples(_finite, _finite, st.floats(-math.pi, math.pi), _speed, _speed, _speed)
 
 
 @st.composite
 def _references(draw: st.DrawFn) -> cv.Reference:
     others = draw(st.lists(st.integers(0, 9), unique=True, max_size=5))
     k = draw(st.integers(0, len(others)))
-    return cv.Reference(draw(st.integers(0, 2**31 * 10**9 - 1)), draw(_xy), draw(_xy), draw(_xy), draw(_xy),
+    return cv.Reference(draw(st.integers(0, 2**31 * 10**9 - 1)), draw(_xy), draw(_vxy), draw(_xy), draw(_vxy),
                         draw(st.none() | _xy), own=draw(st.none() | _state.map(np.array)),
                         neighbours=np.array([draw(_state) for _ in others[:k]]).reshape(-1, 6),
                         shares=np.array([draw(st.sampled_from([0.0, 0.5, 1.0])) for _ in others[:k]]),
@@ -391,6 +394,28 @@ def test_reference_bytes_read_the_same_through_rclpy_and_directly(ref: cv.Refere
         np.testing.assert_allclose(direct.own, ref.own, atol=1e-9)  # the yaw through a quaternion
     np.testing.assert_allclose(direct.neighbours, ref.neighbours, atol=1e-9)
     np.testing.assert_array_equal(direct.obstacles, ref.obstacles)
+
+
+def test_values_no_boat_or_uav_has_are_refused_as_implausible() -> None:
+    far, fast = 1.01 * cv.MAX_ABS_POSITION_M, 1.01 * cv.MAX_ABS_SPEED_MPS
+    at = cv.MAX_ABS_POSITION_M
+    assert cv.pose2d(cv.pose_stamped(0, np.array([at, -at, 0.0])))[:2].tolist() == [at, -at]  # the bound itself
+    with pytest.raises(cv.ImplausibleError, match="pose position beyond"):
+        cv.pose2d(cv.pose_stamped(0, np.array([0.0, far, 0.0])))
+    with pytest.raises(cv.ImplausibleError, match="odometry position beyond"):
+        cv.odometry_pose2d(cv.odometry(0, "usv_1/base_link", np.array([far, 0.0, 0.0]), (0.0, 0.0, 0.0),
+                                       np.zeros(3), np.zeros(3)))
+    with pytest.raises(cv.ImplausibleError, match="UAV odometry velocity beyond"):
+        cv.uav_observation(cv.odometry(0, "uav/base_link", np.array([0.0, 0.0, 30.0]), (0.0, 0.0, 0.0),
+                                       np.array([fast, 0.0, 0.0]), np.zeros(3)))
+    with pytest.raises(cv.MessageError, match="not finite"):
+        cv.odometry_pose2d(cv.odometry(0, "usv_1/base_link", np.array([math.nan, 0.0, 0.0]), (0.0, 0.0, 0.0),
+                                       np.zeros(3), np.zeros(3)))
+    slow = cv.Reference(0, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+    for field, value, what in (("point", np.array([far, 0.0]), "position"), ("velocity", np.array([0.0, fast]),
+                                                                              "velocity")):
+        with pytest.raises(cv.ImplausibleError, match=f"reference {what} beyond"):
+            cv.reference_from_cdr(cv.reference_cdr(dataclasses.replace(slow, **{field: value}), "usv_1"))
 
 
 @settings(max_examples=200, deadline=None)

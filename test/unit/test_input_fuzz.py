@@ -1,6 +1,6 @@
 """Every input port of every pipeline stage against malformed, extreme and wrongly typed messages: its `read`
 either refuses the message with a ValueError (the node then counts and drops it) or gives a value that the stage's
-step takes without failing; and the stamp join keeps the step in hand whatever else arrives."""
+step takes without failing or overflowing; and the stamp join keeps the step in hand whatever else arrives."""
 
 from __future__ import annotations
 
@@ -94,6 +94,7 @@ def test_every_kind_of_stage_is_fuzzed(graph) -> None:
 
 
 @pytest.mark.parametrize("name", STAGES)
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # an overflow in a stage's arithmetic fails the test
 def test_a_port_refuses_what_it_cannot_read_and_its_stage_takes_what_it_reads(graph, name: str) -> None:
     g, first = graph
     node = next(n for n in g.nodes if n.spec.name == name)

@@ -205,6 +205,21 @@ def test_a_held_join_completes_a_stamp_only_once_the_clock_has_reached_it() -> N
     assert completed == [120, 150, 200]
 
 
+def test_before_its_clock_is_given_a_held_join_takes_a_later_step_once_the_clock_gets_there() -> None:
+    """A node restarted in the middle of a run: the re-sent step's inputs may come before its first /clock."""
+    completed: list[int] = []
+    join = StampJoin(KEYS, lambda s, d: completed.append(s), lead_ns=100, hold=True)
+    for key in KEYS:  # no lead check without a clock, but held: the clock stands at 0
+        assert join.add(key, 10**10, "x") is None
+    assert completed == [] and join.held == [10**10]
+    join.advance(10**10)
+    assert completed == [10**10]
+    first = StampJoin(KEYS, lambda s, d: completed.append(s), lead_ns=100, hold=True)
+    for key in KEYS:  # the run's first step, stamped 0, before the first /clock
+        first.add(key, 0, "x")
+    assert completed == [10**10, 0]
+
+
 def test_what_comes_ahead_of_the_clock_cannot_push_out_the_step_in_hand() -> None:
     completed: list[tuple[int, dict]] = []
     join = StampJoin(KEYS, lambda s, d: completed.append((s, dict(d))), history=3, lead_ns=10**9, hold=True)
