@@ -63,7 +63,6 @@ class EvaluatorNode(HawkeyeNode):
         self.final_stamp: int | None = None
         self._deadline = math.inf
         self._reported_at = 0.0  # monotonic s
-        self._newest: int | None = None  # the newest step stamp received
         # Odometries and poses are read from their CDR (hawkeye_common.cdr): rclpy's messages cost more than the
         # tables.
         self.create_subscription(Odometry, topics.UAV_ODOM, self._on_uav, topics.STATE_QOS, raw=True)
@@ -87,7 +86,6 @@ class EvaluatorNode(HawkeyeNode):
         re-sent step is acknowledged again)."""
         got = self._got.setdefault(stamp, set())
         got.add(key)
-        self._newest = stamp if self._newest is None else max(self._newest, stamp)
         if len(got) == 1 + 3 * self.n:
             self.done_pub.publish(Header(stamp=cv.to_stamp(stamp)))
             self.trace.end(stamp)
@@ -124,8 +122,9 @@ class EvaluatorNode(HawkeyeNode):
         if report is None or (self.final_stamp is not None and report[0] == self.final_stamp):
             return
         stamp, values = report
+        newest = max(self._got, default=None)  # the newest step received
         reason = (REPORT_PENDING if self.final_stamp is not None
-                  else REPORT_AHEAD if self._newest is None or stamp > self._newest + round(REPORT_LEAD_S * 1e9)
+                  else REPORT_AHEAD if newest is None or stamp > newest + round(REPORT_LEAD_S * 1e9)
                   else None)
         if reason is not None:
             self.refuse(topics.DIAGNOSTICS, reason, f"stamped {stamp * 1e-9:.3f} s")

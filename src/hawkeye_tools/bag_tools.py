@@ -62,10 +62,13 @@ class BagInfo:
     start_ns: int
     end_ns: int
     topics: list[TopicInfo]
-    # Messages published per topic, from the nodes' final reports in the bag (topics without a report are absent).
-    published: dict[str, int] = field(default_factory=dict)
-    # The same per node (fully qualified name -> topic -> messages).
+    # Messages published per node (fully qualified name) and topic, from the nodes' final reports in the bag.
     published_by: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    @property
+    def published(self) -> dict[str, int]:
+        """Messages published per topic, summed over the nodes (topics without a report are absent)."""
+        return published_total(self.published_by)
 
     @property
     def message_count(self) -> int:
@@ -132,8 +135,7 @@ def read_info(bag_dir: Path) -> BagInfo:
         distro = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}).get(
             "ros_distro", distro)
     return BagInfo([path.name], path.stat().st_size, "mcap", distro, stats.message_start_time,
-                   stats.message_end_time, sorted(topics, key=lambda t: t.name), published_total(published_by),
-                   published_by)
+                   stats.message_end_time, sorted(topics, key=lambda t: t.name), published_by)
 
 
 def _published_in(reader) -> dict[str, dict[str, int]]:
@@ -172,15 +174,16 @@ def format_info(info: BagInfo) -> str:
         f"End:               {_when(info.end_ns)}",
         f"Messages:          {info.message_count}",
     ]
+    counts = info.published
     for k, t in enumerate(info.topics):
         head = "Topic information: " if k == 0 else " " * 19
-        published = f" | Published: {info.published[t.name]}" if t.name in info.published else ""
+        published = f" | Published: {counts[t.name]}" if t.name in counts else ""
         lines.append(f"{head}Topic: {t.name} | Type: {t.type} | Count: {t.count}{published} | "
                      f"Serialization Format: {t.serialization_format}")
-    if info.published:
+    if counts:
         lost = info.incomplete()
         lines.append("Completeness:      " + (
-            f"every message of the {len(info.published)} topics with publisher reports" if not lost else
+            f"every message of the {len(counts)} topics with publisher reports" if not lost else
             "LOST " + ", ".join(f"{topic} {rec}/{pub}" for topic, (rec, pub) in lost.items())))
     return "\n".join(lines) + "\n"
 

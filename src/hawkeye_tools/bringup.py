@@ -179,6 +179,11 @@ def check_perception(config: Path, bringup: dict) -> None:
     detector_hulls(MappingParams(parameters_of("/detector", [read_params_file(config)])))
 
 
+def _split_patterns(option: str) -> list[str]:
+    """The non-empty comma-separated patterns of an option's value."""
+    return [p.strip() for p in option.split(",") if p.strip()]
+
+
 def containers(patterns: list[str], specs: list[NodeSpec]) -> list[list[NodeSpec]]:
     """The run's nodes grouped as `--container` asks: per option, the pipeline stages whose names match one of its
     comma-separated patterns (fnmatch: usv_*/controller), in start order. ValueError for a pattern that matches
@@ -187,7 +192,7 @@ def containers(patterns: list[str], specs: list[NodeSpec]) -> list[list[NodeSpec
     groups, taken = [], set()
     for option in patterns:
         group = []
-        for pattern in filter(None, (p.strip() for p in option.split(","))):
+        for pattern in _split_patterns(option):
             matched = [spec for spec in specs if fnmatch.fnmatchcase(spec.name, pattern)]
             if not matched:
                 raise ValueError(f"--container {option}: {pattern!r} matches none of the nodes "
@@ -234,7 +239,7 @@ def mark_respawn(children: list[Child], patterns: str | None) -> None:
     "*": every pipeline stage; None or empty: none). A container respawns, all its stages at once, if one of them
     matches. ValueError for a pattern that matches nothing or a node that is no stage: the sim holds the world,
     the evaluator and the recorder the run's record, none of which a new process could take up."""
-    for pattern in filter(None, (p.strip() for p in (patterns or "").split(","))):
+    for pattern in _split_patterns(patterns or ""):
         matched = [c for c in children if any(fnmatch.fnmatchcase(n, pattern) for n in c.nodes or [c.name])]
         if not matched:
             raise ValueError(f"--respawn: {pattern!r} matches none of the nodes "

@@ -213,54 +213,48 @@ def test_containers_group_pipeline_stages_and_refuse_the_rest():
     assert bad.returncode == 2 and "sim is not a pipeline stage" in bad.stderr
 
 
-def _supervise_until(launcher, done, timeout_s: float = 30.0) -> str | None:
-    deadline = time.monotonic() + timeout_s
-    while not done():
-        failed = launcher.supervise(time.monotonic())
-        if failed:
-            return failed
-        assert time.monotonic() < deadline, "supervision did not get there"
-        time.sleep(0.02)
-    return None
-
-
 def test_a_child_that_dies_is_restarted_after_its_delay_and_one_that_keeps_dying_stops_the_run(tmp_path, capsys):
     from hawkeye_tools.bringup import Child, Launcher, RespawnPolicy
 
     marker = tmp_path / "died_once"
     # Dies at its first start, then runs until stopped.
-    flaky = Child("flaky", [sys.executable, "-c", f"import pathlib, sys, time\np = pathlib.Path({str(marker)!r})\n"
-                            "if not p.exists():\n    p.touch()\n    sys.exit(3)\nprint('up', flush=True)\n"
-                            "time.sleep(60)\n"], respawn=True, stage=True)
+    flaky = Child("flaky", [sys.executable, "-c", f"import pathlib, sys, threading\np = pathlib.Path({str(marker)!r})\n"
+                            "if not p.exists():\n    p.touch()\n    sys.exit(3)\nthreading.Event().wait(60)\n"],
+                  respawn=True, stage=True)
     launcher = Launcher([flaky], RespawnPolicy(delay_s=0.3, max_restarts=1))
     launcher.start(dict(os.environ))
     try:
-        died_at = []
-        assert _supervise_until(launcher, lambda: flaky.respawn_at is not None and not died_at.append(
-            time.monotonic())) is None
-        assert _supervise_until(launcher, lambda: flaky.restarts == 1) is None
-        assert time.monotonic() - died_at[0] >= 0.3 - 0.05
-        seen: list[str] = []
-        assert _supervise_until(launcher, lambda: seen.append(capsys.readouterr().out) or "up" in seen[-1]) is None
-        assert flaky.proc.poll() is None
+        flaky.proc.wait(timeout=30)  # its first life
+        assert launcher.supervise(100.0) is None and flaky.respawn_at == pytest.approx(100.3)
+        assert launcher.supervise(100.2) is None and flaky.restarts == 0  # within its delay
+        assert launcher.supervise(100.3) is None and flaky.restarts == 1
+        with pytest.raises(subprocess.TimeoutExpired):
+            flaky.proc.wait(timeout=1.0)  # its second life goes on
+        assert launcher.supervise(101.0) is None
     finally:
         launcher.stop(grace_s=1.0)
-    out = "".join(seen) + capsys.readouterr().out
+    out = capsys.readouterr().out
     assert "[bringup] flaky exited with code 3; restarting it in 0.3 s" in out
     assert f"[bringup] flaky restarted (pid {flaky.proc.pid}), restart 1" in out
 
     # Always dies: restarted max_restarts times, then the run stops, saying why.
     doomed = Child("doomed", [sys.executable, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)"],
                    respawn=True, stage=True)
-    plain = Child("plain", [sys.executable, "-c", "import sys; sys.exit(4)"])
     launcher = Launcher([doomed], RespawnPolicy(delay_s=0.0, max_restarts=2))
     launcher.start(dict(os.environ))
-    failed = _supervise_until(launcher, lambda: False)
+    failed = None
+    for k in range(3):
+        doomed.proc.wait(timeout=30)
+        failed = launcher.supervise(float(k))  # the death: a restart due at once, or the end
+        if failed is None:
+            assert launcher.supervise(float(k)) is None and doomed.restarts == k + 1
     assert failed == ("doomed killed by SIGKILL: 3 deaths within 60 s, more than --max-restarts 2: not restarting "
                       "it again") and doomed.restarts == 2
+    plain = Child("plain", [sys.executable, "-c", "import sys; sys.exit(4)"])
     launcher = Launcher([plain])  # not marked: its first death stops the run
     launcher.start(dict(os.environ))
-    assert _supervise_until(launcher, lambda: False) == "plain exited with code 4" and plain.restarts == 0
+    plain.proc.wait(timeout=30)
+    assert launcher.supervise(0.0) == "plain exited with code 4" and plain.restarts == 0
 
 
 def test_only_pipeline_stages_respawn():

@@ -227,13 +227,14 @@ def test_bag_info_compares_recorded_with_published_counts():
 
     topics = [TopicInfo("/a", "std_msgs/msg/String", 3), TopicInfo("/b", "std_msgs/msg/String", 2),
               TopicInfo("/rosout", "rcl_interfaces/msg/Log", 7)]
-    info = BagInfo(["x_0.mcap"], 100, "mcap", "jazzy", 0, 10**9, topics, published={"/a": 3, "/b": 4, "/c": 1})
+    info = BagInfo(["x_0.mcap"], 100, "mcap", "jazzy", 0, 10**9, topics,
+                   published_by={"/n": {"/a": 3, "/b": 1, "/c": 1}, "/m": {"/b": 3}})
     # /c was reported but never recorded; /rosout has no report and is not judged.
     assert info.incomplete() == {"/b": (2, 4), "/c": (0, 1)}
     text = format_info(info)
     assert "Topic: /a | Type: std_msgs/msg/String | Count: 3 | Published: 3 |" in text
     assert "Topic: /rosout | Type: rcl_interfaces/msg/Log | Count: 7 | Serialization" in text
     assert "Completeness:      LOST /b 2/4, /c 0/1" in text
-    complete = BagInfo(["x_0.mcap"], 100, "mcap", "jazzy", 0, 10**9, topics[:1], published={"/a": 3})
+    complete = BagInfo(["x_0.mcap"], 100, "mcap", "jazzy", 0, 10**9, topics[:1], published_by={"/n": {"/a": 3}})
     assert complete.incomplete() == {}
     assert "every message of the 1 topics with publisher reports" in format_info(complete)
