@@ -83,8 +83,9 @@ def _orca_line(rel_pos: np.ndarray, rel_vel: np.ndarray, radius: float, horizon_
 
 def _closest(pref: np.ndarray, lines: list[tuple[np.ndarray, np.ndarray]], v_max: float) -> np.ndarray:
     """The velocity nearest pref in every half-plane and the disc |v| <= v_max; where none is, the one that breaks
-    them least (the smallest largest violation). Exact: the nearest point of a convex polygon cut by a disc is pref
-    scaled into the disc, its projection on an edge, or a vertex (two edges, or an edge and the circle)."""
+    them least (the smallest largest violation, _least_violating). Exact: the nearest point of a convex polygon cut by
+    a disc is pref scaled into the disc, its projection on an edge, or a vertex (two edges, or an edge and the
+    circle)."""
 
     def violation(v: np.ndarray) -> float:
         return max(_det(d, p - v) for p, d in lines)
@@ -104,7 +105,31 @@ def _closest(pref: np.ndarray, lines: list[tuple[np.ndarray, np.ndarray]], v_max
     feasible = [c for c in inside if violation(c) <= 1e-9]
     if feasible:
         return min(feasible, key=lambda c: float((c - pref) @ (c - pref)))
-    return min(inside, key=violation)
+    return min(inside + _least_violating(lines, v_max), key=violation)
+
+
+def _least_violating(lines: list[tuple[np.ndarray, np.ndarray]], v_max: float) -> list[np.ndarray]:
+    """The candidates for the velocity within |v| <= v_max that minimises the largest violation of the half-planes
+    (a line's violation at v is c - n.v, n its unit normal into the allowed side): v_max along one line's normal,
+    a point of the circle where two lines' violations are equal, or a point inside where three are."""
+    normals = [(np.array([-d[1], d[0]]), _det(d, p)) for p, d in lines]
+    out = [v_max * n for n, _ in normals]
+    for (n1, c1), (n2, c2) in combinations(normals, 2):
+        a, c = n1 - n2, c1 - c2  # a.v = c where the two are equal
+        a_sq = float(a @ a)
+        if a_sq > 1e-12:
+            foot = a * (c / a_sq)
+            h_sq = v_max * v_max - float(foot @ foot)
+            if h_sq >= 0.0:
+                along = np.array([-a[1], a[0]]) * math.sqrt(h_sq / a_sq)
+                out += [foot + along, foot - along]
+    for (n1, c1), (n2, c2), (n3, c3) in combinations(normals, 3):
+        m = np.array([n1 - n2, n1 - n3])
+        if abs(np.linalg.det(m)) > 1e-12:
+            v = np.linalg.solve(m, np.array([c1 - c2, c1 - c3]))
+            if math.hypot(v[0], v[1]) <= v_max + 1e-9:
+                out.append(v)
+    return out
 
 
 def orca(pref: np.ndarray, own: np.ndarray, neighbours: np.ndarray, shares: np.ndarray, obstacles: np.ndarray,

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hawkeye_common.kinematics import step_unicycle
@@ -106,6 +106,8 @@ velocity = st.floats(-1.0, 1.0)
 @settings(max_examples=400, deadline=None)
 @given(coordinate, coordinate, heading, velocity, velocity, coordinate, coordinate, heading, velocity, velocity,
        velocity, velocity, velocity, velocity)
+# Within the padded radius, the second USV cannot take its half of the change at v_max: it must still come nearest.
+@example(1.4375, 2.0, 1.0, 0.0, -1.0, 3.375, 0.0, 1.0, 1.0, -1.0, 1.0, 0.0, 0.0, 0.0)
 def test_a_pair_that_both_take_their_velocity_obstacles_stays_apart(x1, y1, th1, vx1, vy1, x2, y2, th2, vx2, vy2,
                                                                     px1, py1, px2, py2) -> None:
     a, b = np.array([x1, y1, th1, vx1, vy1, 0.0]), np.array([x2, y2, th2, vx2, vy2, 0.0])
