@@ -78,6 +78,17 @@ class StampJoin:
             self._evict()
         return None
 
+    def incomplete(self) -> list[int]:
+        """The stamps that have some of their inputs and are due (not held for the clock), oldest first."""
+        return sorted(s for s, slot in self._pending.items() if len(slot) < len(self.keys) and self._due(s))
+
+    def complete_partial(self, stamp_ns: int) -> None:
+        """Call `on_complete` for pending `stamp_ns` with the inputs it has, as if it were complete (a stage that
+        answers a frame without an input lost on its way). KeyError for a stamp not pending."""
+        if stamp_ns not in self._pending:
+            raise KeyError(f"stamp {stamp_ns} is not pending")
+        self._complete(stamp_ns)
+
     def advance(self, now_ns: int) -> None:
         """The node's clock reached `now_ns`: complete the newest complete stamp that is no longer ahead of it."""
         self._now_ns = now_ns

@@ -119,8 +119,9 @@ class HawkeyeNode(Node):
             self.diagnostics_pub.publish(refused_report(self.fully_qualified_name, self.refused,
                                                         self.get_clock().now().nanoseconds))
 
-    def create_counted_publisher(self, msg_type: Any, topic: str, qos: Any) -> CountedPublisher:
-        pub = CountedPublisher(self.create_publisher(msg_type, topic, qos))
+    def create_counted_publisher(self, msg_type: Any, topic: str, qos: Any, **kwargs: Any) -> CountedPublisher:
+        """A publisher whose messages count in this node's final report; `kwargs` go to create_publisher."""
+        pub = CountedPublisher(self.create_publisher(msg_type, topic, qos, **kwargs))
         self.counted.append(pub)
         return pub
 

@@ -10,12 +10,14 @@ far ahead, so that a node restarted in the middle of a run takes the step the si
 
 from __future__ import annotations
 
+import copy
+import functools
 import time
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from rclpy.clock import JumpThreshold
+from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -60,8 +62,9 @@ class StageNode(HawkeyeNode):
         stage = self.stage
         inputs = params.config(InputConfig)
         sim_time = self._sim_time = bool(self.get_parameter("use_sim_time").value)
-        self.out = OutputCache([self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.outputs])
-        self.extra_pubs = [self.create_counted_publisher(p.msg_type, p.topic, p.qos) for p in stage.extras]
+        publish = functools.partial(self.create_counted_publisher, qos_overriding_options=topics.OVERRIDABLE)
+        self.out = OutputCache([publish(p.msg_type, p.topic, copy.copy(p.qos)) for p in stage.outputs])
+        self.extra_pubs = [publish(p.msg_type, p.topic, copy.copy(p.qos)) for p in stage.extras]
         self._latched: dict[Hashable, Any] = {key: None for key in stage.latched}
         self._answer_stamp = self.latest_only(self._answer) if stage.latest_only else self._answer
         self._lead_ns = round(inputs.max_stamp_lead_s * 1e9)
@@ -69,19 +72,26 @@ class StageNode(HawkeyeNode):
                               hold=sim_time)
         for key, port in stage.inputs.items():  # refusals name the topic as resolved
             self.create_subscription(port.msg_type, port.topic,
-                                     self._on_input(key, port, self.resolve_topic_name(port.topic)), port.qos,
-                                     raw=port.raw)
+                                     self._on_input(key, port, self.resolve_topic_name(port.topic)),
+                                     copy.copy(port.qos), raw=port.raw, qos_overriding_options=topics.OVERRIDABLE)
         for key, port in stage.latched.items():
             self.create_subscription(port.msg_type, port.topic,
-                                     self._on_latched(key, port, self.resolve_topic_name(port.topic)), port.qos)
+                                     self._on_latched(key, port, self.resolve_topic_name(port.topic)),
+                                     copy.copy(port.qos), qos_overriding_options=topics.OVERRIDABLE)
         if sim_time:  # a step whose inputs came before its /clock is taken when the clock gets there
             self._jump = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None, on_clock_change=False),
                 post_callback=lambda _jump: self.join.advance(self.get_clock().now().nanoseconds))
+        self._answered_ns: int | None = None  # stamp of the last step the stage answered
         if stage.input_timeout_s > 0.0:  # on the node's clock: in lockstep, time waits for the inputs
             self._timed_out = False
             self._since_ns = self.get_clock().now().nanoseconds  # before the first step: since the node began
             self.create_timer(stage.input_timeout_s / 4, self._check_inputs)
+        self._first_input: dict[int, int] = {}  # pending stamp ns -> steady ns when its first input came
+        if stage.partial_after_s > 0.0:  # runs only while a stamp waits for its other inputs
+            self._partial_timer = self.create_timer(stage.partial_after_s, self._complete_partial,
+                                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._partial_timer.cancel()
         self._clock_reached: dict[int, int] = {}  # stamp ns -> steady ns when the clock reached it
         if stage.wants_frame_age:
             self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, QoSProfile(depth=10))
@@ -101,7 +111,23 @@ class StageNode(HawkeyeNode):
             refused = self.join.add(key, stamp_ns, value, self._now_ns())
             if refused is not None:
                 self.refuse(topic, refused, f"stamped {stamp_ns * 1e-9:.3f} s")
+            elif self.stage.partial_after_s > 0.0 and stamp_ns not in self._first_input:
+                self._first_input[stamp_ns] = time.monotonic_ns()
+                if self._partial_timer.is_canceled():
+                    self._partial_timer.reset()
         return on_data
+
+    def _complete_partial(self) -> None:
+        """Step the newest stamp whose first input came more than partial_after_s ago with the inputs it has."""
+        pending = set(self.join.incomplete())
+        self._first_input = {s: t for s, t in self._first_input.items() if s in pending}
+        cutoff = time.monotonic_ns() - round(self.stage.partial_after_s * 1e9)
+        waited = [s for s, t in self._first_input.items() if t <= cutoff]
+        if waited:
+            self.join.complete_partial(max(waited))
+            self._first_input = {s: t for s, t in self._first_input.items() if s > max(waited)}
+        if not self._first_input:
+            self._partial_timer.cancel()
 
     def _read(self, port: Port, msg: Any, topic: str) -> tuple[bool, Any]:
         """(True, what `port` reads of `msg`), or (False, None) with the message refused."""
@@ -119,7 +145,7 @@ class StageNode(HawkeyeNode):
         return None if now_ns == 0 and self._sim_time else now_ns
 
     def _check_inputs(self) -> None:
-        last = self.join.last_completed
+        last = self._answered_ns  # not a step the stage refused, such as a partial one it could not answer
         age_s = (self.get_clock().now().nanoseconds - (self._since_ns if last is None else last)) * 1e-9
         if age_s <= self.stage.input_timeout_s:
             if self._timed_out:
@@ -184,6 +210,7 @@ class StageNode(HawkeyeNode):
             self.refuse(STEP_REFUSED, "inputs refused by the stage", f"stamped {stamp_ns * 1e-9:.3f} s")
             return
         self.out.set(list(answer.messages))
+        self._answered_ns = stamp_ns
         self.trace.mark(stamp_ns, "answered")
         if any(pub.get_subscription_count() > 0 for pub in self.extra_pubs):
             for pub, msg in zip(self.extra_pubs, answer.extras()):

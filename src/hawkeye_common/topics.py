@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
@@ -17,6 +18,11 @@ EVALUATOR_DONE = "evaluator/step_done"  # std_msgs/Header: the evaluator has eve
 # Reliable with room for a slow recorder or evaluator; lockstep itself never has more than one step in flight.
 STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200)
 IMAGE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=20)
+# What a publisher or subscription takes to let a params file set its reliability, history and depth, as ROS 2's
+# `qos_overrides` parameters (`qos_overrides./usv_1/pose.subscription.reliability: best_effort`); every stage's
+# ports take it. rclpy writes the overrides into the QoSProfile it is given: give it a copy, never a shared profile
+# such as STATE_QOS.
+OVERRIDABLE = QoSOverridingOptions.with_default_policies()
 # Like /rosout: a subscriber that joins later (the sim, the recorder) still gets every announcement, in order.
 NODE_READY_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -59,10 +59,16 @@ class LatencyConfig:
                                      "command at its frame's time)")
     command_delay_s: float = param(0.002, "time from the inputs being complete to the command reaching the hull, "
                                    "beyond the frame's age: the controller's own work and the transport", "s")
+    partial_after_s: float = param(0.0, "answer a frame whose pose report or reference has not come this long "
+                                   "(steady clock) after the other as lost on its way: on the pose the reference "
+                                   "carries (the planner's copy of the report), or on the last reference carried "
+                                   "forward along its velocities for at most input_timeout_s (real time over a "
+                                   "lossy radio; 0 = wait for both, as lockstep must)", "s")
 
     def __post_init__(self) -> None:
-        require(math.isfinite(self.command_delay_s) and self.command_delay_s >= 0.0, "command_delay_s",
-                f"must be finite and >= 0, got {self.command_delay_s!r}")
+        for key in ("command_delay_s", "partial_after_s"):
+            value = getattr(self, key)
+            require(math.isfinite(value) and value >= 0.0, key, f"must be finite and >= 0, got {value!r}")
 
 
 class UsvController:
@@ -106,3 +112,18 @@ class UsvController:
         v = brake(v, w, seen, ref.neighbours, ref.obstacles, self.safety, self.safety_distance_m, self.limits, step_s)
         self.predictor.commanded(v, w, t_s + delay_s)
         return Command(v, w, out, Sighting.SEEN if estimate is not None else Sighting.PREDICTED)
+
+
+def carried_forward(ref: Reference, stamp_ns: int) -> Reference:
+    """`ref` at `stamp_ns` (ns, not before its own stamp): its point, slot and the hulls it saw moved on along their
+    velocities, for a frame whose own reference was lost on its way."""
+    dt = (stamp_ns - ref.stamp_ns) * 1e-9
+
+    def moved(states: np.ndarray) -> np.ndarray:
+        out = np.array(states, dtype=float)
+        out[..., :3] += dt * out[..., 3:6]
+        return out
+
+    return replace(ref, stamp_ns=stamp_ns, point=ref.point + dt * ref.velocity,
+                   slot=ref.slot + dt * ref.slot_velocity, own=None if ref.own is None else moved(ref.own),
+                   neighbours=moved(ref.neighbours))

@@ -7,12 +7,14 @@ baseline (hawkeye_control.baselines); a USV reported "not seen" is controlled on
 `predict_horizon_s` (0 by default), then commanded to stop with its controller state held (and not published)
 until it is seen again; `wave_filter.*` acts on the low-frequency part of the position; with
 `compensate_latency` (the launcher's real time) the law acts on the pose and reference predicted to when the
-command reaches the hull, from the frame's age (the steady clock since /clock reached its stamp). With no inputs
-for `input_timeout_s` (the planner or the detector gone), it commands a stop until they come again. Sees no ground
-truth."""
+command reaches the hull, from the frame's age (the steady clock since /clock reached its stamp); with
+`partial_after_s` (the launcher's real time) a frame whose pose report or reference was lost on the radio is
+answered without it. With no inputs for `input_timeout_s` (the planner or the detector gone), it commands a stop
+until they come again. Sees no ground truth."""
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Hashable, Mapping
 from typing import Any
@@ -22,12 +24,13 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hawkeye_common import conversions as cv
 from hawkeye_common.config import Params
+from hawkeye_common.interfaces import Reference
 from hawkeye_common.stage import Answer, Logger, Port, Stage
 from hawkeye_common.stage_node import run_stage
 from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_common.usv import ControlPointConfig, HullConfig, SafetyConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig
-from hawkeye_control.controller import LatencyConfig, Sighting, UsvController
+from hawkeye_control.controller import LatencyConfig, Sighting, UsvController, carried_forward
 from hawkeye_control.fsmc import FsmcConfig
 from hawkeye_control.prediction import LossConfig
 from hawkeye_control.wave_filter import WaveFilterConfig
@@ -46,6 +49,8 @@ class ControllerStage(Stage):
                                   params.config(SafetyConfig, "safety."), params.config(HullConfig, "hull."))
         self.latency = params.config(LatencyConfig)
         self.input_timeout_s = loss.input_timeout_s
+        self.partial_after_s = self.latency.partial_after_s
+        self._reference: Reference | None = None  # the last one that came, to carry forward when one is lost
         self.wants_frame_age = self.latency.compensate_latency
         if self.wants_frame_age:
             logger.info(f"compensating latency: each frame's age + {self.latency.command_delay_s:g} s")
@@ -59,7 +64,19 @@ class ControllerStage(Stage):
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         latency = self.latency
         delay = self.frame_age_s(stamp_ns) + latency.command_delay_s if latency.compensate_latency else 0.0
-        cmd = self.core.step(stamp_ns, msgs["pose"], msgs["reference"], delay)
+        # What was lost on the radio (partial_after_s): a pose report is in the reference too (its `own`, the
+        # planner's copy: None where the camera did not see the USV), and the last reference carries forward.
+        ref = msgs.get("reference")
+        if ref is None:
+            last = self._reference
+            if last is None or (stamp_ns - last.stamp_ns) * 1e-9 > (self.input_timeout_s or math.inf) + 1e-9:
+                self.logger.warning("reference lost and none recent to carry forward", throttle_duration_sec=2.0)
+                return None
+            ref = carried_forward(last, stamp_ns)
+        else:
+            self._reference = ref
+        estimate = msgs["pose"] if "pose" in msgs else None if ref.own is None else ref.own[:3]
+        cmd = self.core.step(stamp_ns, estimate, ref, delay)
         if cmd.sighting is Sighting.LOST:
             self.logger.warning("own USV not seen: stopping", throttle_duration_sec=2.0)
         elif cmd.sighting is Sighting.PREDICTED:

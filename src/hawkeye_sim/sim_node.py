@@ -9,6 +9,7 @@ arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic
 must also have taken in step k-1 (so that it works beside step k rather than on the loop's path), and the last
 step before the run ends. A node of `wait_for_nodes` that announces itself while a step waits (it was restarted)
 gets the step re-sent at once, once it has matched its publishers, and again every REJOIN_WAIT_S until answered.
+An ack or an observer's report stamped ahead of the step in hand is refused and counted: it can only be a stranger's.
 `realtime`: steps follow the wall clock; each cmd_vel is applied from the moment it arrives, within the step, as a
 boat's autopilot would; a USV whose answer to the previous step has not arrived at the next step's time counts a
 stale command.
@@ -46,6 +47,8 @@ from hawkeye_sim.start_barrier import StartBarrier
 
 PACINGS = ("lockstep", "realtime")
 TOO_MANY_COMMANDS = "more than max_commands_per_step"  # why the sim refused a cmd_vel
+# Why it refused an ack or the observer's report: no node answers, or has taken, a step the sim has not published.
+AHEAD_OF_STEP = "stamp ahead of the step in hand"
 REJOIN_WAIT_S = 0.25  # wall time a lockstep step must have waited before a node's announcement re-sends it
 
 
@@ -211,12 +214,20 @@ class SimNode(HawkeyeNode):
         self._maybe_advance()
 
     def _on_ack(self, i: int, msg: TwistStamped) -> None:
-        self._ack[i] = (cv.to_ns(msg.header.stamp), _twist_tuple(msg.twist))
-        self.trace.mark(self._ack[i][0], f"ack_{i + 1}")
+        stamp = cv.to_ns(msg.header.stamp)
+        if stamp > self.plant.t_ns:  # it would stand in for the real answer until that came again
+            self.refuse("/" + topics.ack(i + 1), AHEAD_OF_STEP, f"stamped {stamp * 1e-9:.3f} s")
+            return
+        self._ack[i] = (stamp, _twist_tuple(msg.twist))
+        self.trace.mark(stamp, f"ack_{i + 1}")
         self._maybe_advance()
 
     def _on_observer(self, msg: Header) -> None:
         stamp = cv.to_ns(msg.stamp)
+        if stamp > self.plant.t_ns:  # it would let every later step go on without the observer
+            self.refuse(self.resolve_topic_name(self.cfg.observer_topic), AHEAD_OF_STEP,
+                        f"stamped {stamp * 1e-9:.3f} s")
+            return
         self._observer_stamp = stamp if self._observer_stamp is None else max(self._observer_stamp, stamp)
         self._maybe_advance()
 

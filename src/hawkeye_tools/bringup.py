@@ -5,9 +5,10 @@
 
 Each node is started as `python -m <module> --ros-args --params-file <scenario> -r __node:=<name> ...`; with
 `--container NODES`, the pipeline stages it names run as the nodes of one process (hawkeye_common.stage_container,
-like a ROS component container) instead. The
-scenario file is an ordinary ROS 2 params file; its `/bringup` section (ignored by the nodes) says which perception
-to run (`camera` or `ideal`) and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
+like a ROS component container) instead, and `--prefix NODES=COMMAND` starts nodes under a command (a launch file's
+`prefix`: `ip netns exec uav` puts them on another host, hawkeye_tools.hosts). The scenario file is an ordinary
+ROS 2 params file; its `/bringup` section (ignored by the nodes) says which perception to run (`camera` or `ideal`)
+and the headline band. Ctrl-C / SIGTERM are forwarded to every node, escalating to
 SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that does not exit. A pipeline stage
 that dies is started again after `--respawn-delay` (as a ROS launch file's `respawn`, `respawn_delay`), by default
 in real time only; one that dies more than `--max-restarts` times within a minute stops the run. `--in-process`
@@ -26,6 +27,7 @@ import fnmatch
 import functools
 import json
 import os
+import shlex
 import shutil
 import signal
 import subprocess
@@ -39,6 +41,7 @@ from pathlib import Path
 import yaml
 from rclpy.expand_topic_name import expand_topic_name
 
+from hawkeye_common import topics
 from hawkeye_common.config import ConfigError, MappingParams
 from hawkeye_common.dds import default_environment
 from hawkeye_common.node_main import STACK_DUMP_SIGNAL
@@ -66,6 +69,9 @@ STAGE_POLICY, BACKGROUND_POLICY = "batch", "idle"
 _POLICIES = {"batch": getattr(os, "SCHED_BATCH", None), "idle": getattr(os, "SCHED_IDLE", None)}
 CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
 RESTART_WINDOW_S = 60.0  # wall time over which --max-restarts counts a node's deaths
+# In real time, how long a controller waits for the other of a frame's pose report and reference before it takes it
+# as lost on the radio: the reference follows the report by the planner's few milliseconds.
+PARTIAL_AFTER_S = 0.02
 
 
 @dataclass
@@ -127,7 +133,7 @@ def fully_qualified(child_name: str) -> str:
 
 
 def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None,
-              nodes: list[str], recorded: list[str]) -> dict:
+              nodes: list[str], recorded: list[str], n_usv: int) -> dict:
     """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
     node sections (a `-p` argument would not: it applies as `/**` and loses to them). `nodes` are the run's
     nodes other than the sim, which waits for all of them (and for the recorder's subscriptions, to `recorded`
@@ -148,7 +154,33 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
     latency = controller_latency(args)
     if latency:
         out[CONTROLLERS] = latency
+    if args.realtime:
+        out.update(radio_links(args.config, n_usv))
     return {name: {"ros__parameters": params} for name, params in out.items()}
+
+
+def radio_links(config: Path, n_usv: int) -> dict:
+    """What the launcher sets on each controller (by its fully qualified name) in real time for the UAV-boat radio,
+    which may lose what it carries: its subscriptions to its pose report and reference best effort (a reliable
+    stream holds every later frame back until a lost one is sent again), and `partial_after_s` (a frame with one of
+    the two lost is answered without it, hawkeye_control.controller.LatencyConfig). The publishers stay reliable:
+    the recorder and the evaluator, on links that lose nothing, get every message. Not what the scenario sets
+    itself (`partial_after_s`, or `qos_overrides` of the topic)."""
+    data = read_params_file(config)
+    chosen = {topic for section in data.values() if isinstance(section, dict)
+              for topic in ((section.get("ros__parameters") or {}).get("qos_overrides") or {})}
+    out = {}
+    for i in range(1, n_usv + 1):
+        name = f"/{topics.usv_name(i)}/controller"
+        params: dict = {} if "partial_after_s" in parameters_of(name, [data]) else {
+            "partial_after_s": PARTIAL_AFTER_S}
+        fresh = {topic: {"subscription": {"reliability": "best_effort"}}
+                 for topic in ("/" + topics.pose(i), "/" + topics.reference(i)) if topic not in chosen}
+        if fresh:
+            params["qos_overrides"] = fresh
+        if params:
+            out[name] = params
+    return out
 
 
 def recorded_topics(config: Path) -> list[str]:
@@ -234,17 +266,41 @@ def build_children(args: argparse.Namespace, specs: list[NodeSpec], overrides_fi
     return children
 
 
+def _matching(children: list[Child], pattern: str, option: str) -> list[Child]:
+    """The children with a node that matches fnmatch `pattern`; ValueError naming `option` if there is none."""
+    matched = [c for c in children if any(fnmatch.fnmatchcase(n, pattern) for n in c.nodes or [c.name])]
+    if not matched:
+        raise ValueError(f"{option}: {pattern!r} matches none of the nodes "
+                         f"{', '.join(n for c in children for n in c.nodes or [c.name])}")
+    return matched
+
+
+def apply_prefixes(children: list[Child], options: list[str]) -> None:
+    """Start the children that `options` name under a command, as a ROS launch file's `prefix`: each option is
+    NODES=COMMAND, NODES comma-separated fnmatch patterns (a container matches if one of its nodes does), COMMAND
+    a shell-quoted command line put before the node's own (`ip netns exec uav`, `valgrind`). ValueError for a
+    malformed option, a pattern that matches nothing or a child that two options name."""
+    prefixed: set[str] = set()
+    for option in options:
+        patterns, sep, command = option.partition("=")
+        words = shlex.split(command)
+        if not sep or not _split_patterns(patterns) or not words:
+            raise ValueError(f"--prefix {option!r}: expected NODES=COMMAND, such as 'planner=ip netns exec uav'")
+        for pattern in _split_patterns(patterns):
+            for c in _matching(children, pattern, f"--prefix {option}"):
+                if c.name in prefixed:
+                    raise ValueError(f"--prefix {option}: {c.name} already has a prefix")
+                prefixed.add(c.name)
+                c.argv = [*words, *c.argv]
+
+
 def mark_respawn(children: list[Child], patterns: str | None) -> None:
     """Mark the children that respawn: those with a node matching one of the comma-separated `patterns` (fnmatch;
     "*": every pipeline stage; None or empty: none). A container respawns, all its stages at once, if one of them
     matches. ValueError for a pattern that matches nothing or a node that is no stage: the sim holds the world,
     the evaluator and the recorder the run's record, none of which a new process could take up."""
     for pattern in _split_patterns(patterns or ""):
-        matched = [c for c in children if any(fnmatch.fnmatchcase(n, pattern) for n in c.nodes or [c.name])]
-        if not matched:
-            raise ValueError(f"--respawn: {pattern!r} matches none of the nodes "
-                             f"{', '.join(n for c in children for n in c.nodes or [c.name])}")
-        for c in matched:
+        for c in _matching(children, pattern, "--respawn"):
             if not c.stage:
                 if pattern == "*":
                     continue
@@ -448,6 +504,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="run these pipeline stages (comma-separated names or patterns, e.g. "
                         "'camera,detector,planner' or 'usv_*/controller') as nodes of one process; repeatable "
                         "(default: one process per node)")
+    p.add_argument("--prefix", action="append", default=[], metavar="NODES=COMMAND",
+                   help="start these nodes (comma-separated names or patterns) under COMMAND, as a launch file's "
+                        "prefix: 'usv_*/controller=ip netns exec boat'; repeatable")
     p.add_argument("--respawn", nargs="?", const="*", metavar="NODES",
                    help="start these pipeline stages again when they die (comma-separated names or patterns; "
                         "without NODES: every stage); default: every stage in real time, none in lockstep")
@@ -473,6 +532,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("--in-process uses no DDS domain")
     if args.respawn is not None and args.no_respawn:
         p.error("--respawn and --no-respawn exclude each other")
+    if args.in_process and args.prefix:
+        p.error("--in-process starts no node processes to prefix")
     if args.in_process and args.respawn is not None:
         p.error("--in-process runs no processes to respawn")
     if not args.respawn_delay >= 0.0:
@@ -561,6 +622,7 @@ def main(argv: list[str] | None = None) -> int:
     specs = scenario_nodes(bringup.get("perception", "camera"), int(shared["n_usv"]), bag_dir is not None)
     try:
         children = build_children(args, specs, overrides_file)
+        apply_prefixes(children, args.prefix)
         mark_respawn(children, None if args.no_respawn else args.respawn if args.respawn is not None
                      else "*" if args.realtime else None)
     except ValueError as exc:
@@ -568,7 +630,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir,
                                                        [spec.name for spec in specs if spec.name != "sim"],
-                                                       recorded)))
+                                                       recorded, int(shared["n_usv"]))))
     launcher = Launcher(children, RespawnPolicy(args.respawn_delay, args.max_restarts))
 
     def on_signal(signum, _frame) -> None:

@@ -288,6 +288,69 @@ def test_only_pipeline_stages_respawn():
     assert bad.returncode == 2 and "evaluator is not a pipeline stage" in bad.stderr
 
 
+def test_prefixes_go_before_the_commands_of_the_nodes_they_name():
+    import argparse
+
+    from hawkeye_tools.bringup import apply_prefixes, build_children
+    from hawkeye_tools.scenario_nodes import scenario_nodes
+
+    specs = scenario_nodes("ideal", 2, record=False)
+    args = argparse.Namespace(container=["usv_*/controller"], config=ROOT / "config" / "paper_ideal.yaml",
+                              log_level=None)
+
+    def argv(options):
+        children = build_children(args, specs, Path("overrides.yaml"))
+        apply_prefixes(children, options)
+        return {c.name: c.argv for c in children}
+
+    plain = argv([])
+    prefixed = argv(["sim,evaluator=ip netns exec 'the world'", "usv_2/controller=nice -n 5"])
+    assert prefixed["sim"] == ["ip", "netns", "exec", "the world", *plain["sim"]]
+    assert prefixed["evaluator"][:4] == ["ip", "netns", "exec", "the world"]
+    assert prefixed["container_1"] == ["nice", "-n", "5", *plain["container_1"]]  # the container holding usv_2's
+    assert prefixed["planner"] == plain["planner"]
+    for options, message in ((["planner"], "expected NODES=COMMAND"), (["planner="], "expected NODES=COMMAND"),
+                             (["usv_9/*=nice"], r"'usv_9/\*' matches none"),
+                             (["planner=nice", "plan*=nice"], "planner already has a prefix")):
+        with pytest.raises(ValueError, match=message):
+            argv(options)
+    bad = _bringup("--in-process", "--prefix", "planner=nice", timeout=60)
+    assert bad.returncode == 2 and "no node processes to prefix" in bad.stderr
+
+
+def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_frames_partly_lost(tmp_path):
+    import argparse
+
+    import rclpy
+
+    from hawkeye_tools.bringup import PARTIAL_AFTER_S, overrides
+
+    scenario = tmp_path / "s.yaml"
+    data = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
+    data["/usv_2/controller"] = {"ros__parameters": {
+        "partial_after_s": 0.05, "qos_overrides": {"/usv_2/pose": {"subscription": {"reliability": "reliable"}}}}}
+    scenario.write_text(yaml.safe_dump(data))
+
+    def controllers(realtime: bool) -> dict:
+        args = argparse.Namespace(config=scenario, duration=None, realtime=realtime, command_delay=0.0)
+        out = overrides(args, {}, tmp_path / "m.json", None, ["planner"], [], 2)
+        return {k: v["ros__parameters"] for k, v in out.items() if k.startswith("/usv_")}
+
+    fresh = {"subscription": {"reliability": "best_effort"}}
+    assert controllers(False) == {}  # lockstep: every stream reliable, every frame whole
+    assert controllers(True) == {
+        "/usv_1/controller": {"partial_after_s": PARTIAL_AFTER_S,
+                              "qos_overrides": {"/usv_1/pose": fresh, "/usv_1/reference": fresh}},
+        "/usv_2/controller": {"qos_overrides": {"/usv_2/reference": fresh}}}  # what the scenario sets stays
+    # The file as the launcher writes it is one rcl parses (yaml.safe_dump would write anchors for shared objects).
+    written = tmp_path / "overrides.yaml"
+    args = argparse.Namespace(config=scenario, duration=None, realtime=True, command_delay=0.0)
+    written.write_text(yaml.safe_dump(overrides(args, {}, tmp_path / "m.json", None, ["planner"], [], 4)))
+    context = rclpy.Context()
+    context.init(["--ros-args", "--params-file", str(written)], domain_id=150)
+    context.try_shutdown()
+
+
 def test_a_killed_controller_is_restarted_and_rejoins_the_lockstep_at_the_step_it_left(tmp_path):
     """The sim's re-send timeout is out of reach: the restarted node's own announcement has the step re-sent."""
     import re
@@ -314,7 +377,11 @@ def test_a_killed_controller_is_restarted_and_rejoins_the_lockstep_at_the_step_i
                 assert len(pids) == 1, pids
                 os.kill(int(pids[0]), signal.SIGKILL)
                 break
-        out, _ = proc.communicate(timeout=180)
+        try:
+            out, _ = proc.communicate(timeout=180)
+        except subprocess.TimeoutExpired as exc:  # its output comes as bytes, even in text mode
+            rest = exc.output.decode(errors="replace") if isinstance(exc.output, bytes) else exc.output or ""
+            pytest.fail("the run did not end: " + ("".join(lines) + rest)[-6000:])
     finally:
         proc.kill()
     out = "".join(lines) + out

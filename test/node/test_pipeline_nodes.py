@@ -12,6 +12,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from conftest import spin_until
@@ -116,6 +117,72 @@ def test_controller_drops_reference_bytes_it_cannot_read(ros_context, executor):
     send()
     spin_until(executor, lambda: len(acks) >= 1, on_idle=send)
     assert {cv.to_ns(a.header.stamp) for a in acks} == {2}
+
+
+def test_qos_overrides_make_a_controller_take_a_best_effort_stream(ros_context, executor):
+    # A reliable subscription matches no best-effort publisher: the controller answers only if the overrides apply.
+    fresh = [Parameter(f"qos_overrides./usv_1/{topic}.subscription.reliability", value="best_effort")
+             for topic in ("pose", "reference")]
+    ctrl = StageNode(ControllerStage, context=ros_context, namespace="/usv_1", parameter_overrides=fresh)
+    driver = rclpy.create_node("driver", context=ros_context)
+    executor.add_node(ctrl)
+    executor.add_node(driver)
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    pose_pub = driver.create_publisher(PoseStamped, "/usv_1/pose", best_effort)
+    ref_pub = driver.create_publisher(MultiDOFJointTrajectory, "/usv_1/reference", best_effort)
+    acks = Collector(driver, [(TwistStamped, "/usv_1/lockstep/ack")]).msgs["/usv_1/lockstep/ack"]
+    [sub] = driver.get_subscriptions_info_by_topic("/usv_1/pose")
+    assert sub.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    assert ctrl.get_parameter("qos_overrides./usv_1/cmd_vel.publisher.reliability").value == "reliable"
+    assert STATE_QOS.reliability == ReliabilityPolicy.RELIABLE  # the profile the ports share is left alone
+
+    def send() -> None:
+        pose_pub.publish(cv.pose_stamped(0, np.zeros(3)))
+        ref_pub.publish(cv.reference_msg(cv.Reference(0, np.array([3.0, 0.0]), np.array([1.0, 0.0]),
+                                                      np.array([2.7, 0.0]), np.array([1.0, 0.0])), "usv_1"))
+
+    spin_until(executor, lambda: len(acks) >= 1, on_idle=send)
+    assert cv.to_ns(acks[0].header.stamp) == 0
+
+
+def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_context, executor):
+    # usv_1's controller gets all of every frame; usv_2's, waiting 20 ms for what is lost, the same frames with the
+    # second's pose report and the third's reference lost.
+    params = [Parameter("partial_after_s", value=0.02), Parameter("input_timeout_s", value=0.0)]
+    whole, lossy = (StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}", parameter_overrides=params)
+                    for i in (1, 2))
+    driver = rclpy.create_node("driver", context=ros_context)
+    for node in (whole, lossy, driver):
+        executor.add_node(node)
+    pubs = {(i, t): driver.create_publisher(msg, f"/usv_{i}/{t}", STATE_QOS) for i in (1, 2)
+            for t, msg in (("pose", PoseStamped), ("reference", MultiDOFJointTrajectory))}
+    acks = Collector(driver, [(TwistStamped, f"/usv_{i}/lockstep/ack") for i in (1, 2)]).msgs
+    step = 50_000_000
+    poses = [np.array([0.1 * k, 0.02 * k, 0.05 * k]) for k in range(3)]
+
+    def ref(k: int):  # moving on at 1 m/s; it carries the frame's pose report as the planner does
+        return cv.reference_msg(cv.Reference(k * step, np.array([3.0 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
+                                             np.array([2.7 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
+                                             own=np.array([*poses[k], 0.0, 0.0, 0.0])), "usv_1")
+
+    def answered(i: int, k: int, send) -> TwistStamped:
+        spin_until(executor, lambda: any(cv.to_ns(a.header.stamp) == k * step for a in acks[f"/usv_{i}/lockstep/ack"]),
+                   on_idle=send)
+        return next(a for a in acks[f"/usv_{i}/lockstep/ack"] if cv.to_ns(a.header.stamp) == k * step)
+
+    for k in range(3):
+        both = answered(1, k, lambda: (pubs[1, "pose"].publish(cv.pose_stamped(k * step, poses[k])),
+                                       pubs[1, "reference"].publish(ref(k))))
+        if k == 0:
+            part = answered(2, k, lambda: (pubs[2, "pose"].publish(cv.pose_stamped(0, poses[0])),
+                                           pubs[2, "reference"].publish(ref(0))))
+        elif k == 1:  # the report lost: the pose from the reference
+            part = answered(2, k, lambda: pubs[2, "reference"].publish(ref(1)))
+        else:  # the reference lost: the last one carried forward, which here is exact
+            part = answered(2, k, lambda: pubs[2, "pose"].publish(cv.pose_stamped(k * step, poses[k])))
+        assert part.twist.linear.x == pytest.approx(both.twist.linear.x, abs=1e-9), k
+        assert part.twist.angular.z == pytest.approx(both.twist.angular.z, abs=1e-9), k
+    assert [cv.to_ns(a.header.stamp) for a in acks["/usv_2/lockstep/ack"]] == [0, step, 2 * step]  # once each
 
 
 def test_planner_publishes_a_reference_per_usv(ros_context, executor):

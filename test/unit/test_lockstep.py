@@ -230,3 +230,21 @@ def test_what_comes_ahead_of_the_clock_cannot_push_out_the_step_in_hand() -> Non
     join.add(1, 1000, "real")
     assert completed == [(1000, {"uav": "real", 0: "real", 1: "real"})]
     assert join.evicted == 99 - 2
+
+
+def test_a_stamp_completed_without_an_input_takes_what_it_has_and_ends_the_older_ones() -> None:
+    rec = Recorder()
+    rec.join.add("uav", 100, "uav@100")
+    rec.join.add("uav", 200, "uav@200")
+    rec.join.add(0, 200, "0@200")
+    assert rec.join.incomplete() == [100, 200]
+    rec.join.complete_partial(200)
+    assert rec.completed == [(200, {"uav": "uav@200", 0: "0@200"})]
+    assert rec.join.incomplete() == [] and rec.join.last_completed == 200
+    assert rec.join.add(1, 200, "1@200") is None and rec.repeats == []  # the late input: no second answer
+    assert rec.join.add(1, 100, "1@100") == OLD_STAMP
+    with pytest.raises(KeyError, match="not pending"):
+        rec.join.complete_partial(300)
+    held = StampJoin(KEYS, lambda s, d: None, hold=True)
+    held.add("uav", 500, "x", now_ns=400)
+    assert held.incomplete() == []  # not due: the clock has not reached it

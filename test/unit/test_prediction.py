@@ -110,3 +110,19 @@ def test_ahead_follows_each_command_on_its_way_from_when_it_reaches_the_hull() -
     # The last command's motion alone ends elsewhere.
     last = step_unicycle(pose[None, :], np.array([sent[-1][1][0]]), np.array([sent[-1][1][1]]), delay_s)[0]
     assert np.linalg.norm(last[:2] - expected[:2]) > 0.01
+
+
+def test_a_reference_carried_forward_moves_on_along_its_velocities() -> None:
+    from hawkeye_common.interfaces import Reference
+    from hawkeye_control.controller import carried_forward
+
+    ref = Reference(10**9, np.array([1.0, 2.0]), np.array([0.5, -1.0]), np.array([0.0, 0.0]), np.array([1.0, 0.0]),
+                    own=np.array([1.0, 1.0, 0.1, 1.0, 0.0, 0.2]),
+                    neighbours=np.array([[5.0, 5.0, 0.0, 0.0, -2.0, 0.0]]), shares=np.array([0.5]))
+    moved = carried_forward(ref, 10**9 + 10**8)
+    assert moved.stamp_ns == 10**9 + 10**8
+    np.testing.assert_allclose(moved.point, [1.05, 1.9])
+    np.testing.assert_allclose(moved.slot, [0.1, 0.0])
+    np.testing.assert_allclose(moved.own, [1.1, 1.0, 0.12, 1.0, 0.0, 0.2])
+    np.testing.assert_allclose(moved.neighbours, [[5.0, 4.8, 0.0, 0.0, -2.0, 0.0]])
+    np.testing.assert_array_equal(ref.point, [1.0, 2.0])  # the original is left alone
