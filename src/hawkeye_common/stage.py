@@ -69,8 +69,10 @@ class Stage:
     latest_only: a node that falls behind skips to its newest complete stamp (real-time pacing); in lockstep, with
     one step in flight, every stamp runs.
     partial_after_s: > 0: a stamp that has some of its inputs, the first of them this long ago (steady clock), is
-    stepped with those alone (the others taken as lost on their way; `step` gets only the keys that came). 0: every
-    step has all its inputs, as lockstep needs.
+    stepped with those alone (the others taken as lost on their way; `step` gets only the keys that came), and one
+    that has an input of `sufficient` is stepped at once. 0: every step has all its inputs, as lockstep needs.
+    sufficient: inputs that carry what the stage needs of the others (the controller's reference carries its pose
+    report), for partial steps.
     """
 
     name: ClassVar[str]  # the node's name, unless remapped
@@ -87,6 +89,7 @@ class Stage:
         self.frame_age_s: Callable[[int], float] = lambda stamp_ns: 0.0
         self.input_timeout_s = 0.0
         self.partial_after_s = 0.0
+        self.sufficient: frozenset[Hashable] = frozenset()
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         """The answer to the inputs of `stamp_ns` (keys of `inputs` and `latched`), or None when they are rejected

@@ -111,10 +111,13 @@ class StageNode(HawkeyeNode):
             refused = self.join.add(key, stamp_ns, value, self._now_ns())
             if refused is not None:
                 self.refuse(topic, refused, f"stamped {stamp_ns * 1e-9:.3f} s")
-            elif self.stage.partial_after_s > 0.0 and stamp_ns not in self._first_input:
-                self._first_input[stamp_ns] = time.monotonic_ns()
-                if self._partial_timer.is_canceled():
-                    self._partial_timer.reset()
+            elif self.stage.partial_after_s > 0.0:
+                if key in self.stage.sufficient and stamp_ns in self.join.incomplete():
+                    self.join.complete_partial(stamp_ns)
+                elif stamp_ns not in self._first_input:
+                    self._first_input[stamp_ns] = time.monotonic_ns()
+                    if self._partial_timer.is_canceled():
+                        self._partial_timer.reset()
         return on_data
 
     def _complete_partial(self) -> None:

@@ -59,11 +59,11 @@ class LatencyConfig:
                                      "command at its frame's time)")
     command_delay_s: float = param(0.002, "time from the inputs being complete to the command reaching the hull, "
                                    "beyond the frame's age: the controller's own work and the transport", "s")
-    partial_after_s: float = param(0.0, "answer a frame whose pose report or reference has not come this long "
-                                   "(steady clock) after the other as lost on its way: on the pose the reference "
-                                   "carries (the planner's copy of the report), or on the last reference carried "
-                                   "forward along its velocities for at most input_timeout_s (real time over a "
-                                   "lossy radio; 0 = wait for both, as lockstep must)", "s")
+    partial_after_s: float = param(0.0, "over a lossy radio: answer a frame whose reference came without its pose "
+                                   "report at once, on the pose the reference carries (the planner's copy of the "
+                                   "report), and one whose reference has not come this long (steady clock) after "
+                                   "the report on the last reference carried forward along its velocities, for at "
+                                   "most input_timeout_s (real time; 0 = wait for both, as lockstep must)", "s")
 
     def __post_init__(self) -> None:
         for key in ("command_delay_s", "partial_after_s"):

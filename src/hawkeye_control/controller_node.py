@@ -50,6 +50,7 @@ class ControllerStage(Stage):
         self.latency = params.config(LatencyConfig)
         self.input_timeout_s = loss.input_timeout_s
         self.partial_after_s = self.latency.partial_after_s
+        self.sufficient = frozenset({"reference"})  # it carries the pose report (`own`), which comes before it
         self._reference: Reference | None = None  # the last one that came, to carry forward when one is lost
         self.wants_frame_age = self.latency.compensate_latency
         if self.wants_frame_age:

@@ -69,8 +69,9 @@ STAGE_POLICY, BACKGROUND_POLICY = "batch", "idle"
 _POLICIES = {"batch": getattr(os, "SCHED_BATCH", None), "idle": getattr(os, "SCHED_IDLE", None)}
 CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
 RESTART_WINDOW_S = 60.0  # wall time over which --max-restarts counts a node's deaths
-# In real time, how long a controller waits for the other of a frame's pose report and reference before it takes it
-# as lost on the radio: the reference follows the report by the planner's few milliseconds.
+# In real time, how long a controller waits for a frame's reference after its pose report before it takes it as lost
+# on the radio: the reference follows the report by the planner's few milliseconds, more on a loaded machine (10 ms
+# answered some lossless frames on a reference carried forward, docs/experiments/faults.md).
 PARTIAL_AFTER_S = 0.02
 
 

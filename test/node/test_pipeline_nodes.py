@@ -146,43 +146,48 @@ def test_qos_overrides_make_a_controller_take_a_best_effort_stream(ros_context, 
 
 
 def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_context, executor):
-    # usv_1's controller gets all of every frame; usv_2's, waiting 20 ms for what is lost, the same frames with the
-    # second's pose report and the third's reference lost.
-    params = [Parameter("partial_after_s", value=0.02), Parameter("input_timeout_s", value=0.0)]
-    whole, lossy = (StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}", parameter_overrides=params)
-                    for i in (1, 2))
+    # usv_1's controller gets all of three frames. usv_2's gets the second without its pose report, and waits a
+    # minute for what is lost: a reference carries its report, so that frame is answered at once. usv_3's, waiting
+    # 20 ms, gets the third without its reference. Each answers as usv_1's does.
+    def controller(i: int, partial_after_s: float) -> StageNode:
+        return StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}", parameter_overrides=[
+            Parameter("partial_after_s", value=partial_after_s), Parameter("input_timeout_s", value=0.0)])
+
+    nodes = [controller(1, 0.02), controller(2, 60.0), controller(3, 0.02)]
     driver = rclpy.create_node("driver", context=ros_context)
-    for node in (whole, lossy, driver):
+    for node in (*nodes, driver):
         executor.add_node(node)
-    pubs = {(i, t): driver.create_publisher(msg, f"/usv_{i}/{t}", STATE_QOS) for i in (1, 2)
+    pubs = {(i, t): driver.create_publisher(msg, f"/usv_{i}/{t}", STATE_QOS) for i in (1, 2, 3)
             for t, msg in (("pose", PoseStamped), ("reference", MultiDOFJointTrajectory))}
-    acks = Collector(driver, [(TwistStamped, f"/usv_{i}/lockstep/ack") for i in (1, 2)]).msgs
+    acks = Collector(driver, [(TwistStamped, f"/usv_{i}/lockstep/ack") for i in (1, 2, 3)]).msgs
     step = 50_000_000
     poses = [np.array([0.1 * k, 0.02 * k, 0.05 * k]) for k in range(3)]
 
-    def ref(k: int):  # moving on at 1 m/s; it carries the frame's pose report as the planner does
+    def ref(k: int):  # moving on at 1 m/s; it carries the frame's pose report as the planner's do
         return cv.reference_msg(cv.Reference(k * step, np.array([3.0 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
                                              np.array([2.7 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
                                              own=np.array([*poses[k], 0.0, 0.0, 0.0])), "usv_1")
 
-    def answered(i: int, k: int, send) -> TwistStamped:
-        spin_until(executor, lambda: any(cv.to_ns(a.header.stamp) == k * step for a in acks[f"/usv_{i}/lockstep/ack"]),
-                   on_idle=send)
-        return next(a for a in acks[f"/usv_{i}/lockstep/ack"] if cv.to_ns(a.header.stamp) == k * step)
+    def answer(i: int, k: int, topics_sent: tuple[str, ...]) -> TwistStamped:
+        def send() -> None:
+            if "pose" in topics_sent:
+                pubs[i, "pose"].publish(cv.pose_stamped(k * step, poses[k]))
+            if "reference" in topics_sent:
+                pubs[i, "reference"].publish(ref(k))
 
-    for k in range(3):
-        both = answered(1, k, lambda: (pubs[1, "pose"].publish(cv.pose_stamped(k * step, poses[k])),
-                                       pubs[1, "reference"].publish(ref(k))))
-        if k == 0:
-            part = answered(2, k, lambda: (pubs[2, "pose"].publish(cv.pose_stamped(0, poses[0])),
-                                           pubs[2, "reference"].publish(ref(0))))
-        elif k == 1:  # the report lost: the pose from the reference
-            part = answered(2, k, lambda: pubs[2, "reference"].publish(ref(1)))
-        else:  # the reference lost: the last one carried forward, which here is exact
-            part = answered(2, k, lambda: pubs[2, "pose"].publish(cv.pose_stamped(k * step, poses[k])))
-        assert part.twist.linear.x == pytest.approx(both.twist.linear.x, abs=1e-9), k
-        assert part.twist.angular.z == pytest.approx(both.twist.angular.z, abs=1e-9), k
-    assert [cv.to_ns(a.header.stamp) for a in acks["/usv_2/lockstep/ack"]] == [0, step, 2 * step]  # once each
+        answered = acks[f"/usv_{i}/lockstep/ack"]
+        spin_until(executor, lambda: any(cv.to_ns(a.header.stamp) == k * step for a in answered), on_idle=send)
+        return next(a for a in answered if cv.to_ns(a.header.stamp) == k * step)
+
+    both = ("pose", "reference")
+    for k, lossy in ((0, {2: both, 3: both}), (1, {2: ("reference",), 3: both}), (2, {2: both, 3: ("pose",)})):
+        whole = answer(1, k, both)
+        for i, sent in lossy.items():
+            part = answer(i, k, sent)
+            assert part.twist.linear.x == pytest.approx(whole.twist.linear.x, abs=1e-9), (i, k)
+            assert part.twist.angular.z == pytest.approx(whole.twist.angular.z, abs=1e-9), (i, k)
+    for i in (2, 3):  # once each
+        assert [cv.to_ns(a.header.stamp) for a in acks[f"/usv_{i}/lockstep/ack"]] == [0, step, 2 * step]
 
 
 def test_planner_publishes_a_reference_per_usv(ros_context, executor):
