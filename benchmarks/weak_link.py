@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 
 from hawkeye_common.scenario import load_scenario
-from hawkeye_tools.hosts import Hosts, HostsError, environment, metric_differences
+from hawkeye_tools.hosts import Hosts, HostsError, environment, metric_differences, unavailable
 from hawkeye_tools.scenario_nodes import scenario_nodes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,6 +67,10 @@ def main() -> int:
     args = p.parse_args()
     if not 0.0 <= args.loss < 100.0:
         p.error("--loss must be in [0, 100)")
+    reason = unavailable()
+    if reason:
+        print(f"weak_link: {reason}", file=sys.stderr)
+        return 2
     args.config = args.config.resolve()
     bringup, shared = load_scenario(args.config)
     n_usv = int(shared["n_usv"])
