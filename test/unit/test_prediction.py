@@ -1,4 +1,5 @@
-"""Dead reckoning of a USV the camera does not see (hawkeye_control.prediction) against the exact unicycle."""
+"""Dead reckoning of a USV the camera does not see (hawkeye_control.prediction) against the exact unicycle, and a
+reference carried forward over a frame whose own was lost (hawkeye_control.controller.carried_forward)."""
 
 from __future__ import annotations
 
