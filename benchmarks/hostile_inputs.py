@@ -5,9 +5,9 @@ Starts `scripts/bringup.py --realtime` (paper_ideal.yaml unless `--config`), and
 send: PoseStamped on every `usv_<i>/pose`, MultiDOFJointTrajectory on every `usv_<i>/reference`, Odometry on
 `uav/odom`, Image and CameraInfo on the camera's topics. Each is, at random: well formed but stamped with the wall
 clock (as a node without use_sim_time would) or at a random time of the run, non-finite, in the wrong frame,
-truncated, or random bytes. Then
-prints the run's stale commands, the formation's steady-state error (the last 20 s, after the bad messages stopped)
-and closest approach, and each node's count of refused messages per topic and reason (its last /diagnostics report).
+truncated, or random bytes. Then prints the run's stale commands, the formation's steady-state error (the last 20 s,
+after the bad messages stopped) and closest approach, how often the launcher restarted a node that died, and each
+node's count of refused messages per topic and reason (its last /diagnostics report).
 
     .venv/bin/python benchmarks/hostile_inputs.py [--config config/paper_ideal.yaml] [--duration 60] [--start 15]
         [--for 15] [--rate 50] [--types TYPE ...] [--domain-id 94] [--summary PATH] [--log PATH]
@@ -174,7 +174,8 @@ def main() -> int:
     steps = s["steps"] * args.n_usv
     print(f"stale commands {s['stale_commands']} of {steps} ({100 * s['stale_commands'] / steps:.2f} %), "
           f"steady-state max error {1000 * s['steady_state_max_error_m']:.2f} mm, "
-          f"hulls at least {s['min_separation_m']:.2f} m apart")
+          f"hulls at least {s['min_separation_m']:.2f} m apart; nodes restarted "
+          f"{sum(s.get('restarts', {}).values())} times")
     for name, counts in sorted(refused_counts(reports).items()):
         print(f"  {name}: {sum(counts.values())} refused")
         for what, n in sorted(counts.items()):

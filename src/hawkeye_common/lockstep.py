@@ -83,10 +83,12 @@ class StampJoin:
         return sorted(s for s, slot in self._pending.items() if len(slot) < len(self.keys) and self._due(s))
 
     def complete_partial(self, stamp_ns: int) -> None:
-        """Call `on_complete` for pending `stamp_ns` with the inputs it has, as if it were complete (a stage that
-        answers a frame without an input lost on its way). KeyError for a stamp not pending."""
-        if stamp_ns not in self._pending:
-            raise KeyError(f"stamp {stamp_ns} is not pending")
+        """Call `on_complete` for `stamp_ns` with the inputs it has, none if none came, as if it were complete (a
+        stage that answers a frame whose inputs were lost on their way). ValueError for a stamp not newer than the
+        last completed."""
+        if self._done_stamp is not None and stamp_ns <= self._done_stamp:
+            raise ValueError(f"stamp {stamp_ns} is not newer than the last completed, {self._done_stamp}")
+        self._pending.setdefault(stamp_ns, {})
         self._complete(stamp_ns)
 
     def advance(self, now_ns: int) -> None:

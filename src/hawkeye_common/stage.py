@@ -73,6 +73,8 @@ class Stage:
     that has an input of `sufficient` is stepped at once. 0: every step has all its inputs, as lockstep needs.
     sufficient: inputs that carry what the stage needs of the others (the controller's reference carries its pose
     report), for partial steps.
+    silent_after_s: > 0 (sim time): a frame of which no input at all has come this long (steady clock) after the
+    node's clock reached it is stepped with none (`step` gets none of the keys of `inputs`).
     """
 
     name: ClassVar[str]  # the node's name, unless remapped
@@ -90,6 +92,7 @@ class Stage:
         self.input_timeout_s = 0.0
         self.partial_after_s = 0.0
         self.sufficient: frozenset[Hashable] = frozenset()
+        self.silent_after_s = 0.0
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         """The answer to the inputs of `stamp_ns` (keys of `inputs` and `latched`), or None when they are rejected

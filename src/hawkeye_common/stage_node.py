@@ -78,20 +78,23 @@ class StageNode(HawkeyeNode):
             self.create_subscription(port.msg_type, port.topic,
                                      self._on_latched(key, port, self.resolve_topic_name(port.topic)),
                                      copy.copy(port.qos), qos_overriding_options=topics.OVERRIDABLE)
+        self._silent_stamp: int | None = None  # the stamp the clock reached last, while the silent timer runs
+        if sim_time and stage.silent_after_s > 0.0:
+            self._silent_timer = self._steady_timer(stage.silent_after_s, self._answer_silent)
         if sim_time:  # a step whose inputs came before its /clock is taken when the clock gets there
             self._jump = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None, on_clock_change=False),
-                post_callback=lambda _jump: self.join.advance(self.get_clock().now().nanoseconds))
+                post_callback=lambda _jump: self._on_clock_jump())
         self._answered_ns: int | None = None  # stamp of the last step the stage answered
+        # Before the first step, inputs are missed since the node began; on sim time since its first /clock, which
+        # for a node restarted in the middle of a run is where it joins.
+        self._since_ns: int | None = None if sim_time else self.get_clock().now().nanoseconds
         if stage.input_timeout_s > 0.0:  # on the node's clock: in lockstep, time waits for the inputs
             self._timed_out = False
-            self._since_ns = self.get_clock().now().nanoseconds  # before the first step: since the node began
             self.create_timer(stage.input_timeout_s / 4, self._check_inputs)
         self._first_input: dict[int, int] = {}  # pending stamp ns -> steady ns when its first input came
         if stage.partial_after_s > 0.0:  # runs only while a stamp waits for its other inputs
-            self._partial_timer = self.create_timer(stage.partial_after_s, self._complete_partial,
-                                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
-            self._partial_timer.cancel()
+            self._partial_timer = self._steady_timer(stage.partial_after_s, self._complete_partial)
         self._clock_reached: dict[int, int] = {}  # stamp ns -> steady ns when the clock reached it
         if stage.wants_frame_age:
             self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, QoSProfile(depth=10))
@@ -111,8 +114,8 @@ class StageNode(HawkeyeNode):
             refused = self.join.add(key, stamp_ns, value, self._now_ns())
             if refused is not None:
                 self.refuse(topic, refused, f"stamped {stamp_ns * 1e-9:.3f} s")
-            elif self.stage.partial_after_s > 0.0:
-                if key in self.stage.sufficient and stamp_ns in self.join.incomplete():
+            elif self.stage.partial_after_s > 0.0 and stamp_ns in self.join.incomplete():
+                if key in self.stage.sufficient:
                     self.join.complete_partial(stamp_ns)
                 elif stamp_ns not in self._first_input:
                     self._first_input[stamp_ns] = time.monotonic_ns()
@@ -120,17 +123,41 @@ class StageNode(HawkeyeNode):
                         self._partial_timer.reset()
         return on_data
 
+    def _steady_timer(self, period_s: float, callback: Callable[[], None]) -> Any:
+        """A timer on the steady clock, cancelled: it runs only while it has something to wait for."""
+        timer = self.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        timer.cancel()
+        return timer
+
     def _complete_partial(self) -> None:
         """Step the newest stamp whose first input came more than partial_after_s ago with the inputs it has."""
         pending = set(self.join.incomplete())
-        self._first_input = {s: t for s, t in self._first_input.items() if s in pending}
         cutoff = time.monotonic_ns() - round(self.stage.partial_after_s * 1e9)
-        waited = [s for s, t in self._first_input.items() if t <= cutoff]
+        waited = [s for s, t in self._first_input.items() if s in pending and t <= cutoff]
         if waited:
             self.join.complete_partial(max(waited))
-            self._first_input = {s: t for s, t in self._first_input.items() if s > max(waited)}
+        last = self.join.last_completed
+        self._first_input = {s: t for s, t in self._first_input.items()
+                             if s in pending and (last is None or s > last)}
         if not self._first_input:
             self._partial_timer.cancel()
+
+    def _on_clock_jump(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if self._since_ns is None:
+            self._since_ns = now_ns
+        self.join.advance(now_ns)
+        if self.stage.silent_after_s > 0.0:
+            self._silent_stamp = now_ns
+            self._silent_timer.reset()
+
+    def _answer_silent(self) -> None:
+        """Step the frame the clock reached silent_after_s ago with no inputs, if none of them has come."""
+        self._silent_timer.cancel()
+        stamp, last = self._silent_stamp, self.join.last_completed
+        if stamp is None or last is None or stamp <= last or stamp in self.join.incomplete():
+            return  # nothing answered yet to go on from, this one answered, or partial_after_s decides on it
+        self.join.complete_partial(stamp)
 
     def _read(self, port: Port, msg: Any, topic: str) -> tuple[bool, Any]:
         """(True, what `port` reads of `msg`), or (False, None) with the message refused."""
@@ -149,7 +176,10 @@ class StageNode(HawkeyeNode):
 
     def _check_inputs(self) -> None:
         last = self._answered_ns  # not a step the stage refused, such as a partial one it could not answer
-        age_s = (self.get_clock().now().nanoseconds - (self._since_ns if last is None else last)) * 1e-9
+        since = self._since_ns if last is None else last
+        if since is None:
+            return  # on sim time before the first /clock: no time has gone by
+        age_s = (self.get_clock().now().nanoseconds - since) * 1e-9
         if age_s <= self.stage.input_timeout_s:
             if self._timed_out:
                 self._timed_out = False

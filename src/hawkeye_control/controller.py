@@ -62,11 +62,15 @@ class LatencyConfig:
     partial_after_s: float = param(0.0, "over a lossy radio: answer a frame whose reference came without its pose "
                                    "report at once, on the pose the reference carries (the planner's copy of the "
                                    "report), and one whose reference has not come this long (steady clock) after "
-                                   "the report on the last reference carried forward along its velocities, for at "
+                                   "the report on the last reference carried forward (`carried_forward`), for at "
                                    "most input_timeout_s (real time; 0 = wait for both, as lockstep must)", "s")
+    silent_after_s: float = param(0.0, "over a lossy radio: answer a frame of which neither input has come this "
+                                  "long (steady clock) after /clock reached it, on the pose dead-reckoned under "
+                                  "the commands sent and the last reference carried forward (real time; 0 = "
+                                  "never, as lockstep must)", "s")
 
     def __post_init__(self) -> None:
-        for key in ("command_delay_s", "partial_after_s"):
+        for key in ("command_delay_s", "partial_after_s", "silent_after_s"):
             value = getattr(self, key)
             require(math.isfinite(value) and value >= 0.0, key, f"must be finite and >= 0, got {value!r}")
 
@@ -83,6 +87,15 @@ class UsvController:
         self.predictor = PosePredictor(loss, wave)
         self._prev_stamp: int | None = None
 
+    def dead_reckoned(self, stamp_ns: int) -> np.ndarray | None:
+        """The pose [x, y, yaw] of the previous frame moved on to `stamp_ns` (ns) under the commands as they
+        reached the hull (hawkeye_control.prediction.PosePredictor.ahead): for a frame of which no estimate came.
+        None before the first frame, and while the USV is lost."""
+        last = self.predictor.last_pose
+        if last is None or self._prev_stamp is None:
+            return None
+        return self.predictor.ahead(last, (stamp_ns - self._prev_stamp) * 1e-9, self._prev_stamp * 1e-9)
+
     def step(self, stamp_ns: int, estimate: np.ndarray | None, ref: Reference, delay_s: float = 0.0) -> Command:
         """The command for the frame of `stamp_ns` (ns): the USV's pose estimate [x, y, yaw] (None: not seen) and
         its reference. dt is the time since the previous frame (0 at the first). `delay_s`: how long after the
@@ -95,12 +108,17 @@ class UsvController:
         if pose is None:
             return Command(0.0, 0.0, None, Sighting.LOST)
         t_s = stamp_ns * 1e-9
+        step_s = dt if dt > 0.0 else FIRST_FRAME_PERIOD_S
+        if ref.intercept is not None and np.hypot(*(ref.intercept - self.law.control_point(pose))) <= (
+                self.limits.v_max_mps * (delay_s + step_s)):
+            # Met before the next command: heading for the meeting point would overshoot it and turn the USV
+            # about (a point a few cm off the heading asks for the full turn rate); it keeps with its reference.
+            ref = replace(ref, intercept=None)
         if delay_s > 0.0:
             pose = self.predictor.ahead(pose, delay_s, t_s)
             ref = replace(ref, point=ref.point + delay_s * ref.velocity)
         out = self.law.step(dt, pose, ref.point, ref.velocity, ref.intercept)
         v, w = out.v, out.w
-        step_s = dt if dt > 0.0 else FIRST_FRAME_PERIOD_S
         if ref.own is not None and (len(ref.neighbours) or len(ref.obstacles)):
             clear = orca(self.law.velocity_of(pose, v, w), ref.own, ref.neighbours, ref.shares, ref.obstacles,
                          self.safety, self.safety_distance_m, self.law.lookahead_m, step_s, self.limits.v_max_mps)
@@ -114,16 +132,20 @@ class UsvController:
         return Command(v, w, out, Sighting.SEEN if estimate is not None else Sighting.PREDICTED)
 
 
-def carried_forward(ref: Reference, stamp_ns: int) -> Reference:
-    """`ref` at `stamp_ns` (ns, not before its own stamp): its point, slot and the hulls it saw moved on along their
-    velocities, for a frame whose own reference was lost on its way."""
+def carried_forward(ref: Reference, stamp_ns: int, acceleration: np.ndarray | None = None) -> Reference:
+    """`ref` at `stamp_ns` (ns, not before its own stamp), for a frame whose own reference was lost on its way: its
+    point and slot moved on along their velocities and under `acceleration` (2,) (m/s^2, the formation's: the
+    leader's, as the slot velocities of two references give it; none: straight on), which turns their velocities
+    too, and the hulls it saw moved on along theirs. The meeting point stays where it is."""
     dt = (stamp_ns - ref.stamp_ns) * 1e-9
+    a = np.zeros(2) if acceleration is None else np.asarray(acceleration, dtype=float)
 
     def moved(states: np.ndarray) -> np.ndarray:
         out = np.array(states, dtype=float)
         out[..., :3] += dt * out[..., 3:6]
         return out
 
-    return replace(ref, stamp_ns=stamp_ns, point=ref.point + dt * ref.velocity,
-                   slot=ref.slot + dt * ref.slot_velocity, own=None if ref.own is None else moved(ref.own),
+    return replace(ref, stamp_ns=stamp_ns, point=ref.point + dt * ref.velocity + 0.5 * dt * dt * a,
+                   velocity=ref.velocity + dt * a, slot=ref.slot + dt * ref.slot_velocity + 0.5 * dt * dt * a,
+                   slot_velocity=ref.slot_velocity + dt * a, own=None if ref.own is None else moved(ref.own),
                    neighbours=moved(ref.neighbours))

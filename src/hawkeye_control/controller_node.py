@@ -1,15 +1,15 @@
-"""Per-USV controller node (run in namespace /usv_<i>): from the USV's own pose estimate (`pose`) and its
-reference (`reference`), publishes `cmd_vel` (geometry_msgs/Twist) and then `lockstep/ack` (the same Twist,
-stamped with the frame it answers), then the sliding surface and the adapted gains R and Pi on
-`controller/{sliding_surface,gain_r,gain_pi}` (Vector3Stamped, per world axis; only while somebody subscribes).
-The work is hawkeye_control.controller.UsvController: `law` picks the fuzzy adaptive terminal SMC (default) or a
-baseline (hawkeye_control.baselines); a USV reported "not seen" is controlled on its dead-reckoned pose for at most
-`predict_horizon_s` (0 by default), then commanded to stop with its controller state held (and not published)
-until it is seen again; `wave_filter.*` acts on the low-frequency part of the position; with
-`compensate_latency` (the launcher's real time) the law acts on the pose and reference predicted to when the
-command reaches the hull, from the frame's age (the steady clock since /clock reached its stamp); with
-`partial_after_s` (the launcher's real time) a frame whose pose report or reference was lost on the radio is
-answered without it. With no inputs for `input_timeout_s` (the planner or the detector gone), it commands a stop
+"""Per-USV controller node (run in namespace /usv_<i>): from the USV's own pose estimate (`pose`) and its reference
+(`reference`), publishes `cmd_vel` (geometry_msgs/Twist) and then `lockstep/ack` (the same Twist, stamped with the
+frame it answers), then the sliding surface and the adapted gains R and Pi on
+`controller/{sliding_surface,gain_r,gain_pi}` (Vector3Stamped, per world axis; only while somebody subscribes). The
+work is hawkeye_control.controller.UsvController: `law` picks the fuzzy adaptive terminal SMC (default) or a baseline
+(hawkeye_control.baselines); a USV reported "not seen" is controlled on its dead-reckoned pose for at most
+`predict_horizon_s` (0 by default), then commanded to stop with its controller state held (and not published) until
+it is seen again; `wave_filter.*` acts on the low-frequency part of the position; with `compensate_latency` (the
+launcher's real time) the law acts on the pose and reference predicted to when the command reaches the hull, from the
+frame's age (the steady clock since /clock reached its stamp); with `partial_after_s` (the launcher's real time) a
+frame whose pose report or reference was lost on the radio is answered without it, and with `silent_after_s` one of
+which both were lost. With no inputs for `input_timeout_s` (the planner or the detector gone), it commands a stop
 until they come again. Sees no ground truth."""
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import sys
 from collections.abc import Hashable, Mapping
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -51,7 +52,9 @@ class ControllerStage(Stage):
         self.input_timeout_s = loss.input_timeout_s
         self.partial_after_s = self.latency.partial_after_s
         self.sufficient = frozenset({"reference"})  # it carries the pose report (`own`), which comes before it
+        self.silent_after_s = self.latency.silent_after_s
         self._reference: Reference | None = None  # the last one that came, to carry forward when one is lost
+        self._acceleration = np.zeros(2)  # the formation's (m/s^2), from the slot velocities of the last two
         self.wants_frame_age = self.latency.compensate_latency
         if self.wants_frame_age:
             logger.info(f"compensating latency: each frame's age + {self.latency.command_delay_s:g} s")
@@ -65,18 +68,28 @@ class ControllerStage(Stage):
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         latency = self.latency
         delay = self.frame_age_s(stamp_ns) + latency.command_delay_s if latency.compensate_latency else 0.0
-        # What was lost on the radio (partial_after_s): a pose report is in the reference too (its `own`, the
-        # planner's copy: None where the camera did not see the USV), and the last reference carries forward.
+        # What was lost on the radio (partial_after_s, silent_after_s): a pose report is in the reference too (its
+        # `own`, the planner's copy: None where the camera did not see the USV), the last reference carries
+        # forward, and with neither the pose is dead-reckoned.
         ref = msgs.get("reference")
         if ref is None:
             last = self._reference
             if last is None or (stamp_ns - last.stamp_ns) * 1e-9 > (self.input_timeout_s or math.inf) + 1e-9:
                 self.logger.warning("reference lost and none recent to carry forward", throttle_duration_sec=2.0)
                 return None
-            ref = carried_forward(last, stamp_ns)
+            ref = carried_forward(last, stamp_ns, self._acceleration)
         else:
+            last = self._reference
+            if last is not None and ref.stamp_ns > last.stamp_ns:
+                dt = (ref.stamp_ns - last.stamp_ns) * 1e-9
+                self._acceleration = (ref.slot_velocity - last.slot_velocity) / dt
             self._reference = ref
-        estimate = msgs["pose"] if "pose" in msgs else None if ref.own is None else ref.own[:3]
+        if "pose" in msgs:
+            estimate = msgs["pose"]
+        elif "reference" in msgs:
+            estimate = None if ref.own is None else ref.own[:3]
+        else:
+            estimate = self.core.dead_reckoned(stamp_ns)
         cmd = self.core.step(stamp_ns, estimate, ref, delay)
         if cmd.sighting is Sighting.LOST:
             self.logger.warning("own USV not seen: stopping", throttle_duration_sec=2.0)

@@ -72,6 +72,11 @@ class PosePredictor:
                                    np.array([self._command[1]]), dt)[0]
         return self._pose
 
+    @property
+    def last_pose(self) -> np.ndarray | None:
+        """The pose last returned by `pose` (the estimate, or the prediction), None while the USV is lost."""
+        return self._pose
+
     def compensated_speed(self, v: float, v_min: float, v_max: float, *, saturated: bool) -> float:
         """The speed command v (m/s) less the wave filter's surge compensation (hawkeye_control.wave_filter), within
         [v_min, v_max]. v itself without the compensation, while the USV is unseen, and while the control law is

@@ -73,6 +73,9 @@ RESTART_WINDOW_S = 60.0  # wall time over which --max-restarts counts a node's d
 # on the radio: the reference follows the report by the planner's few milliseconds, more on a loaded machine (10 ms
 # answered some lossless frames on a reference carried forward, docs/experiments/faults.md).
 PARTIAL_AFTER_S = 0.02
+# And how long after /clock reached a frame a controller waits for any of its inputs before it answers the frame
+# blind, as lost: the pose report comes 25-35 ms after its frame here, and the frames are 50 ms apart.
+SILENT_AFTER_S = 0.04
 
 
 @dataclass
@@ -163,18 +166,19 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
 def radio_links(config: Path, n_usv: int) -> dict:
     """What the launcher sets on each controller (by its fully qualified name) in real time for the UAV-boat radio,
     which may lose what it carries: its subscriptions to its pose report and reference best effort (a reliable
-    stream holds every later frame back until a lost one is sent again), and `partial_after_s` (a frame with one of
-    the two lost is answered without it, hawkeye_control.controller.LatencyConfig). The publishers stay reliable:
-    the recorder and the evaluator, on links that lose nothing, get every message. Not what the scenario sets
-    itself (`partial_after_s`, or `qos_overrides` of the topic)."""
+    stream holds every later frame back until a lost one is sent again), `partial_after_s` (a frame with one of
+    the two lost is answered without it, hawkeye_control.controller.LatencyConfig) and `silent_after_s` (one with
+    both lost). The publishers stay reliable: the recorder and the evaluator, on links that lose nothing, get every
+    message. Not what the scenario sets itself (those keys, or `qos_overrides` of the topic)."""
     data = read_params_file(config)
     chosen = {topic for section in data.values() if isinstance(section, dict)
               for topic in ((section.get("ros__parameters") or {}).get("qos_overrides") or {})}
     out = {}
     for i in range(1, n_usv + 1):
         name = f"/{topics.usv_name(i)}/controller"
-        params: dict = {} if "partial_after_s" in parameters_of(name, [data]) else {
-            "partial_after_s": PARTIAL_AFTER_S}
+        own = parameters_of(name, [data])
+        params: dict = {key: value for key, value in (("partial_after_s", PARTIAL_AFTER_S),
+                                                      ("silent_after_s", SILENT_AFTER_S)) if key not in own}
         fresh = {topic: {"subscription": {"reliability": "best_effort"}}
                  for topic in ("/" + topics.pose(i), "/" + topics.reference(i)) if topic not in chosen}
         if fresh:

@@ -323,7 +323,7 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
 
     import rclpy
 
-    from hawkeye_tools.bringup import PARTIAL_AFTER_S, overrides
+    from hawkeye_tools.bringup import PARTIAL_AFTER_S, SILENT_AFTER_S, overrides
 
     scenario = tmp_path / "s.yaml"
     data = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
@@ -339,9 +339,10 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
     fresh = {"subscription": {"reliability": "best_effort"}}
     assert controllers(False) == {}  # lockstep: every stream reliable, every frame whole
     assert controllers(True) == {
-        "/usv_1/controller": {"partial_after_s": PARTIAL_AFTER_S,
+        "/usv_1/controller": {"partial_after_s": PARTIAL_AFTER_S, "silent_after_s": SILENT_AFTER_S,
                               "qos_overrides": {"/usv_1/pose": fresh, "/usv_1/reference": fresh}},
-        "/usv_2/controller": {"qos_overrides": {"/usv_2/reference": fresh}}}  # what the scenario sets stays
+        "/usv_2/controller": {"silent_after_s": SILENT_AFTER_S,  # what the scenario sets stays
+                              "qos_overrides": {"/usv_2/reference": fresh}}}
     # The file as the launcher writes it is one rcl parses (yaml.safe_dump would write anchors for shared objects).
     written = tmp_path / "overrides.yaml"
     args = argparse.Namespace(config=scenario, duration=None, realtime=True, command_delay=0.0)

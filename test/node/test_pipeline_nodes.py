@@ -13,6 +13,7 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from conftest import spin_until
@@ -20,6 +21,7 @@ from hawkeye_common import conversions as cv
 from hawkeye_common.stage_node import StageNode
 from hawkeye_common import topics
 from hawkeye_common.config import ConfigError
+from hawkeye_common.kinematics import step_unicycle
 from hawkeye_common.topics import STATE_QOS
 from hawkeye_control.controller_node import ControllerStage
 from hawkeye_planner.apf_node import PlannerStage
@@ -148,7 +150,8 @@ def test_qos_overrides_make_a_controller_take_a_best_effort_stream(ros_context, 
 def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_context, executor):
     # usv_1's controller gets all of three frames. usv_2's gets the second without its pose report, and waits a
     # minute for what is lost: a reference carries its report, so that frame is answered at once. usv_3's, waiting
-    # 20 ms, gets the third without its reference. Each answers as usv_1's does.
+    # 20 ms, gets the third without its reference, which it carries on from the second under the acceleration of
+    # the first two. Each answers as usv_1's does.
     def controller(i: int, partial_after_s: float) -> StageNode:
         return StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}", parameter_overrides=[
             Parameter("partial_after_s", value=partial_after_s), Parameter("input_timeout_s", value=0.0)])
@@ -163,9 +166,12 @@ def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_con
     step = 50_000_000
     poses = [np.array([0.1 * k, 0.02 * k, 0.05 * k]) for k in range(3)]
 
-    def ref(k: int):  # moving on at 1 m/s; it carries the frame's pose report as the planner's do
-        return cv.reference_msg(cv.Reference(k * step, np.array([3.0 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
-                                             np.array([2.7 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
+    def ref(k: int):  # on at 1 m/s, turning at 2 m/s^2; it carries the frame's pose report as the planner's do
+        t = 0.05 * k
+        turn, turn_rate = np.array([0.0, t * t]), np.array([0.0, 2.0 * t])
+        return cv.reference_msg(cv.Reference(k * step, np.array([3.0 + t, 0.0]) + turn, np.array([1.0, 0.0]) +
+                                             turn_rate, np.array([2.7 + t, 0.0]) + turn,
+                                             np.array([1.0, 0.0]) + turn_rate,
                                              own=np.array([*poses[k], 0.0, 0.0, 0.0])), "usv_1")
 
     def answer(i: int, k: int, topics_sent: tuple[str, ...]) -> TwistStamped:
@@ -188,6 +194,60 @@ def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_con
             assert part.twist.angular.z == pytest.approx(whole.twist.angular.z, abs=1e-9), (i, k)
     for i in (2, 3):  # once each
         assert [cv.to_ns(a.header.stamp) for a in acks[f"/usv_{i}/lockstep/ack"]] == [0, step, 2 * step]
+
+
+def test_a_controller_answers_a_frame_of_which_nothing_came_on_its_dead_reckoned_pose(ros_context, executor):
+    # usv_2's controller, on sim time, gets two frames whole and of the third only its /clock: 20 ms later it
+    # answers that frame as usv_1's answers the frame's reference (the last one moved on along its velocity) with
+    # the pose that the last report and the last command lead to.
+    def controller(i: int, *extra: Parameter) -> StageNode:
+        return StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}",
+                         parameter_overrides=[Parameter("input_timeout_s", value=0.0), *extra])
+
+    blind = controller(2, Parameter("use_sim_time", value=True), Parameter("partial_after_s", value=0.02),
+                       Parameter("silent_after_s", value=0.02))
+    nodes = [controller(1), blind]
+    driver = rclpy.create_node("driver", context=ros_context)
+    for node in (*nodes, driver):
+        executor.add_node(node)
+    clock_pub = driver.create_publisher(ClockMsg, topics.CLOCK, STATE_QOS)
+    pubs = {(i, t): driver.create_publisher(msg, f"/usv_{i}/{t}", STATE_QOS) for i in (1, 2)
+            for t, msg in (("pose", PoseStamped), ("reference", MultiDOFJointTrajectory))}
+    acks = Collector(driver, [(TwistStamped, f"/usv_{i}/lockstep/ack") for i in (1, 2)]).msgs
+    step = 50_000_000
+    poses = [np.array([0.1 * k, 0.02 * k, 0.05 * k]) for k in range(3)]
+
+    def ref(k: int, own: np.ndarray):
+        return cv.reference_msg(cv.Reference((k + 1) * step, np.array([3.0 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
+                                             np.array([2.7 + 0.05 * k, 0.0]), np.array([1.0, 0.0]),
+                                             own=np.array([*own, 0.0, 0.0, 0.0])), "usv_1")
+
+    def answer(i: int, k: int, pose: np.ndarray | None, own: np.ndarray | None) -> TwistStamped:
+        stamp = (k + 1) * step
+
+        def send() -> None:
+            clock_pub.publish(ClockMsg(clock=cv.to_stamp(stamp)))
+            if pose is not None:
+                pubs[i, "pose"].publish(cv.pose_stamped(stamp, pose))
+            if own is not None:
+                pubs[i, "reference"].publish(ref(k, own))
+
+        answered = acks[f"/usv_{i}/lockstep/ack"]
+        send()
+        spin_until(executor, lambda: any(cv.to_ns(a.header.stamp) == stamp for a in answered), on_idle=send)
+        return next(a for a in answered if cv.to_ns(a.header.stamp) == stamp)
+
+    for k in (0, 1):
+        whole = answer(1, k, poses[k], poses[k]).twist
+        part = answer(2, k, poses[k], poses[k]).twist
+        assert (part.linear.x, part.angular.z) == pytest.approx((whole.linear.x, whole.angular.z), abs=1e-9)
+    last = whole
+    reckoned = step_unicycle(poses[1][None, :], np.array([last.linear.x]), np.array([last.angular.z]), 0.05)[0]
+    silent = answer(2, 2, None, None)
+    expected = answer(1, 2, reckoned, poses[1])  # a report carried forward keeps its pose (it has no velocity)
+    assert silent.twist.linear.x == pytest.approx(expected.twist.linear.x, abs=1e-9)
+    assert silent.twist.angular.z == pytest.approx(expected.twist.angular.z, abs=1e-9)
+    assert [cv.to_ns(a.header.stamp) for a in acks["/usv_2/lockstep/ack"]] == [step, 2 * step, 3 * step]
 
 
 def test_planner_publishes_a_reference_per_usv(ros_context, executor):
@@ -516,8 +576,23 @@ def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_on
     assert c.node.refused == {tuple(k.split(": ", 1)): n for k, n in expected.items()}
 
 
+def test_a_controller_restarted_in_the_middle_of_a_run_misses_its_inputs_only_from_its_first_clock(
+        ros_context, executor):
+    c = _SimTimeController(ros_context, executor, Parameter("input_timeout_s", value=0.5))
+    c.node._check_inputs()
+    assert not c.node._timed_out  # no /clock yet: no time has gone by
+    c.at(15_000_000_000)  # it joins the run at 15 s
+    c.node._check_inputs()
+    assert not c.node._timed_out
+    c.at(15_600_000_000)
+    c.node._check_inputs()
+    assert c.node._timed_out
+    spin_until(executor, lambda: c.cmds and c.cmds[-1] == Twist())
+
+
 def test_a_controller_without_inputs_commands_a_stop_until_they_come_again(ros_context, executor):
     c = _SimTimeController(ros_context, executor, Parameter("input_timeout_s", value=0.5))
+    c.at(50_000_000)
     c.at(1_000_000_000)  # the run's first second went by without a step
     spin_until(executor, lambda: len(c.cmds) >= 1)
     assert c.cmds[-1] == Twist() and c.acks == []

@@ -243,8 +243,10 @@ def test_a_stamp_completed_without_an_input_takes_what_it_has_and_ends_the_older
     assert rec.join.incomplete() == [] and rec.join.last_completed == 200
     assert rec.join.add(1, 200, "1@200") is None and rec.repeats == []  # the late input: no second answer
     assert rec.join.add(1, 100, "1@100") == OLD_STAMP
-    with pytest.raises(KeyError, match="not pending"):
-        rec.join.complete_partial(300)
+    with pytest.raises(ValueError, match="not newer"):
+        rec.join.complete_partial(200)
+    rec.join.complete_partial(300)  # of which nothing came
+    assert rec.completed[-1] == (300, {}) and rec.join.last_completed == 300
     held = StampJoin(KEYS, lambda s, d: None, hold=True)
     held.add("uav", 500, "x", now_ns=400)
     assert held.incomplete() == []  # not due: the clock has not reached it

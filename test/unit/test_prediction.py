@@ -127,3 +127,36 @@ def test_a_reference_carried_forward_moves_on_along_its_velocities() -> None:
     np.testing.assert_allclose(moved.own, [1.1, 1.0, 0.12, 1.0, 0.0, 0.2])
     np.testing.assert_allclose(moved.neighbours, [[5.0, 4.8, 0.0, 0.0, -2.0, 0.0]])
     np.testing.assert_array_equal(ref.point, [1.0, 2.0])  # the original is left alone
+    # Under the formation's acceleration: on the parabola, and the velocities turned with it.
+    turning = carried_forward(ref, 10**9 + 10**8, np.array([0.0, 2.0]))
+    np.testing.assert_allclose(turning.point, [1.05, 1.91])
+    np.testing.assert_allclose(turning.velocity, [0.5, -0.8])
+    np.testing.assert_allclose(turning.slot, [0.1, 0.01])
+    np.testing.assert_allclose(turning.slot_velocity, [1.0, 0.2])
+    np.testing.assert_allclose(turning.own, moved.own)
+
+
+def test_a_controller_with_a_delay_heads_for_the_meeting_point_of_when_its_command_arrives() -> None:
+    """A USV just behind its reference, saturated, would head at v_max for where it meets the reference (here the
+    reference itself). It meets it before its next command, so it keeps with the reference instead: with the delay
+    the meeting point is behind it when the command arrives, and heading for it turned it on the spot (v = 0)."""
+    from hawkeye_common.interfaces import Reference
+    from hawkeye_common.usv import ControlPointConfig, UsvLimits
+    from hawkeye_control.baselines import ControlLawConfig
+    from hawkeye_control.controller import UsvController
+    from hawkeye_control.fsmc import FsmcConfig
+    from hawkeye_control.wave_filter import WaveFilterConfig
+
+    ctrl = UsvController(FsmcConfig(), ControlLawConfig(), UsvLimits(), ControlPointConfig(lookahead_m=0.1),
+                         LossConfig(), WaveFilterConfig())
+    speed, d = 1.45, 0.05
+
+    def ref(k: int) -> Reference:
+        here = np.array([speed * 0.05 * k, 0.0])
+        return Reference(k * 50_000_000, here, np.array([speed, 0.0]), here - [0.1, 0.0], np.array([speed, 0.0]),
+                         intercept=here)
+
+    first = ctrl.step(0, np.array([-0.12, 0.001, 0.0]), ref(0), delay_s=d)
+    assert first.internals.saturated and first.v > 1.49
+    second = ctrl.step(50_000_000, np.array([-0.12 + 1.5 * 0.05, 0.001, 0.0]), ref(1), delay_s=d)
+    assert second.v > 1.0 and abs(second.w) < 1.0
