@@ -3,7 +3,7 @@
 Starts `scripts/bringup.py` (real time unless `--pacing lockstep`; paper_ideal.yaml unless `--config`), and once
 /clock reaches `--at` seconds sends `--signal` (SIGKILL) to the process of `--node` (one that runs in a process of
 its own). Then prints the launcher's exit code, the restarts the summary counts, how long the node's output topic
-went silent (wall time from its last message before the signal to the first after), the stale commands, the
+went silent (the longest gap between its messages, wall time, within 10 s after the signal), the stale commands, the
 formation's steady-state error (the last 20 s), when it was back within +/-0.02 m for good, and the closest
 approach of two hulls.
 
@@ -27,6 +27,9 @@ from hawkeye_common.dds import default_environment
 from hawkeye_common.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+SILENCE_WINDOW_S = 10.0  # wall time after the signal in which the node's output topic is watched for its gap
 
 
 def watched_topic(node: str) -> str:
@@ -129,8 +132,12 @@ def main() -> int:
     before = [t for t in arrivals if t <= killed_at]
     after = [t for t in arrivals if t > killed_at]
     if before and after:
-        print(f"{topic} silent for {after[0] - before[-1]:.2f} s of wall time (last message "
-              f"{killed_at - before[-1]:.3f} s before the signal)")
+        # The longest gap, not the first after the signal: what the node sent just before it died may be taken
+        # in after it.
+        window = [before[-1], *(t for t in after if t <= killed_at + SILENCE_WINDOW_S)]
+        gap = max(b - a for a, b in zip(window, window[1:])) if len(window) > 1 else after[0] - before[-1]
+        print(f"{topic} silent for {gap:.2f} s of wall time (the longest gap within {SILENCE_WINDOW_S:g} s after "
+              f"the signal; last message {killed_at - before[-1]:.3f} s before it)")
     else:
         print(f"{topic}: {len(before)} messages before the signal, {len(after)} after")
     if not summary.exists():
