@@ -83,3 +83,44 @@ def scenario_sea(path: Path):
     from hawkeye_sim.sea import SeaConfig
 
     return scenario_config(path, "/sim", SeaConfig, "sea.")
+
+
+def rosbags_copy(bag_dir: Path, out_dir: Path) -> None:
+    """The messages of `bag_dir` (topics, types, offered QoS, times, bytes) as read by rosbags, written again by the
+    rosbags writer (rosbag2 version 9, MCAP) to `out_dir`: an independent oracle for what a bag's metadata should be.
+    Types and hashes come from rosbags' own Jazzy type store."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag_dir) as reader, Writer(out_dir, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        copies = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=typestore,
+                                              offered_qos_profiles=c.ext.offered_qos_profiles)
+                  for c in reader.connections}
+        for connection, t, raw in reader.messages():
+            writer.write(copies[connection.id], t, raw)
+
+
+def rosbag2_information(bag_dir: Path) -> tuple[dict, dict, dict]:
+    """A bag's metadata.yaml, the bag information inside its MCAP file, and per channel (encoding, offered QoS,
+    schema name, schema encoding), without what may differ between two writers of the same messages: the writer's
+    name (`ros_distro`) and the file's (rosbag2 writes <bag>_0.mcap, rosbags <bag>.mcap)."""
+    import yaml
+    from mcap.reader import make_reader
+
+    [path] = bag_dir.glob("*.mcap")
+    meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        records = {m.name: m.metadata for m in reader.iter_metadata()}
+        inside = yaml.safe_load(records["rosbag2"]["serialized_metadata"])
+        summary = reader.get_summary()
+        channels = {c.topic: (c.message_encoding, yaml.safe_load(c.metadata["offered_qos_profiles"]),
+                              summary.schemas[c.schema_id].name, summary.schemas[c.schema_id].encoding)
+                    for c in summary.channels.values()}
+    for info in (meta["rosbag2_bagfile_information"], inside):
+        assert info.pop("ros_distro") in {"jazzy", "rosbags"}
+        assert info["relative_file_paths"] == [f["path"] for f in info["files"]] == [path.name]
+        info["relative_file_paths"], info["files"][0]["path"] = [], ""
+    return meta, inside, channels
+

@@ -1,8 +1,10 @@
-"""ROS 2 message types by name, and their complete `ros2msg` definitions as rosbag2 stores them in an MCAP schema."""
+"""ROS 2 message types by name, their complete `ros2msg` definitions as rosbag2 stores them in an MCAP schema, and
+their type description hashes (RIHS01)."""
 
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import re
 import sys
@@ -115,3 +117,19 @@ def message_definition(type_name: str, share_dirs: Sequence[Path] | None = None)
         return "".join(out)
 
     return expand(package, name, 0).rstrip()
+
+
+def message_type_hash(type_name: str, share_dirs: Sequence[Path] | None = None) -> str:
+    """The type description hash of `type_name` ("RIHS01_<sha256 hex>", REP 2011), as rosidl generated it into the
+    type's .json beside its .msg: what rclpy reports as a topic's type hash and rosbag2 records."""
+    package, name = split_type_name(type_name)
+    full = f"{package}/msg/{name}"
+    for share in share_dirs if share_dirs is not None else _default_share_dirs():
+        path = Path(share) / package / "msg" / f"{name}.json"
+        if path.is_file():
+            try:
+                hashes = json.loads(path.read_text(encoding="utf-8"))["type_hashes"]
+                return next(h["hash_string"] for h in hashes if h["type_name"] == full)
+            except (ValueError, KeyError, TypeError, StopIteration):
+                raise MessageDefinitionError(f"{path} holds no type hash of {full}") from None
+    raise MessageDefinitionError(f"no type description (.json) for message type '{full}'")

@@ -15,9 +15,10 @@ from typing import Any
 import yaml
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from hawkeye_bag.messages import message_definition, split_type_name
+from hawkeye_bag.messages import message_definition, message_type_hash, split_type_name
 
 ROSBAG2_METADATA_VERSION = 9
+BAG_INFORMATION = "rosbag2_bagfile_information"  # metadata.yaml's one top-level key
 ROS_DISTRO = "jazzy"
 LIBRARY = f"hawkeye_bag; {LIBRARY_IDENTIFIER}"
 
@@ -25,14 +26,14 @@ _COMPRESSION = {"none": CompressionType.NONE, "lz4": CompressionType.LZ4, "zstd"
 
 
 def offered_qos_yaml(profiles: Iterable[Mapping[str, Any]]) -> str:
-    """rosbag2's serialized `offered_qos_profiles` string: a YAML sequence of QoS mappings ("" for none).
+    """rosbag2's serialized `offered_qos_profiles` string: a YAML sequence of QoS mappings ("[]" for none).
 
     Each mapping holds history, depth, reliability, durability, deadline, lifespan, liveliness,
     liveliness_lease_duration, avoid_ros_namespace_conventions; durations as {sec, nsec}, policies as
     rosbag2 v9 strings ("keep_last", "reliable", "volatile", "automatic", ...)."""
     items = [dict(p) for p in profiles]
     if not items:
-        return ""
+        return "[]"
     return yaml.safe_dump(items, default_flow_style=False, sort_keys=False)
 
 
@@ -78,6 +79,7 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=chunk_size, compression=_COMPRESSION[compression])
         self._writer.start(profile="ros2", library=LIBRARY)
         self._schemas: dict[str, int] = {}
+        self._hashes: dict[str, str] = {}  # type -> RIHS01 type description hash
         self._channels: dict[str, int] = {}
         self._topics: dict[str, dict[str, Any]] = {}
         self._counts: dict[str, int] = {}
@@ -112,18 +114,20 @@ class BagWriter:
                 self._schemas[ros_type] = self._writer.register_schema(
                     name=ros_type, encoding="ros2msg", data=definition.encode("utf-8")
                 )
+                self._hashes[ros_type] = message_type_hash(ros_type)
             self._channels[name] = self._writer.register_channel(
                 topic=name,
                 message_encoding="cdr",
                 schema_id=self._schemas[ros_type],
-                metadata={"offered_qos_profiles": qos_profiles, "topic_type_hash": ""},
+                metadata={"offered_qos_profiles": qos_profiles if offered else "[]",
+                          "topic_type_hash": self._hashes[ros_type]},
             )
             self._topics[name] = {
                 "name": name,
                 "type": ros_type,
                 "serialization_format": "cdr",
                 "offered_qos_profiles": offered,
-                "type_description_hash": "",
+                "type_description_hash": self._hashes[ros_type],
             }
             self._counts[name] = 0
             return self._channels[name]
@@ -171,7 +175,7 @@ class BagWriter:
         duration = (self._t_max - self._t_min) if self._t_min is not None and self._t_max is not None else 0
         total = sum(self._counts.values())
         return {
-            "rosbag2_bagfile_information": {
+            BAG_INFORMATION: {
                 "version": ROSBAG2_METADATA_VERSION,
                 "storage_identifier": "mcap",
                 "duration": {"nanoseconds": duration},
@@ -192,7 +196,7 @@ class BagWriter:
                         "message_count": total,
                     }
                 ],
-                "custom_data": {},
+                "custom_data": None,  # as rosbag2 writes an empty one
                 "ros_distro": ROS_DISTRO,
             }
         }
@@ -203,14 +207,16 @@ class BagWriter:
             if self._closed:
                 return
             self._closed = True
+            metadata = self.metadata()
             try:
-                text = yaml.safe_dump(self.metadata(), default_flow_style=False, sort_keys=False)
-                # rosbag2_storage_mcap also keeps the bag information inside the file.
-                self._writer.add_metadata("rosbag2", {"serialized_metadata": text})
+                # rosbag2_storage_mcap also keeps the bag information inside the file, bare (`version` at the top).
+                inside = yaml.safe_dump(metadata[BAG_INFORMATION], default_flow_style=False, sort_keys=False)
+                self._writer.add_metadata("rosbag2", {"serialized_metadata": inside})
                 self._writer.finish()
             finally:
                 self._stream.close()
-            (self.directory / "metadata.yaml").write_text(text, encoding="utf-8")
+            (self.directory / "metadata.yaml").write_text(
+                yaml.safe_dump(metadata, default_flow_style=False, sort_keys=False), encoding="utf-8")
 
     def _check_open(self) -> None:
         if self._closed:

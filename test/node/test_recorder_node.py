@@ -22,6 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
+from conftest import rosbag2_information, rosbags_copy
 from hawkeye_common.config import ConfigError
 from hawkeye_tools.recorder_node import RecorderNode
 
@@ -336,3 +337,12 @@ def test_an_independent_reader_decodes_every_message_from_the_bag_alone(ctx: rcl
                                             o.pose.covariance[35]) for o in odoms]
     assert [(m.linear.x, m.angular.z) for m in decoded["/cmd"]] == [(t.linear.x, t.angular.z)
                                                                    for t in map(_twist, range(N))]
+    # The rosbags writer, given the same messages, writes the same rosbag2 metadata (apart from its name and the
+    # file's): the bag's information inside the file too, the type hashes and the offered QoS.
+    theirs = tmp_path / "theirs" / "indep"
+    theirs.parent.mkdir()
+    rosbags_copy(bag_dir, theirs)
+    ours = rosbag2_information(bag_dir)
+    assert ours == rosbag2_information(theirs)
+    topics = ours[0]["rosbag2_bagfile_information"]["topics_with_message_count"]
+    assert {t["topic_metadata"]["type_description_hash"][:7] for t in topics} == {"RIHS01_"}

@@ -12,10 +12,13 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Image
 
-from hawkeye_bag.messages import MessageDefinitionError, message_definition
+from hawkeye_bag.messages import MessageDefinitionError, message_definition, message_type_hash
+from conftest import rosbag2_information, rosbags_copy
 from hawkeye_bag.writer import BagWriter, offered_qos_yaml
 
 SEP = "=" * 80
+# What rclpy reports as the type hash of a geometry_msgs/msg/Twist topic (TopicEndpointInfo.topic_type_hash).
+TWIST_HASH = "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a"
 SHARE = Path(sys.prefix) / "share"
 
 
@@ -151,7 +154,7 @@ def test_bag_round_trip(tmp_path: Path, compression: str) -> None:
         channels = {c.topic: c for c in summary.channels.values()}
         assert {c.message_encoding for c in channels.values()} == {"cdr"}
         assert channels["/usv_1/cmd_vel"].metadata["offered_qos_profiles"] == QOS
-        assert channels["/usv_2/cmd_vel"].metadata["offered_qos_profiles"] == ""
+        assert channels["/usv_2/cmd_vel"].metadata["offered_qos_profiles"] == "[]"
         assert channels["/usv_1/cmd_vel"].schema_id == channels["/usv_2/cmd_vel"].schema_id
         got_twists, got_images = [], []
         for schema, channel, message in reader.iter_messages():
@@ -166,7 +169,8 @@ def test_bag_round_trip(tmp_path: Path, compression: str) -> None:
     assert got_images == [(1_025, 1_020, image)]
 
     info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert yaml.safe_load(meta_records["rosbag2"]["serialized_metadata"])["rosbag2_bagfile_information"] == info
+    # Inside the file the bag information stands bare, as rosbag2_storage_mcap reads it.
+    assert yaml.safe_load(meta_records["rosbag2"]["serialized_metadata"]) == info
     assert info["version"] == 9
     assert info["storage_identifier"] == "mcap"
     assert info["ros_distro"] == "jazzy"
@@ -186,10 +190,44 @@ def test_bag_round_trip(tmp_path: Path, compression: str) -> None:
     tm = topics["/usv_1/cmd_vel"]["topic_metadata"]
     assert tm["type"] == "geometry_msgs/msg/Twist"
     assert tm["serialization_format"] == "cdr"
-    assert tm["type_description_hash"] == ""
+    assert tm["type_description_hash"] == TWIST_HASH
+    assert channels["/usv_1/cmd_vel"].metadata["topic_type_hash"] == TWIST_HASH
+    assert info["custom_data"] is None
     assert tm["offered_qos_profiles"] == yaml.safe_load(QOS)
     assert tm["offered_qos_profiles"][0]["reliability"] == "reliable"
     assert topics["/usv_2/cmd_vel"]["topic_metadata"]["offered_qos_profiles"] == []
+
+
+def test_type_hashes_are_those_rclpy_reports(ros_context) -> None:
+    import rclpy
+
+    assert message_type_hash("geometry_msgs/Twist") == TWIST_HASH
+    node = rclpy.create_node("hashes", context=ros_context)
+    node.create_publisher(Image, "/image", 1)
+    [info] = node.get_publishers_info_by_topic("/image")
+    assert message_type_hash("sensor_msgs/msg/Image") == str(info.topic_type_hash)
+    node.destroy_node()
+    with pytest.raises(MessageDefinitionError, match="nope_msgs/msg/Missing"):
+        message_type_hash("nope_msgs/msg/Missing")
+
+
+def test_the_bag_has_the_rosbag2_metadata_the_rosbags_writer_gives_the_same_messages(tmp_path: Path) -> None:
+    """rosbags (an independent rosbag2 reader and writer) copies a BagWriter bag; the two bags' metadata.yaml and
+    in-file bag information agree on everything but the writer's name and the file's, and so do the MCAP channels'
+    encodings, QoS and schema names."""
+    ours, theirs = tmp_path / "ours" / "run", tmp_path / "theirs" / "run"
+    with BagWriter(ours) as bag:
+        bag.add_topic("/usv_1/cmd_vel", "geometry_msgs/msg/Twist", QOS)
+        bag.add_topic("/usv_2/cmd_vel", "geometry_msgs/msg/Twist")
+        bag.add_topic("/uav/camera/image_raw", "sensor_msgs/msg/Image", QOS)
+        for i in range(5):
+            bag.write("/usv_1/cmd_vel", serialize_message(_twist(i)), 1_000 + 10 * i, 1_000 + 10 * i)
+        bag.write("/uav/camera/image_raw", serialize_message(_image()), 1_025, 1_025)
+    theirs.parent.mkdir()
+    rosbags_copy(ours, theirs)
+    ours_meta, ours_inside, ours_channels = rosbag2_information(ours)
+    assert (ours_meta, ours_inside, ours_channels) == rosbag2_information(theirs)
+    assert ours_inside == ours_meta["rosbag2_bagfile_information"]
 
 
 def test_refuses_to_overwrite_non_empty_directory(tmp_path: Path) -> None:
