@@ -48,7 +48,7 @@ def message_class(type_name: str) -> type:
         raise MessageDefinitionError(f"message type '{type_name}' is not installed") from None
 
 
-def _default_share_dirs() -> list[Path]:
+def default_share_dirs() -> list[Path]:
     """<sys.prefix>/share first, then <prefix>/share for every AMENT_PREFIX_PATH entry."""
     dirs = [Path(sys.prefix) / "share"]
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
@@ -98,7 +98,7 @@ def message_definition(type_name: str, share_dirs: Sequence[Path] | None = None)
     `share_dirs` defaults to <sys.prefix>/share then the AMENT_PREFIX_PATH shares.
     """
     package, name = split_type_name(type_name)
-    dirs = list(share_dirs) if share_dirs is not None else _default_share_dirs()
+    dirs = list(share_dirs) if share_dirs is not None else default_share_dirs()
     root = f"{package}/{name}"
     seen = {root}
 
@@ -124,7 +124,7 @@ def message_type_hash(type_name: str, share_dirs: Sequence[Path] | None = None) 
     type's .json beside its .msg: what rclpy reports as a topic's type hash and rosbag2 records."""
     package, name = split_type_name(type_name)
     full = f"{package}/msg/{name}"
-    for share in share_dirs if share_dirs is not None else _default_share_dirs():
+    for share in share_dirs if share_dirs is not None else default_share_dirs():
         path = Path(share) / package / "msg" / f"{name}.json"
         if path.is_file():
             try:

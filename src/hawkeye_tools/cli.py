@@ -16,6 +16,7 @@
     hawkeye bag play DIR [--rate R] [--clock] [--topics ...]
     hawkeye analyze DIR [--out OUT] [--config PARAMS] [--band B]               (hawkeye_eval.analyze)
     hawkeye config generate --seed S [--usvs N] [--shape SHAPE] [-o FILE]      (hawkeye_tools.scenario_generator)
+    hawkeye interface show TYPE [--all-comments | --no-comments]               (hawkeye_tools.interface_verbs)
 
 Like ros2cli, a topic's type is found from the graph. An unknown topic, node, type or parameter gives a one-line
 error and exit 1.
@@ -48,7 +49,8 @@ def _periodic(topic: Any, name: str, help: str, func: Any, window: int, window_h
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hawkeye", description="Inspect a running Hawk-eye (or any ROS 2) graph. "
                                 "Also: 'hawkeye bag record|info|play ...' and 'hawkeye analyze DIR' for bags, "
-                                "'hawkeye config generate ...' for scenario files.")
+                                "'hawkeye config generate ...' for scenario files, 'hawkeye interface show TYPE' for "
+                                "message definitions.")
     verbs = p.add_subparsers(dest="verb", required=True)
     topic = verbs.add_parser("topic", help="topics of the graph").add_subparsers(dest="cmd", required=True)
     t_list = topic.add_parser("list", help="list topics")
@@ -107,7 +109,7 @@ def parser() -> argparse.ArgumentParser:
 
 # Verbs that work on files, not on the graph: handed over whole, before any ROS context exists.
 OFFLINE_VERBS = {"bag": "hawkeye_tools.bag_tools", "analyze": "hawkeye_eval.analyze",
-                 "config": "hawkeye_tools.config_verbs"}
+                 "config": "hawkeye_tools.config_verbs", "interface": "hawkeye_tools.interface_verbs"}
 
 
 def main(argv: list[str] | None = None) -> int:

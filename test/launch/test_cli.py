@@ -235,6 +235,9 @@ def test_offline_verbs_need_no_graph(tmp_path):
     out = hawkeye("bag", "info", str(tmp_path / "b"))
     assert out.returncode == 0 and "Storage id:        mcap" in out.stdout
     assert hawkeye("analyze", str(tmp_path / "nothing")).returncode == 1
+    shown = hawkeye("interface", "show", "geometry_msgs/msg/Twist")
+    assert shown.returncode == 0 and shown.stdout.startswith("# This expresses velocity")
+    assert "\tfloat64 x" in shown.stdout
 
 
 def test_bag_record_records_until_ctrl_c(chatter, tmp_path):

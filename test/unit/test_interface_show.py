@@ -1,0 +1,76 @@
+"""`hawkeye interface show` against what `ros2 interface show` prints on Jazzy for the same installed files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from hawkeye_tools.interface_verbs import main, show_lines
+
+# `ros2 interface show geometry_msgs/msg/Twist` (Jazzy): the type's own comment, then each nested Vector3 a tab in,
+# without its comments.
+TWIST = """# This expresses velocity in free space broken into its linear and angular parts.
+
+Vector3  linear
+\tfloat64 x
+\tfloat64 y
+\tfloat64 z
+Vector3  angular
+\tfloat64 x
+\tfloat64 y
+\tfloat64 z
+"""
+
+# `ros2 interface show rcl_interfaces/srv/SetParameters`: a service, its separator, arrays of nested types.
+SET_PARAMETERS = """# A list of parameters to set.
+Parameter[] parameters
+\tstring name
+\tParameterValue value
+\t\tuint8 type
+\t\tbool bool_value
+\t\tint64 integer_value
+\t\tfloat64 double_value
+\t\tstring string_value
+\t\tbyte[] byte_array_value
+\t\tbool[] bool_array_value
+\t\tint64[] integer_array_value
+\t\tfloat64[] double_array_value
+\t\tstring[] string_array_value
+
+---
+# Indicates whether setting each parameter succeeded or not and why.
+SetParametersResult[] results
+\tbool successful
+\tstring reason
+"""
+
+
+def test_show_prints_what_ros2_interface_show_prints(capsys) -> None:
+    assert main(["show", "geometry_msgs/msg/Twist"]) == 0
+    assert capsys.readouterr().out == TWIST
+    assert "\n".join(show_lines("rcl_interfaces/srv/SetParameters")) + "\n" == SET_PARAMETERS
+
+
+def test_nested_types_of_this_and_other_packages_and_comments_as_asked(tmp_path: Path) -> None:
+    (tmp_path / "a_msgs" / "msg").mkdir(parents=True)
+    (tmp_path / "std_msgs" / "msg").mkdir(parents=True)
+    top = "# top\n\nstd_msgs/Header h  # where\nLeaf[<=3] leaves\nint8 K=1\n"
+    (tmp_path / "a_msgs" / "msg" / "Top.msg").write_text(top)
+    (tmp_path / "a_msgs" / "msg" / "Leaf.msg").write_text("# leaf\nint64 v\n")
+    (tmp_path / "std_msgs" / "msg" / "Header.msg").write_text("# header\nstring frame_id\n")
+    shown = list(show_lines("a_msgs/msg/Top", share_dirs=[tmp_path]))
+    assert shown == ["# top", "", "std_msgs/Header h  # where", "\tstring frame_id", "Leaf[<=3] leaves", "\tint64 v",
+                     "int8 K=1"]
+    # ros2cli cuts a trailing comment one character before its text, which leaves the '#' (its own output too).
+    assert list(show_lines("a_msgs/msg/Top", comments=False, share_dirs=[tmp_path])) == [
+        "std_msgs/Header h  #", "\tstring frame_id", "Leaf[<=3] leaves", "\tint64 v", "int8 K=1"]
+    assert list(show_lines("a_msgs/msg/Top", nested_comments=True, share_dirs=[tmp_path]))[3:5] == [
+        "\t# header", "\tstring frame_id"]
+
+
+def test_unknown_or_malformed_names_fail_with_a_line(capsys) -> None:
+    assert main(["show", "nope_msgs/msg/Missing"]) == 1
+    assert "unknown interface 'nope_msgs/msg/Missing'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="pkg/msg\\|srv\\|action/Type"):
+        list(show_lines("geometry_msgs/Twist"))
