@@ -86,7 +86,8 @@ def scenario_sea(path: Path):
 
 
 def rosbags_copy(bag_dir: Path, out_dir: Path) -> None:
-    """The messages of `bag_dir` (topics, types, offered QoS, times, bytes) as read by rosbags, written again by the
+    """The messages of `bag_dir` (topics, types, offered QoS, times, bytes) and its custom_data as read by rosbags,
+    written again by the
     rosbags writer (rosbag2 version 9, MCAP) to `out_dir`: an independent oracle for what a bag's metadata should be.
     Types and hashes come from rosbags' own Jazzy type store."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
@@ -97,6 +98,8 @@ def rosbags_copy(bag_dir: Path, out_dir: Path) -> None:
         copies = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=typestore,
                                               offered_qos_profiles=c.ext.offered_qos_profiles)
                   for c in reader.connections}
+        for key, value in (reader.storage.metadata.custom or {}).items():
+            writer.set_custom_data(key, value)
         for connection, t, raw in reader.messages():
             writer.write(copies[connection.id], t, raw)
 

@@ -1,4 +1,4 @@
-"""Where a rosbag2 bag keeps its MCAP file."""
+"""Where a rosbag2 bag keeps its MCAP file, and the scenario a Hawk-eye bag keeps."""
 
 from __future__ import annotations
 
@@ -28,3 +28,28 @@ def mcap_file(bag: Path | str) -> Path:
         raise FileNotFoundError(f"no .mcap file in '{bag}'" if not found else
                                 f"bag directory '{bag}' holds {len(found)} .mcap files, expected one")
     return found[0]
+
+
+def bag_scenario(bag: Path | str) -> tuple[str, bytes] | None:
+    """(file name, contents) of the scenario params file a bag keeps (hawkeye_bag.writer.BagWriter.keep_scenario),
+    None when it keeps none. Its custom_data names the attachment; the MCAP file's bag information is read when the
+    directory has no metadata.yaml (a bag whose recording was killed keeps its attachments only if it was closed)."""
+    from mcap.reader import make_reader
+
+    from hawkeye_bag.writer import BAG_INFORMATION, SCENARIO_KEY
+
+    path = mcap_file(bag)
+    meta = path.parent / "metadata.yaml"
+    info = (yaml.safe_load(meta.read_text(encoding="utf-8")) or {}).get(BAG_INFORMATION, {}) if meta.is_file() else {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        if not info:
+            records = {m.name: m.metadata for m in reader.iter_metadata()}
+            info = yaml.safe_load(records.get("rosbag2", {}).get("serialized_metadata", "")) or {}
+        name = (info.get("custom_data") or {}).get(SCENARIO_KEY)
+        if name is None:
+            return None
+        for attachment in reader.iter_attachments():
+            if attachment.name == name:
+                return name, attachment.data
+    raise FileNotFoundError(f"bag '{bag}' names its scenario '{name}' but holds no attachment of that name")

@@ -19,6 +19,8 @@ from hawkeye_bag.messages import message_definition, message_type_hash, split_ty
 
 ROSBAG2_METADATA_VERSION = 9
 BAG_INFORMATION = "rosbag2_bagfile_information"  # metadata.yaml's one top-level key
+# custom_data key naming the attachment that holds the run's scenario params file (keep_scenario).
+SCENARIO_KEY = "hawkeye.scenario"
 ROS_DISTRO = "jazzy"
 LIBRARY = f"hawkeye_bag; {LIBRARY_IDENTIFIER}"
 
@@ -85,6 +87,7 @@ class BagWriter:
         self._counts: dict[str, int] = {}
         self._t_min: int | None = None
         self._t_max: int | None = None
+        self._custom_data: dict[str, str] = {}
         self._closed = False
 
     @staticmethod
@@ -152,6 +155,28 @@ class BagWriter:
             self._t_min = log_time_ns if self._t_min is None else min(self._t_min, log_time_ns)
             self._t_max = log_time_ns if self._t_max is None else max(self._t_max, log_time_ns)
 
+    def attach(self, name: str, data: bytes, media_type: str, time_ns: int = 0) -> None:
+        """Keep a file in the bag as an MCAP attachment (`time_ns`: its log and create time)."""
+        with self._lock:
+            self._check_open()
+            self._writer.add_attachment(create_time=time_ns, log_time=time_ns, name=name, media_type=media_type,
+                                        data=bytes(data))
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """A key-value pair of the bag information's `custom_data` (rosbag2 keeps strings only)."""
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise TypeError(f"custom_data holds strings, got {key!r}: {value!r}")
+        with self._lock:
+            self._check_open()
+            self._custom_data[key] = value
+
+    def keep_scenario(self, path: Path | str) -> None:
+        """Keep the run's scenario params file in the bag: an attachment of its name (YAML), which custom_data's
+        SCENARIO_KEY names, so that an analysis of the bag alone has the run's own settings."""
+        path = Path(path)
+        self.attach(path.name, path.read_bytes(), "application/yaml")
+        self.set_custom_data(SCENARIO_KEY, path.name)
+
     @property
     def counts(self) -> dict[str, int]:
         """Messages written so far per topic (a copy)."""
@@ -196,7 +221,7 @@ class BagWriter:
                         "message_count": total,
                     }
                 ],
-                "custom_data": None,  # as rosbag2 writes an empty one
+                "custom_data": dict(self._custom_data) or None,  # None: as rosbag2 writes an empty one
                 "ros_distro": ROS_DISTRO,
             }
         }

@@ -2,8 +2,9 @@
 metrics the live evaluator writes, and draw the paper's figures (trajectories Fig. 9/12, formation errors Fig. 10/14,
 pixel tracks Fig. 11, velocity commands Fig. 13) with a one-page Markdown report.
 
-Usage: ``python -m hawkeye_eval.analyze BAG_DIR [--out OUT] [--config PARAMS] [--band BAND_M]``; with the
-scenario's params file the band and the command limits are the run's own (else the paper's). The bag is read by
+Usage: ``python -m hawkeye_eval.analyze BAG_DIR [--out OUT] [--config PARAMS] [--band BAND_M]``; the band and
+the command limits are the run's own, from the scenario params file given or else the one the bag keeps (with
+neither, the paper's, and a warning). The bag is read by
 hawkeye_eval.recorded_run, the figures drawn by hawkeye_eval.plots and the page written by hawkeye_eval.report.
 """
 
@@ -71,20 +72,38 @@ def scenario_settings(path: Path) -> dict[str, Any]:
             "v_limits": (limits.v_min_mps, limits.v_max_mps), "w_limits": (-limits.w_max_radps, limits.w_max_radps)}
 
 
+def kept_settings(bag_dir: Path, out_dir: Path) -> dict[str, Any]:
+    """scenario_settings of the scenario the bag keeps (written to out_dir under its name); with none, the
+    paper's, and a warning."""
+    from hawkeye_bag.layout import bag_scenario
+
+    kept = bag_scenario(bag_dir)
+    if kept is None:
+        print(f"analyze: warning: {bag_dir} keeps no scenario and no --config was given: the paper's band "
+              f"({DEFAULT_BAND_M} m) and command limits", file=sys.stderr)
+        return {}
+    name, data = kept
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / name).write_bytes(data)
+    print(f"analyze: the run's scenario, {name}, from the bag")
+    return scenario_settings(out_dir / name)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="hawkeye analyze",
                                      description="Metrics, plots and a report from a recorded Hawk-eye bag.")
     parser.add_argument("dir", metavar="DIR", type=Path, help="bag directory (metadata.yaml + .mcap)")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default: DIR/../analysis)")
     parser.add_argument("--config", type=Path, default=None,
-                        help="the run's scenario params file: its band and command limits (default: the paper's)")
+                        help="the run's scenario params file: its band and command limits (default: the one the "
+                        "bag keeps, else the paper's)")
     parser.add_argument("--band", type=float, default=None,
                         help="formation error band of the headline convergence time in m (default: the scenario's, "
                         f"else {DEFAULT_BAND_M})")
     args = parser.parse_args(argv)
     out = args.out if args.out is not None else args.dir.resolve().parent / "analysis"
     try:
-        settings = {} if args.config is None else scenario_settings(args.config)
+        settings = scenario_settings(args.config) if args.config is not None else kept_settings(args.dir, out)
         if args.band is not None:
             settings["band_m"] = args.band
         metrics = analyze(args.dir, out, progress=sys.stderr.isatty(), **settings)

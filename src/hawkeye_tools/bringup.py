@@ -154,7 +154,7 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
     out = {"/evaluator": {"output": str(metrics_path), "band_m": float(bringup.get("band_m", DEFAULT_BAND_M))},
            "/sim": sim}
     if bag_dir is not None:
-        out["/recorder"] = {"output": str(bag_dir)}
+        out["/recorder"] = {"output": str(bag_dir), "scenario_file": str(Path(args.config).resolve())}
     latency = controller_latency(args)
     if latency:
         out[CONTROLLERS] = latency

@@ -118,6 +118,7 @@ class InProcessGraph:
         if bag_dir is not None:
             self.bag = BagWriter(bag_dir, compression=from_params(RecorderConfig, {**params("recorder"),
                                                                                   "output": str(bag_dir)}).compression)
+            self.bag.keep_scenario(self.scenario)
         self._sequence: dict[str, int] = {}
         self._listening = bag_dir is not None or tap is not None
         self._latched = {topic for n in self.nodes for topic in n.latched.values()}

@@ -56,6 +56,9 @@ class RecorderConfig:
     compression: str = param("lz4", "MCAP chunk compression: none, lz4 or zstd (lz4 keeps up with 400 camera "
                              "frames/s and shrinks them about 200 times: benchmarks/recorder_throughput.py)")
     discovery_period_s: float = param(0.2, "period of the poll that finds new topics", "s")
+    scenario_file: str = param("", "the run's scenario params file, kept in the bag (an attachment of its name, "
+                               "which custom_data hawkeye.scenario names) for an analysis of the bag alone; "
+                               "empty keeps none")
 
     def __post_init__(self) -> None:
         require(bool(self.output.strip()), "output", "must name the bag directory to write, got an empty string")
@@ -113,10 +116,15 @@ class RecorderNode(HawkeyeNode):
         try:
             self.config: RecorderConfig = declare_config(self, RecorderConfig)
             self._wanted = self._expand_topics(self.config.topics)
+            scenario = Path(self.config.scenario_file).expanduser() if self.config.scenario_file else None
+            if scenario is not None and not scenario.is_file():
+                raise ConfigError("scenario_file", f"no such file: '{scenario}'")
             try:
                 self._bag = BagWriter(Path(self.config.output).expanduser(), compression=self.config.compression)
             except OSError as exc:  # FileExistsError included: never overwrite a bag
                 raise ConfigError("output", str(exc)) from None
+            if scenario is not None:
+                self._bag.keep_scenario(scenario)
         except BaseException:
             super().destroy_node()
             raise

@@ -52,8 +52,11 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert "/usv_4/reference" in reported and "/evaluator/step_done" in reported and "/diagnostics" in reported
     assert "recorded = published on all" in proc.stdout
     assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
-    # The bag alone gives the same metrics as the live evaluator (`hawkeye analyze`).
+    # The bag keeps the scenario, and alone gives the same metrics as the live evaluator (`hawkeye analyze`).
+    from hawkeye_bag.layout import bag_scenario
     from hawkeye_eval.analyze import analyze
+
+    assert bag_scenario(bag) == ("paper_ideal.yaml", (ROOT / "config" / "paper_ideal.yaml").read_bytes())
 
     offline = analyze(bag, tmp_path / "analysis")
     for key in SUMMARY_KEYS - {"wall_time_s", "real_time_factor", "bag"}:

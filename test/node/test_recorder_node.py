@@ -168,6 +168,7 @@ def test_topic_list_limits_recording(ctx: rclpy.Context, tmp_path: Path) -> None
         ({"compression": "gzip"}, "compression"),
         ({"discovery_period_s": 0.0}, "discovery_period_s"),
         ({"topics": ["bad topic"]}, "topics"),
+        ({"scenario_file": "/nonexistent/scenario.yaml"}, "scenario_file"),
     ],
 )
 def test_bad_parameters_name_the_key(ctx: rclpy.Context, tmp_path: Path, extra: dict, key: str) -> None:
@@ -176,6 +177,20 @@ def test_bad_parameters_name_the_key(ctx: rclpy.Context, tmp_path: Path, extra: 
         RecorderNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
     assert info.value.key == key
     assert not (tmp_path / "x").exists()
+
+
+def test_the_bag_keeps_the_scenario_it_is_given(ctx: rclpy.Context, tmp_path: Path) -> None:
+    from hawkeye_bag.layout import bag_scenario
+
+    scenario = tmp_path / "mine.yaml"
+    scenario.write_text("/**:\n  ros__parameters:\n    n_usv: 2\n")
+    recorder = RecorderNode(context=ctx, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")), Parameter("scenario_file", value=str(scenario))])
+    recorder.close()
+    recorder.destroy_node()
+    assert bag_scenario(tmp_path / "bag") == ("mine.yaml", scenario.read_bytes())
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"] == {"hawkeye.scenario": "mine.yaml"}
 
 
 def test_refuses_existing_non_empty_output(ctx: rclpy.Context, tmp_path: Path) -> None:

@@ -68,8 +68,10 @@ def _odom(stamp: int, child: str, x: float, y: float, z: float, yaw: float) -> b
                                          np.zeros(3)))
 
 
-def _write_bag(path: Path, d: dict[str, np.ndarray]) -> None:
+def _write_bag(path: Path, d: dict[str, np.ndarray], scenario: Path | None = None) -> None:
     with BagWriter(path) as bag:
+        if scenario is not None:
+            bag.keep_scenario(scenario)
         bag.add_topic("/uav/odom", "nav_msgs/msg/Odometry")
         bag.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
         for i in (1, 2):
@@ -205,6 +207,26 @@ def test_main_writes_analysis_next_to_bag(synthetic: tuple[Path, dict[str, np.nd
     assert main([str(path), "--out", str(tmp_path / "out"), "--band", "0.02"]) == 0
     assert json.loads((tmp_path / "out" / "metrics.json").read_text())["band_m"] == 0.02
     assert main([str(tmp_path / "missing")]) == 1
+
+
+def test_without_a_config_the_analysis_takes_the_scenario_the_bag_keeps(tmp_path: Path, capsys) -> None:
+    harsh = Path(__file__).resolve().parents[2] / "config" / "harsh.yaml"
+    _write_bag(tmp_path / "kept", _truth(), scenario=harsh)
+    assert main([str(tmp_path / "kept"), "--out", str(tmp_path / "from_bag")]) == 0
+    assert "the run's scenario, harsh.yaml, from the bag" in capsys.readouterr().out
+    assert (tmp_path / "from_bag" / "harsh.yaml").read_bytes() == harsh.read_bytes()
+    assert main([str(tmp_path / "kept"), "--out", str(tmp_path / "given"), "--config", str(harsh)]) == 0
+    from_bag = json.loads((tmp_path / "from_bag" / "metrics.json").read_text())
+    assert from_bag == json.loads((tmp_path / "given" / "metrics.json").read_text())
+    assert from_bag["band_m"] == 0.1  # harsh's, not the paper's 0.005
+
+
+def test_an_analysis_without_a_scenario_says_it_takes_the_papers(synthetic: tuple[Path, dict[str, np.ndarray]],
+                                                                  tmp_path: Path, capsys) -> None:
+    path, _ = synthetic
+    assert main([str(path), "--out", str(tmp_path / "out")]) == 0
+    assert "keeps no scenario and no --config was given: the paper's band (0.005 m)" in capsys.readouterr().err
+    assert json.loads((tmp_path / "out" / "metrics.json").read_text())["band_m"] == 0.005
 
 
 # --- the recorded paper run ------------------------------------------------------------------------------------

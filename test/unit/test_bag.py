@@ -223,11 +223,13 @@ def test_the_bag_has_the_rosbag2_metadata_the_rosbags_writer_gives_the_same_mess
         for i in range(5):
             bag.write("/usv_1/cmd_vel", serialize_message(_twist(i)), 1_000 + 10 * i, 1_000 + 10 * i)
         bag.write("/uav/camera/image_raw", serialize_message(_image()), 1_025, 1_025)
+        bag.keep_scenario(Path(__file__).resolve().parents[2] / "config" / "paper.yaml")
     theirs.parent.mkdir()
     rosbags_copy(ours, theirs)
     ours_meta, ours_inside, ours_channels = rosbag2_information(ours)
     assert (ours_meta, ours_inside, ours_channels) == rosbag2_information(theirs)
     assert ours_inside == ours_meta["rosbag2_bagfile_information"]
+    assert ours_inside["custom_data"] == {"hawkeye.scenario": "paper.yaml"}
 
 
 def test_refuses_to_overwrite_non_empty_directory(tmp_path: Path) -> None:
