@@ -11,6 +11,7 @@
     hawkeye param list|dump NODE
     hawkeye param get NODE NAME
     hawkeye param set NODE NAME VALUE
+    hawkeye param describe NODE NAME ...
     hawkeye bag record (-a | TOPIC ...) [-o DIR] [--compression C]          (hawkeye_tools.bag_tools)
     hawkeye bag info DIR
     hawkeye bag play DIR [--rate R] [--clock] [--topics ...]
@@ -32,7 +33,8 @@ from typing import Any
 from hawkeye_tools.cli_error import CliError
 from hawkeye_tools.graph import Graph
 from hawkeye_tools.node_verbs import cmd_node_info, cmd_node_list
-from hawkeye_tools.param_verbs import cmd_param_dump, cmd_param_get, cmd_param_list, cmd_param_set
+from hawkeye_tools.param_verbs import (cmd_param_describe, cmd_param_dump, cmd_param_get, cmd_param_list,
+                                       cmd_param_set)
 from hawkeye_tools.topic_verbs import (cmd_topic_bw, cmd_topic_echo, cmd_topic_hz, cmd_topic_info, cmd_topic_list,
                                        cmd_topic_pub)
 
@@ -47,11 +49,12 @@ def _periodic(topic: Any, name: str, help: str, func: Any, window: int, window_h
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hawkeye", description="Inspect a running Hawk-eye (or any ROS 2) graph. "
-                                "Also: 'hawkeye bag record|info|play ...' and 'hawkeye analyze DIR' for bags, "
-                                "'hawkeye config generate ...' for scenario files, 'hawkeye interface show TYPE' for "
-                                "message definitions.")
+    p = argparse.ArgumentParser(prog="hawkeye", description="Inspect a running Hawk-eye (or any ROS 2) graph, its "
+                                "bags, scenario files and message definitions, as ros2cli does. "
+                                "'hawkeye VERB --help' for a verb's own options.")
     verbs = p.add_subparsers(dest="verb", required=True)
+    for name, help_text in OFFLINE_HELP.items():  # taken over by their modules before this parser runs
+        verbs.add_parser(name, help=help_text, add_help=False)
     topic = verbs.add_parser("topic", help="topics of the graph").add_subparsers(dest="cmd", required=True)
     t_list = topic.add_parser("list", help="list topics")
     t_list.add_argument("-t", "--show-types", action="store_true", help="also show each topic's type")
@@ -95,11 +98,13 @@ def parser() -> argparse.ArgumentParser:
     for verb, func, help_text, extra in (("list", cmd_param_list, "list parameter names", ()),
                                          ("get", cmd_param_get, "print a parameter's value", ("name",)),
                                          ("set", cmd_param_set, "set a parameter (VALUE is YAML)", ("name", "value")),
-                                         ("dump", cmd_param_dump, "print all parameters as a params file", ())):
+                                         ("dump", cmd_param_dump, "print all parameters as a params file", ()),
+                                         ("describe", cmd_param_describe, "show parameters' types, descriptions "
+                                          "and constraints", ("names",))):
         sub = param.add_parser(verb, help=help_text)
         sub.add_argument("node", help="full node name, e.g. /usv_1/controller")
         for name in extra:
-            sub.add_argument(name)
+            sub.add_argument(name, nargs="+" if name == "names" else None)
         if verb == "get":
             sub.add_argument("--hide-type", action="store_true", help="print only the value")
         sub.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node's services")
@@ -110,6 +115,10 @@ def parser() -> argparse.ArgumentParser:
 # Verbs that work on files, not on the graph: handed over whole, before any ROS context exists.
 OFFLINE_VERBS = {"bag": "hawkeye_tools.bag_tools", "analyze": "hawkeye_eval.analyze",
                  "config": "hawkeye_tools.config_verbs", "interface": "hawkeye_tools.interface_verbs"}
+OFFLINE_HELP = {"bag": "record, inspect and play bags (record, info, play)",
+                "analyze": "metrics, plots and a report from a recorded run's bag",
+                "config": "scenario params files (generate)",
+                "interface": "message, service and action definitions (show)"}
 
 
 def main(argv: list[str] | None = None) -> int:

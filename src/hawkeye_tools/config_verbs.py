@@ -14,8 +14,10 @@ VERBS = {"generate": "hawkeye_tools.scenario_generator"}
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0] not in VERBS:
-        print(f"usage: hawkeye config {{{','.join(VERBS)}}} ...\n{__doc__.splitlines()[2].strip()}", file=sys.stderr)
-        return 2 if not argv or argv[0] not in ("-h", "--help") else 0
+        asked = bool(argv) and argv[0] in ("-h", "--help")
+        print(f"usage: hawkeye config {{{','.join(VERBS)}}} ...\n{__doc__.splitlines()[2].strip()}",
+              file=sys.stdout if asked else sys.stderr)
+        return 0 if asked else 2
     return importlib.import_module(VERBS[argv[0]]).main(argv[1:])
 
 

@@ -1,4 +1,4 @@
-"""`hawkeye param list|get|set|dump`, through the node's parameter services."""
+"""`hawkeye param list|get|set|dump|describe`, through the node's parameter services."""
 
 from __future__ import annotations
 
@@ -63,6 +63,42 @@ def cmd_param_get(graph: Graph, args: argparse.Namespace) -> int:
         raise CliError(f"parameter '{args.name}' is not set on node '{node}'")
     plain = _python_value(value)
     print(plain if args.hide_type else f"{_TYPE_LABELS[value.type]}: {plain}")
+    return 0
+
+
+# rcl_interfaces/msg/ParameterType as ros2 param describe names the types
+_TYPE_NAMES = {0: "not set", 1: "boolean", 2: "integer", 3: "double", 4: "string", 5: "byte array",
+               6: "boolean array", 7: "integer array", 8: "double array", 9: "string array"}
+
+
+def describe_lines(descriptor: Any) -> list[str]:
+    """A ParameterDescriptor as `ros2 param describe` prints it."""
+    lines = [f"Parameter name: {descriptor.name}", f"  Type: {_TYPE_NAMES.get(descriptor.type, descriptor.type)}"]
+    if descriptor.description:
+        lines.append(f"  Description: {descriptor.description}")
+    lines.append("  Constraints:")
+    if descriptor.read_only:
+        lines.append("    Read only: true")
+    ranges = [*descriptor.floating_point_range, *descriptor.integer_range]
+    if ranges:
+        lines += [f"    Min value: {ranges[0].from_value}", f"    Max value: {ranges[0].to_value}"]
+        if ranges[0].step:
+            lines.append(f"    Step: {ranges[0].step}")
+    if descriptor.additional_constraints:
+        lines.append(f"    Additional constraints: {descriptor.additional_constraints}")
+    return lines
+
+
+def cmd_param_describe(graph: Graph, args: argparse.Namespace) -> int:
+    from rcl_interfaces.srv import DescribeParameters
+
+    node = _full_node_name(graph, args.node)
+    req = DescribeParameters.Request(names=list(args.names))
+    descriptors = graph.call(DescribeParameters, f"{node}/describe_parameters", req, args.timeout).descriptors
+    if len(descriptors) != len(args.names):  # rclpy answers an empty list if any name is undeclared
+        raise CliError(f"parameter '{', '.join(args.names)}' is not declared on node '{node}'")
+    for descriptor in descriptors:
+        print("\n".join(describe_lines(descriptor)))
     return 0
 
 

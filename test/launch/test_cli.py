@@ -12,7 +12,7 @@ import pytest
 import rclpy
 import yaml
 from geometry_msgs.msg import Twist
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 
 # Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
@@ -41,7 +41,9 @@ def chatter():
     msg.linear.x, msg.angular.z = 0.75, -0.25
     node.create_timer(0.02, lambda: pub.publish(msg))
     controller = rclpy.create_node("controller", namespace="/usv_1", context=ctx)
-    controller.declare_parameter("gain", 1.5)
+    controller.declare_parameter("gain", 1.5, ParameterDescriptor(description="the law's gain [1/s]",
+                                                                  floating_point_range=[FloatingPointRange(
+                                                                      from_value=-100.0, to_value=100.0)]))
     controller.declare_parameter("mode", "auto")
     controller.declare_parameter("limits.max_speed_mps", 2.0)
     controller.add_on_set_parameters_callback(_reject_negative_gain)
@@ -210,6 +212,12 @@ def test_param_list_get_set_dump(chatter):
     assert_one_line_error(rejected, "gain must be non-negative")
     assert_one_line_error(undeclared, "no_such_param")
     assert_one_line_error(unset, "no_such_param")
+    described = hawkeye("param", "describe", node, "gain", "mode")
+    assert described.returncode == 0, described.stderr
+    assert described.stdout.splitlines() == [
+        "Parameter name: gain", "  Type: double", "  Description: the law's gain [1/s]", "  Constraints:",
+        "    Min value: -100.0", "    Max value: 100.0", "Parameter name: mode", "  Type: string", "  Constraints:"]
+    assert_one_line_error(hawkeye("param", "describe", node, "no_such_param"), "no_such_param")
     dump = hawkeye("param", "dump", node)
     assert dump.returncode == 0, dump.stderr
     params = yaml.safe_load(dump.stdout)[node]["ros__parameters"]

@@ -1,4 +1,5 @@
-"""`hawkeye interface show` against what `ros2 interface show` prints on Jazzy for the same installed files."""
+"""The `hawkeye` verbs that need no graph: `interface show` against what `ros2 interface show` prints on Jazzy for the
+same installed files, and every verb's help."""
 
 from __future__ import annotations
 
@@ -74,3 +75,20 @@ def test_unknown_or_malformed_names_fail_with_a_line(capsys) -> None:
     assert "unknown interface 'nope_msgs/msg/Missing'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="pkg/msg\\|srv\\|action/Type"):
         list(show_lines("geometry_msgs/Twist"))
+
+
+def test_the_top_level_help_lists_every_verb_and_each_verb_has_its_own(capsys) -> None:
+    from hawkeye_tools.cli import OFFLINE_VERBS, main as hawkeye
+
+    with pytest.raises(SystemExit) as done:
+        hawkeye(["--help"])
+    assert done.value.code == 0
+    listed = capsys.readouterr().out
+    for verb in (*OFFLINE_VERBS, "topic", "node", "param"):
+        assert f"\n    {verb} " in listed, verb
+        try:
+            code = hawkeye([verb, "--help"])
+        except SystemExit as exc:
+            code = exc.code
+        assert code == 0, verb
+        assert "usage" in capsys.readouterr().out.lower(), verb
