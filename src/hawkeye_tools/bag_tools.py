@@ -1,19 +1,22 @@
 """`hawkeye bag record`, `hawkeye bag info` and `hawkeye bag play` for rosbag2 bags with MCAP storage (no rosbag2
 needed).
 
-    python -m hawkeye_tools.bag_tools record (-a | TOPIC ...) [-o DIR] [--compression lz4|zstd|none]
+    python -m hawkeye_tools.bag_tools record (-a | TOPIC ... [-e REGEX]) [--exclude-regex REGEX]
+        [--exclude-topics T ...] [-o DIR] [--compression lz4|zstd|none]
     python -m hawkeye_tools.bag_tools info DIR
-    python -m hawkeye_tools.bag_tools play DIR [--rate R] [--clock] [--topics T ...]
+    python -m hawkeye_tools.bag_tools play DIR [--rate R] [--clock] [--topics T ...] [--loop] [--start-offset S]
 
 `record` runs the recorder node (hawkeye_tools.recorder_node) until Ctrl-C, which finishes the bag.
 
 `play` republishes the serialized CDR messages as they were recorded (no decode/encode), keeping their original
-spacing in log time divided by --rate; --clock also publishes /clock with each message's log time.
+spacing in log time divided by --rate; --clock also publishes /clock with each message's log time (in place of a
+recorded /clock).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import struct
 import sys
 import time
@@ -189,9 +192,11 @@ def format_info(info: BagInfo) -> str:
 
 
 def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str] | None = None,
-         wait_for_subscribers_s: float = 2.0) -> int:
-    """Republish the bag's messages with their recorded spacing; returns the number published. Playing starts once
-    every topic has a subscriber, or after wait_for_subscribers_s (s) at the latest."""
+         wait_for_subscribers_s: float = 2.0, loop: bool = False, start_offset_s: float = 0.0) -> int:
+    """Republish the bag's messages with their recorded spacing, from `start_offset_s` (s) after the bag's first
+    message, again and again with `loop` (until Ctrl-C); returns the number published. Playing starts once every
+    topic has a subscriber, or after wait_for_subscribers_s (s) at the latest. With `clock` the player's own /clock
+    takes the place of a recorded one, so that the nodes see one clock."""
     import rclpy
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -199,12 +204,16 @@ def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str
 
     if rate <= 0:
         raise BagError(f"--rate must be > 0, got {rate}")
+    if start_offset_s < 0:
+        raise BagError(f"--start-offset must be >= 0 s, got {start_offset_s}")
     info = read_info(bag_dir)
     known = {t.name for t in info.topics}
     wanted = set(topics) if topics else known
     unknown = wanted - known
     if unknown:
         raise BagError(f"topics not in the bag: {', '.join(sorted(unknown))}")
+    if clock:
+        wanted.discard("/clock")
     default_environment()
     rclpy.init()
     node = rclpy.create_node("hawkeye_bag_player")
@@ -217,18 +226,23 @@ def play(bag_dir: Path, rate: float = 1.0, clock: bool = False, topics: list[str
         deadline = time.monotonic() + wait_for_subscribers_s
         while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
             rclpy.spin_once(node, timeout_sec=0.05)
-        t0_wall, t0_bag = time.monotonic(), None
-        with open(_mcap_file(bag_dir), "rb") as f:
-            for _schema, channel, message in make_reader(f).iter_messages(topics=sorted(pubs)):
-                if t0_bag is None:
-                    t0_bag = message.log_time
-                due = t0_wall + (message.log_time - t0_bag) / 1e9 / rate
-                while (wait := due - time.monotonic()) > 0:
-                    rclpy.spin_once(node, timeout_sec=min(wait, 0.05))
-                if clock_pub is not None:
-                    clock_pub.publish(Clock(clock=_stamp(message.log_time)))
-                pubs[channel.topic].publish(message.data)
-                sent += 1
+        start_ns = info.start_ns + round(start_offset_s * 1e9)
+        while True:
+            t0_wall, t0_bag = time.monotonic(), None
+            with open(_mcap_file(bag_dir), "rb") as f:
+                for _schema, channel, message in make_reader(f).iter_messages(topics=sorted(pubs),
+                                                                              start_time=start_ns):
+                    if t0_bag is None:
+                        t0_bag = message.log_time
+                    due = t0_wall + (message.log_time - t0_bag) / 1e9 / rate
+                    while (wait := due - time.monotonic()) > 0:
+                        rclpy.spin_once(node, timeout_sec=min(wait, 0.05))
+                    if clock_pub is not None:
+                        clock_pub.publish(Clock(clock=_stamp(message.log_time)))
+                    pubs[channel.topic].publish(message.data)
+                    sent += 1
+            if not loop or t0_bag is None:
+                break
         for pub in pubs.values():
             pub.wait_for_all_acked()
     finally:
@@ -243,17 +257,30 @@ def _stamp(ns: int):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def record(topics: list[str], output: Path | None, compression: str) -> int:
-    """Run the recorder node on `topics` (every topic if empty) until Ctrl-C; its exit code (2: bad parameter)."""
+def recorder_arguments(topics: list[str], output: Path, compression: str, regex: str = "",
+                       exclude_regex: str = "", exclude_topics: list[str] | None = None) -> list[str]:
+    """The ROS arguments (from `--ros-args` on) that give the recorder node `bag record`'s choices."""
+    # Its own node name, so that it can run beside a launcher's /recorder.
+    argv = ["--ros-args", "-r", "__node:=hawkeye_bag_recorder", "-p", f"output:={output}",
+            "-p", f"compression:={compression}"]
+    for key, names in (("topics", topics), ("exclude_topics", exclude_topics)):
+        if names:
+            argv += ["-p", f"{key}:=[" + ",".join(json.dumps(t) for t in names) + "]"]
+    for key, value in (("regex", regex), ("exclude_regex", exclude_regex)):
+        if value:
+            argv += ["-p", f"{key}:={json.dumps(value)}"]  # quoted: a YAML string, whatever it holds
+    return argv
+
+
+def record(topics: list[str], output: Path | None, compression: str, regex: str = "", exclude_regex: str = "",
+           exclude_topics: list[str] | None = None) -> int:
+    """Run the recorder node on `topics` (every topic if empty and no `regex`) until Ctrl-C, less the excluded
+    ones; its exit code (2: bad parameter)."""
     from hawkeye_tools.recorder_node import main as recorder_main
 
     out = output or Path(datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))  # ros2 bag record's default name
-    # Its own node name, so that it can run beside a launcher's /recorder.
-    argv = ["hawkeye bag record", "--ros-args", "-r", "__node:=hawkeye_bag_recorder", "-p", f"output:={out}",
-            "-p", f"compression:={compression}"]
-    if topics:
-        argv += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in topics) + "]"]
-    return recorder_main(argv)
+    return recorder_main(["hawkeye bag record",
+                          *recorder_arguments(topics, out, compression, regex, exclude_regex, exclude_topics)])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -265,6 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("-o", "--output", type=Path, help="bag directory to create (default rosbag2_<date>-<time>)")
     r.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
                    help="MCAP chunk compression (default lz4)")
+    r.add_argument("-e", "--regex", default="", help="record only the topics this regular expression finds")
+    r.add_argument("--exclude-regex", default="", help="record no topic this regular expression finds")
+    r.add_argument("--exclude-topics", nargs="+", default=[], metavar="TOPIC", help="topics not to record")
     i = sub.add_parser("info", help="print a bag's summary like ros2 bag info")
     i.add_argument("bag", type=Path)
     pl = sub.add_parser("play", help="republish a bag's messages with their original timing")
@@ -272,18 +302,23 @@ def main(argv: list[str] | None = None) -> int:
     pl.add_argument("--rate", "-r", type=float, default=1.0, help="playback speed factor")
     pl.add_argument("--clock", action="store_true", help="also publish /clock from the messages' log times")
     pl.add_argument("--topics", nargs="+", help="only these topics")
+    pl.add_argument("-l", "--loop", action="store_true", help="play again from the start when the bag ends")
+    pl.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                    help="start S seconds after the bag's first message")
     pl.add_argument("--wait-for-subscribers", type=float, default=2.0, metavar="S",
                     help="wait up to S seconds for every topic to have a subscriber before playing (default 2)")
     args = p.parse_args(argv)
     if args.cmd == "record":
-        if args.all == bool(args.topics):
-            p.error("record needs either -a/--all or a list of topics, not both")
-        return record(args.topics, args.output, args.compression)
+        if [args.all, bool(args.topics or args.regex)].count(True) != 1:
+            p.error("record needs either -a/--all, or topics and/or -e/--regex")
+        return record(args.topics, args.output, args.compression, args.regex, args.exclude_regex,
+                      args.exclude_topics)
     try:
         if args.cmd == "info":
             sys.stdout.write(format_info(read_info(args.bag)))
         else:
-            n = play(args.bag, args.rate, args.clock, args.topics, args.wait_for_subscribers)
+            n = play(args.bag, args.rate, args.clock, args.topics, args.wait_for_subscribers, args.loop,
+                     args.start_offset)
             print(f"played {n} messages", file=sys.stderr)
     except (BagError, MessageDefinitionError) as exc:
         print(f"hawkeye bag: {exc}", file=sys.stderr)

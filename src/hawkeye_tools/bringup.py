@@ -73,6 +73,7 @@ RESTART_WINDOW_S = 60.0  # wall time over which --max-restarts counts a node's d
 # on the radio: the reference follows the report by the planner's few milliseconds, more on a loaded machine (10 ms
 # answered some lossless frames on a reference carried forward, docs/experiments/faults.md).
 PARTIAL_AFTER_S = 0.02
+UNSUPPORTED_RECORDER_KEYS = ("regex", "exclude_regex", "exclude_topics")
 # And how long after /clock reached a frame a controller waits for any of its inputs before it answers the frame
 # blind, as lost: the pose report comes 25-35 ms after its frame here, and the frames are 50 ms apart.
 SILENT_AFTER_S = 0.04
@@ -191,7 +192,12 @@ def radio_links(config: Path, n_usv: int) -> dict:
 def recorded_topics(config: Path) -> list[str]:
     """The topics the scenario's recorder section limits it to, fully qualified as the recorder (in `/`) resolves
     them; empty when it records every topic."""
-    names = parameters_of(fully_qualified("recorder"), [read_params_file(config)]).get("topics") or []
+    section = parameters_of(fully_qualified("recorder"), [read_params_file(config)])
+    for key in UNSUPPORTED_RECORDER_KEYS:
+        if section.get(key):
+            raise ConfigError(key, f"{config}: the launcher's recorder takes `topics` only (the sim's start waits "
+                              f"for it to subscribe to what it records); `{key}` is for `hawkeye bag record`")
+    names = section.get("topics") or []
     try:
         return [expand_topic_name(str(name), "recorder", "/") for name in names]
     except (ValueError, RuntimeError) as exc:

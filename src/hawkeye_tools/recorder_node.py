@@ -11,6 +11,7 @@ already delivered to it, then finishes the bag; a context shutdown finishes it t
 
 from __future__ import annotations
 
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -56,6 +57,11 @@ class RecorderConfig:
     compression: str = param("lz4", "MCAP chunk compression: none, lz4 or zstd (lz4 keeps up with 400 camera "
                              "frames/s and shrinks them about 200 times: benchmarks/recorder_throughput.py)")
     discovery_period_s: float = param(0.2, "period of the poll that finds new topics", "s")
+    regex: str = param("", "record only the topics a search with this regular expression finds in their fully "
+                       "qualified names (with `topics` too: either), as ros2 bag record -e; empty: no such limit")
+    exclude_regex: str = param("", "record no topic a search with this regular expression finds in its fully "
+                               "qualified name, as ros2 bag record --exclude-regex; empty: none excluded")
+    exclude_topics: tuple[str, ...] = param([], "topics not to record, as ros2 bag record --exclude-topics")
     scenario_file: str = param("", "the run's scenario params file, kept in the bag (an attachment of its name, "
                                "which custom_data hawkeye.scenario names) for an analysis of the bag alone; "
                                "empty keeps none")
@@ -68,8 +74,14 @@ class RecorderConfig:
             f"must be one of {', '.join(COMPRESSIONS)}, got {self.compression!r}",
         )
         require_positive(self, "discovery_period_s")
-        for name in self.topics:
-            require(bool(name.strip()), "topics", f"topic names must be non-empty, got {list(self.topics)!r}")
+        for key in ("topics", "exclude_topics"):
+            names = getattr(self, key)
+            require(all(name.strip() for name in names), key, f"topic names must be non-empty, got {list(names)!r}")
+        for key in ("regex", "exclude_regex"):
+            try:
+                re.compile(getattr(self, key))
+            except re.error as exc:
+                raise ConfigError(key, f"not a regular expression: {exc}") from None
 
 
 def _duration_yaml(ns: int) -> dict[str, int]:
@@ -115,7 +127,10 @@ class RecorderNode(HawkeyeNode):
         self._timer: Timer | None = None
         try:
             self.config: RecorderConfig = declare_config(self, RecorderConfig)
-            self._wanted = self._expand_topics(self.config.topics)
+            self._wanted = self._expand_topics(self.config.topics, "topics")
+            self._excluded = self._expand_topics(self.config.exclude_topics, "exclude_topics") or frozenset()
+            self._regex = re.compile(self.config.regex) if self.config.regex else None
+            self._exclude_regex = re.compile(self.config.exclude_regex) if self.config.exclude_regex else None
             scenario = Path(self.config.scenario_file).expanduser() if self.config.scenario_file else None
             if scenario is not None and not scenario.is_file():
                 raise ConfigError("scenario_file", f"no such file: '{scenario}'")
@@ -146,14 +161,26 @@ class RecorderNode(HawkeyeNode):
             super().destroy_node()
             raise
 
-    def _expand_topics(self, topics: tuple[str, ...]) -> frozenset[str] | None:
-        """Fully qualified names of the requested topics (relative ones resolve in this node's namespace)."""
+    def _expand_topics(self, topics: tuple[str, ...], key: str) -> frozenset[str] | None:
+        """Fully qualified names of the topics of parameter `key` (relative ones resolve in this node's namespace),
+        None for none."""
         if not topics:
             return None
         try:
             return frozenset(expand_topic_name(t, self.get_name(), self.get_namespace()) for t in topics)
         except (ValueError, RuntimeError) as exc:
-            raise ConfigError("topics", f"invalid topic name: {exc}") from None
+            raise ConfigError(key, f"invalid topic name: {exc}") from None
+
+    def _chosen(self, topic: str) -> bool:
+        """Whether `topic` is one to record: among `topics` or found by `regex` (every topic not hidden when
+        neither is set), and neither in `exclude_topics` nor found by `exclude_regex`."""
+        if topic in self._excluded or (self._exclude_regex is not None and self._exclude_regex.search(topic)):
+            return False
+        if self._wanted is not None and topic in self._wanted:
+            return True  # named: even a hidden one
+        if topic_or_service_is_hidden(topic):
+            return False
+        return self._regex.search(topic) is not None if self._regex is not None else self._wanted is None
 
     def on_exit(self, executor: Executor) -> None:
         """Take in what is already queued (the other nodes have stopped and their readers acknowledged), then
@@ -219,10 +246,7 @@ class RecorderNode(HawkeyeNode):
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subscriptions_by_topic or topic in self._skipped:
                 continue
-            if self._wanted is not None:
-                if topic not in self._wanted:
-                    continue
-            elif topic_or_service_is_hidden(topic):
+            if not self._chosen(topic):
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
             if topic not in _SHARED_TOPICS and all(self._is_self(p) for p in publishers):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -103,8 +104,6 @@ def test_play_then_record_gives_identical_messages(tmp_path):
 
 
 def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp_path):
-    import signal
-
     bag = tmp_path / "killed"
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args", "-p",
@@ -141,3 +140,48 @@ def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp
     got = {t.name: t.count for t in info.topics}["/img"]
     # Every message of the three completed 4 MiB chunks (about 20 images each) can be read back.
     assert got >= 3 * (4 * 1024 * 1024 // len(img.data)) - 3 and got <= sent
+
+
+def test_play_from_an_offset_loops_and_its_own_clock_replaces_the_recorded_one(tmp_path):
+    """--start-offset 0.4 of a 0.78 s bag plays its last 20 /cmd and 5 /img messages; --loop plays them again;
+    with --clock the recorded /clock (always 42 s) is not played, the player's own (the log times) is."""
+    from rosgraph_msgs.msg import Clock
+
+    sent = _write_bag(tmp_path / "a")
+    with BagWriter(tmp_path / "c") as bag:
+        bag.add_topic("/cmd", "geometry_msgs/msg/Twist")
+        bag.add_topic("/img", "sensor_msgs/msg/Image")
+        bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+        with open(next((tmp_path / "a").glob("*.mcap")), "rb") as f:
+            for _s, channel, message in make_reader(f).iter_messages():
+                bag.write(channel.topic, message.data, message.log_time, message.publish_time)
+                recorded = Clock()
+                recorded.clock.sec = 42
+                bag.write("/clock", serialize_message(recorded), message.log_time, message.log_time)
+    ctx = rclpy.Context()
+    ctx.init(domain_id=DOMAIN)
+    node = rclpy.create_node("listener", context=ctx)
+    got: dict[str, list] = {"/cmd": [], "/img": [], "/clock": []}
+    for topic, msg_type in (("/cmd", Twist), ("/img", Image), ("/clock", Clock)):
+        node.create_subscription(msg_type, topic, lambda m, t=topic: got[t].append(m), 100, raw=topic != "/clock")
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    player = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bag_tools", "play", str(tmp_path / "c"),
+                               "--start-offset", "0.4", "--loop", "--clock", "--rate", "2",
+                               "--wait-for-subscribers", "30"], env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(got["/cmd"]) < 40 or len(got["/img"]) < 10:
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                pytest.fail(f"got {({t: len(m) for t, m in got.items()})} (player: {player.poll()})")
+        player.send_signal(signal.SIGINT)
+        assert player.wait(timeout=30) == 130
+    finally:
+        player.kill()
+        executor.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+    assert got["/cmd"][:40] == sent["/cmd"][20:] * 2 and got["/img"][:10] == sent["/img"][5:] * 2
+    assert got["/clock"] and all(c.clock.sec != 42 for c in got["/clock"])

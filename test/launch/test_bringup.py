@@ -64,6 +64,15 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert (tmp_path / "analysis" / "report.md").exists()
 
 
+def test_the_launchers_recorder_takes_no_exclusions(tmp_path):
+    scenario = tmp_path / "excluding.yaml"
+    scenario.write_text((ROOT / "config" / "paper_ideal.yaml").read_text()
+                        + yaml.safe_dump({"/recorder": {"ros__parameters": {"exclude_topics": ["/clock"]}}}))
+    proc = _bringup("--config", str(scenario), "--duration", "1", "--no-record", timeout=60)
+    assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "exclude_topics" in proc.stderr and "excluding.yaml" in proc.stderr
+
+
 def test_a_recorder_limited_to_some_topics_records_those_and_the_run_starts(tmp_path):
     scenario = tmp_path / "limited.yaml"
     topics = ["/diagnostics", "usv_1/cmd_vel", "/clock"]

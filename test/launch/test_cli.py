@@ -284,4 +284,4 @@ def test_bag_record_records_until_ctrl_c(chatter, tmp_path):
     assert proc.returncode == 0, err
     assert {t.name: t.count for t in read_info(bag).topics}["/cli_record"] == 20
     usage = hawkeye("bag", "record", "-o", str(tmp_path / "never"))
-    assert usage.returncode == 2 and "either -a/--all or a list of topics" in usage.stderr
+    assert usage.returncode == 2 and "either -a/--all, or topics and/or -e/--regex" in usage.stderr

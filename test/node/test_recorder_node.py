@@ -179,6 +179,44 @@ def test_bad_parameters_name_the_key(ctx: rclpy.Context, tmp_path: Path, extra: 
     assert not (tmp_path / "x").exists()
 
 
+def test_the_topics_recorded_are_those_named_or_found_less_the_excluded(ctx: rclpy.Context, tmp_path: Path) -> None:
+    def chosen(*params: Parameter) -> list[str]:
+        recorder = RecorderNode(context=ctx, parameter_overrides=[
+            Parameter("output", value=str(tmp_path / f"b{len(list(tmp_path.iterdir()))}")), *params])
+        try:
+            return [t for t in ("/a/image", "/a/pose", "/b/image", "/b/pose", "/_hidden/pose") if recorder._chosen(t)]
+        finally:
+            recorder.close()
+            recorder.destroy_node()
+
+    assert chosen() == ["/a/image", "/a/pose", "/b/image", "/b/pose"]
+    assert chosen(Parameter("exclude_regex", value="image$")) == ["/a/pose", "/b/pose"]
+    assert chosen(Parameter("regex", value="^/a/"), Parameter("exclude_topics", value=["/a/image"])) == ["/a/pose"]
+    assert chosen(Parameter("regex", value="pose"), Parameter("topics", value=["/b/image"])) == [
+        "/a/pose", "/b/image", "/b/pose"]
+    assert chosen(Parameter("topics", value=["/_hidden/pose"]), Parameter("regex", value="image")) == [
+        "/a/image", "/b/image", "/_hidden/pose"]
+    with pytest.raises(ConfigError) as info:
+        chosen(Parameter("exclude_regex", value="(unclosed"))
+    assert info.value.key == "exclude_regex"
+
+
+def test_bag_record_hands_its_choices_to_the_recorder_as_ros_arguments(ctx: rclpy.Context, tmp_path: Path) -> None:
+    from hawkeye_tools.bag_tools import recorder_arguments
+
+    args = recorder_arguments(["/a/pose"], tmp_path / "out", "zstd", regex=r"^/b/(x|y)\d+$",
+                              exclude_regex="image'raw", exclude_topics=["/b/x1", "c"])
+    recorder = RecorderNode(context=ctx, cli_args=args)
+    try:
+        cfg = recorder.config
+        assert (cfg.topics, cfg.regex, cfg.exclude_regex, cfg.exclude_topics, cfg.compression) == (
+            ("/a/pose",), r"^/b/(x|y)\d+$", "image'raw", ("/b/x1", "c"), "zstd")
+        assert recorder.get_name() == "hawkeye_bag_recorder"
+    finally:
+        recorder.close()
+        recorder.destroy_node()
+
+
 def test_the_bag_keeps_the_scenario_it_is_given(ctx: rclpy.Context, tmp_path: Path) -> None:
     from hawkeye_bag.layout import bag_scenario
 
