@@ -1,7 +1,7 @@
 """`hawkeye`: ros2cli-style inspection of a running graph, built on rclpy (there is no `ros2` command here).
 
     hawkeye topic list [-t]
-    hawkeye topic echo TOPIC [--once] [-n N] [--field a.b] [--no-arr]
+    hawkeye topic echo TOPIC [TYPE] [--once] [-n N] [--field a.b] [--no-arr]
     hawkeye topic hz TOPIC [--window N] [--duration S]
     hawkeye topic info TOPIC [-v]
     hawkeye topic bw TOPIC [--window N] [--duration S]
@@ -61,6 +61,7 @@ def parser() -> argparse.ArgumentParser:
     t_list.set_defaults(func=cmd_topic_list)
     echo = topic.add_parser("echo", help="print messages as YAML")
     echo.add_argument("topic")
+    echo.add_argument("message_type", nargs="?", help="e.g. geometry_msgs/msg/Twist: no need to wait for a publisher")
     echo.add_argument("--once", action="store_true", help="print one message and exit")
     echo.add_argument("-n", type=int, default=None, help="print N messages and exit")
     echo.add_argument("--field", help="print only this field (a.b.c)")
@@ -76,7 +77,8 @@ def parser() -> argparse.ArgumentParser:
     pub = topic.add_parser("pub", help="publish a message given as YAML")
     pub.add_argument("topic")
     pub.add_argument("message_type", help="e.g. geometry_msgs/msg/Twist")
-    pub.add_argument("values", nargs="?", default="{}", help="YAML mapping of the fields, e.g. '{linear: {x: 1.0}}'")
+    pub.add_argument("values", nargs="?", default="{}", help="YAML mapping of the fields, e.g. '{linear: {x: 1.0}}'; "
+                     "a Time field given 'now' and a Header given 'auto' are stamped as each message is sent")
     pub_mode = pub.add_mutually_exclusive_group()
     pub_mode.add_argument("-1", "--once", action="store_true", help="publish one message and exit")
     pub_mode.add_argument("-r", "--rate", type=float, default=1.0, help="publishing rate in Hz (default: 1)")

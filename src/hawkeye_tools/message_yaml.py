@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from typing import Any
 
 import yaml
@@ -84,10 +85,25 @@ def _check_scalar(slot: Any, value: Any, name: str) -> None:
         raise CliError(f"field '{name}' needs {want}, got {value!r}")
 
 
-def set_message_fields(msg: Any, values: Any, path: str = "") -> Any:
+def _setter(target: Any, attr: str) -> Callable[[Any], None]:
+    def set_stamp(stamp: Any) -> None:
+        setattr(target, attr, stamp)
+    return set_stamp
+
+
+def _type_name(msg: Any) -> str:
+    """"pkg/msg/Type" of a message instance."""
+    return f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
+
+
+def set_message_fields(msg: Any, values: Any, path: str = "", stamps: list[Callable[[Any], None]] | None = None
+                       ) -> Any:
     """Set `msg`'s fields from a (nested) mapping, like ros2 topic pub; returns `msg`.
 
     Integers given for float fields are widened; an unknown field or a bad value is a CliError naming the field.
+    As in ros2 topic pub, a builtin_interfaces/Time field given `now` and a std_msgs/Header field given `auto` take
+    the time each message is sent: with `stamps`, a setter per such field (called with a Time) is appended there;
+    without it they are refused.
     """
     if values is None:
         return msg
@@ -100,14 +116,21 @@ def set_message_fields(msg: Any, values: Any, path: str = "") -> Any:
             raise CliError(f"field '{name}' does not exist in {type(msg).__name__ if not path else 'the message'}")
         slot = msg.SLOT_TYPES[fields.index(key)]
         current = getattr(msg, key)
+        stamped = {"now": "builtin_interfaces/msg/Time", "auto": "std_msgs/msg/Header"}.get(value) \
+            if isinstance(value, str) else None
+        if stamped is not None and hasattr(current, "get_fields_and_field_types") and _type_name(current) == stamped:
+            if stamps is None:
+                raise CliError(f"field '{name}': '{value}' stamps a message as it is sent, which only pub does")
+            stamps.append(_setter(current, "stamp") if stamped.startswith("std_msgs") else _setter(msg, key))
+            continue
         if hasattr(current, "get_fields_and_field_types"):
-            set_message_fields(current, value, f"{name}.")
+            set_message_fields(current, value, f"{name}.", stamps)
             continue
         element_cls = _nested_message_class(slot)
         if element_cls is not None:
             if not isinstance(value, list):
                 raise CliError(f"field '{name}' needs a list of mappings, got {value!r}")
-            value = [set_message_fields(element_cls(), v, f"{name}[{i}].") for i, v in enumerate(value)]
+            value = [set_message_fields(element_cls(), v, f"{name}[{i}].", stamps) for i, v in enumerate(value)]
         elif _is_float_slot(slot):
             if isinstance(value, list):
                 value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]

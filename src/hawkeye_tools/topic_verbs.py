@@ -17,12 +17,16 @@ from hawkeye_tools.message_yaml import import_message, message_yaml, set_message
 
 
 def _qos_for(graph: Graph, topic: str):
-    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    """A subscription's QoS that every publisher of `topic` can serve, as ros2cli adapts it: best effort if they
+    all are, and transient local, to get what they keep for late joiners, if they all are."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
     pubs = graph.node.get_publishers_info_by_topic(topic)
     if pubs and all(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in pubs):
         return qos_profile_sensor_data
-    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    latched = bool(pubs) and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 def cmd_topic_list(graph: Graph, args: argparse.Namespace) -> int:
@@ -32,7 +36,8 @@ def cmd_topic_list(graph: Graph, args: argparse.Namespace) -> int:
 
 
 def cmd_topic_echo(graph: Graph, args: argparse.Namespace) -> int:
-    msg_type = import_message(graph.topic_type(args.topic))
+    # With its type given it need not wait for a publisher, as ros2 topic echo TOPIC TYPE.
+    msg_type = import_message(args.message_type or graph.topic_type(args.topic))
     count = 1 if args.once else args.n
     seen = 0
 
@@ -159,7 +164,8 @@ def cmd_topic_pub(graph: Graph, args: argparse.Namespace) -> int:
         values = yaml.safe_load(args.values)
     except yaml.YAMLError as exc:
         raise CliError(f"the message values are not valid YAML: {one_line(exc)}") from None
-    msg = set_message_fields(msg_type(), values)
+    stamps: list = []  # `now` / `auto` fields, stamped as each message goes
+    msg = set_message_fields(msg_type(), values, stamps=stamps)
     times = 1 if args.once else args.times
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # ros2 topic pub's default
     pub = graph.node.create_publisher(msg_type, args.topic, qos)
@@ -174,6 +180,9 @@ def cmd_topic_pub(graph: Graph, args: argparse.Namespace) -> int:
     next_pub = time.monotonic()
     while graph.rclpy.ok() and (times == 0 or sent < times):
         if time.monotonic() >= next_pub:
+            now = graph.node.get_clock().now().to_msg()
+            for stamp in stamps:
+                stamp(now)
             pub.publish(msg)
             sent += 1
             if args.print and (sent - 1) % args.print == 0:

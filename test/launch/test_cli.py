@@ -100,6 +100,35 @@ def test_topic_echo_once_prints_yaml(chatter):
     assert field.stdout.split() == ["-0.25", "---", "-0.25", "---"]
 
 
+def test_topic_echo_takes_what_a_latched_publisher_keeps_and_a_type_before_any_publisher(chatter):
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    node = rclpy.create_node("latcher", context=chatter)
+    latched = node.create_publisher(Twist, "/latched", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    msg = Twist()
+    msg.linear.x = 4.5
+    latched.publish(msg)  # once, before anybody listens
+    executor = SingleThreadedExecutor(context=chatter)
+    executor.add_node(node)
+    try:
+        out = hawkeye("topic", "echo", "/latched", "--once", "--field", "linear.x")
+        assert out.returncode == 0 and out.stdout.split() == ["4.5", "---"], out.stderr
+        early = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.cli", "topic", "echo", "/not_yet",
+                                  "geometry_msgs/msg/Twist", "--once", "--field", "angular.z"],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+        later = node.create_publisher(Twist, "/not_yet", 10)
+        msg.angular.z = -2.0
+        deadline = time.monotonic() + 30.0
+        while early.poll() is None and time.monotonic() < deadline:
+            later.publish(msg)
+            executor.spin_once(timeout_sec=0.1)
+        out, err = early.communicate(timeout=30)
+        assert early.returncode == 0 and out.split() == ["-2.0", "---"], err
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
 def test_topic_hz_reports_statistics(chatter):
     out = hawkeye("topic", "hz", "/chatter", "--duration", "2.5", "--window", "20")
     assert out.returncode == 0, out.stderr
@@ -169,6 +198,33 @@ def test_topic_pub_once_is_received(chatter):
         node.destroy_node()
 
 
+def test_topic_pub_stamps_auto_headers_as_each_message_goes(chatter):
+    from geometry_msgs.msg import PoseStamped
+
+    node = rclpy.create_node("stamp_listener", context=chatter)
+    received: list = []
+    node.create_subscription(PoseStamped, "/hawkeye_stamped", received.append, 10)
+    executor = SingleThreadedExecutor(context=chatter)
+    executor.add_node(node)
+    try:
+        before = time.time()
+        proc = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.cli", "topic", "pub", "/hawkeye_stamped",
+                                 "geometry_msgs/msg/PoseStamped", "{header: auto, pose: {position: {x: 1}}}",
+                                 "-r", "20", "-t", "3", "-w", "1"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+        deadline = time.monotonic() + 30.0
+        while len(received) < 3 and time.monotonic() < deadline and proc.poll() is None:
+            executor.spin_once(timeout_sec=0.1)
+        executor.spin_once(timeout_sec=0.0)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0 and len(received) == 3, err
+        stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in received]
+        assert before - 1.0 < stamps[0] < stamps[1] < stamps[2] < time.time() + 1.0  # the wall clock, each its own
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
 def test_set_message_fields_nested_and_errors():
     from geometry_msgs.msg import PoseArray
 
@@ -185,6 +241,18 @@ def test_set_message_fields_nested_and_errors():
         set_message_fields(PoseArray(), {"header": {"frame_id": 7}})
     with pytest.raises(CliError, match="'header.stamp.sec' needs an integer"):
         set_message_fields(PoseArray(), {"header": {"stamp": {"sec": 1.5}}})
+    # `auto` for a Header and `now` for a Time: stamped as each message is sent, by the setters handed back.
+    from builtin_interfaces.msg import Time
+
+    stamps: list = []
+    msg = set_message_fields(PoseArray(), {"header": "auto"}, stamps=stamps)
+    other = set_message_fields(PoseArray(), {"header": {"frame_id": "map", "stamp": "now"}}, stamps=stamps)
+    for stamp in stamps:
+        stamp(Time(sec=12, nanosec=34))
+    assert (msg.header.stamp.sec, other.header.stamp.nanosec, other.header.frame_id) == (12, 34, "map")
+    with pytest.raises(CliError, match="'header'.*only pub"):
+        set_message_fields(PoseArray(), {"header": "auto"})
+    assert set_message_fields(PoseArray(), {"header": {"frame_id": "now"}}, stamps=[]).header.frame_id == "now"
 
 
 def test_node_info_lists_endpoints(chatter):
