@@ -2,7 +2,8 @@
 
     hawkeye topic list [-t]
     hawkeye topic echo TOPIC [TYPE] [--once] [-n N] [--field a.b] [--no-arr]
-    hawkeye topic hz TOPIC [--window N] [--duration S]
+    hawkeye topic hz TOPIC [--window N] [--duration S] [--header-stamp]
+    hawkeye topic delay TOPIC [--window N] [--duration S] [--use-sim-time]
     hawkeye topic info TOPIC [-v]
     hawkeye topic bw TOPIC [--window N] [--duration S]
     hawkeye topic pub TOPIC TYPE 'yaml' [--once | -r HZ] [--times N]
@@ -35,17 +36,18 @@ from hawkeye_tools.graph import Graph
 from hawkeye_tools.node_verbs import cmd_node_info, cmd_node_list
 from hawkeye_tools.param_verbs import (cmd_param_describe, cmd_param_dump, cmd_param_get, cmd_param_list,
                                        cmd_param_set)
-from hawkeye_tools.topic_verbs import (cmd_topic_bw, cmd_topic_echo, cmd_topic_hz, cmd_topic_info, cmd_topic_list,
-                                       cmd_topic_pub)
+from hawkeye_tools.topic_verbs import (cmd_topic_bw, cmd_topic_delay, cmd_topic_echo, cmd_topic_hz, cmd_topic_info,
+                                       cmd_topic_list, cmd_topic_pub)
 
 
-def _periodic(topic: Any, name: str, help: str, func: Any, window: int, window_help: str) -> None:
+def _periodic(topic: Any, name: str, help: str, func: Any, window: int, window_help: str) -> Any:
     """A `topic` verb that reports once a second over a window of recent messages (hz, bw)."""
     sub = topic.add_parser(name, help=help)
     sub.add_argument("topic")
     sub.add_argument("--window", "-w", type=int, default=window, help=window_help)
     sub.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     sub.set_defaults(func=func)
+    return sub
 
 
 def parser() -> argparse.ArgumentParser:
@@ -67,7 +69,13 @@ def parser() -> argparse.ArgumentParser:
     echo.add_argument("--field", help="print only this field (a.b.c)")
     echo.add_argument("--no-arr", action="store_true", help="summarise every array")
     echo.set_defaults(func=cmd_topic_echo)
-    _periodic(topic, "hz", "message rate", cmd_topic_hz, 10000, "number of periods in the statistics")
+    hz = _periodic(topic, "hz", "message rate", cmd_topic_hz, 10000, "number of periods in the statistics")
+    hz.add_argument("--header-stamp", action="store_true",
+                    help="the rate of the messages' header stamps (in lockstep: per simulated second), not of "
+                    "their arrivals")
+    delay = _periodic(topic, "delay", "delay from the messages' header stamps", cmd_topic_delay, 10000,
+                      "number of messages in the statistics")
+    delay.add_argument("--use-sim-time", action="store_true", help="measure on /clock's time, not the wall clock")
     info = topic.add_parser("info", help="type and endpoints of a topic")
     info.add_argument("topic")
     info.add_argument("-v", "--verbose", action="store_true", help="each endpoint's node, GID and QoS")

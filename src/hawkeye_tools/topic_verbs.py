@@ -1,4 +1,4 @@
-"""`hawkeye topic list|echo|hz|info|bw|pub`, with the rate and bandwidth statistics of hz and bw."""
+"""`hawkeye topic list|echo|hz|delay|info|bw|pub`, with the rate, delay and bandwidth statistics of hz, delay and bw."""
 
 from __future__ import annotations
 
@@ -64,11 +64,37 @@ def rate_stats(stamps: list[float]) -> tuple[float, float, float, float] | None:
     return (1.0 / mean if mean > 0 else math.inf), min(periods), max(periods), std
 
 
+def _header_stamp_s(data: bytes) -> float | None:
+    """The header stamp (s) of a serialized message that starts with a std_msgs/Header; None if it cannot be read."""
+    from hawkeye_common.cdr import header_stamp_ns
+
+    try:
+        return header_stamp_ns(data) * 1e-9
+    except ValueError:
+        return None
+
+
+def _has_header(msg_type: type) -> bool:
+    fields = msg_type.get_fields_and_field_types()
+    return bool(fields) and next(iter(fields.items())) == ("header", "std_msgs/Header")
+
+
 def cmd_topic_hz(graph: Graph, args: argparse.Namespace) -> int:
     msg_type = import_message(graph.topic_type(args.topic))
     stamps: deque[float] = deque(maxlen=args.window + 1)
-    graph.node.create_subscription(msg_type, args.topic, lambda _m: stamps.append(time.monotonic()),
-                                   _qos_for(graph, args.topic), raw=True)
+    if args.header_stamp:
+        # The rate in the messages' own time: in lockstep, steps per simulated second, whatever the wall clock does.
+        if not _has_header(msg_type):
+            raise CliError(f"topic '{args.topic}' carries {msg_type.__name__}, which has no header to take stamps from")
+
+        def on_raw(data: bytes) -> None:
+            stamp = _header_stamp_s(data)
+            if stamp is not None and (not stamps or stamp > stamps[-1]):  # a re-sent step counts once
+                stamps.append(stamp)
+    else:
+        def on_raw(data: bytes) -> None:
+            stamps.append(time.monotonic())
+    graph.node.create_subscription(msg_type, args.topic, on_raw, _qos_for(graph, args.topic), raw=True)
 
     def report() -> str:
         stats = rate_stats(list(stamps))
@@ -76,6 +102,47 @@ def cmd_topic_hz(graph: Graph, args: argparse.Namespace) -> int:
             return "no new messages"
         rate, lo, hi, std = stats
         return f"average rate: {rate:.3f}\n\tmin: {lo:.3f}s max: {hi:.3f}s std dev: {std:.5f}s window: {len(stamps)}"
+
+    _print_every_second(graph, args.duration, report)
+    return 0
+
+
+def delay_stats(delays: list[float]) -> tuple[float, float, float, float] | None:
+    """(mean, min, max, std) of delays in s, or None for none."""
+    if not delays:
+        return None
+    mean = sum(delays) / len(delays)
+    return mean, min(delays), max(delays), math.sqrt(sum((d - mean) ** 2 for d in delays) / len(delays))
+
+
+def cmd_topic_delay(graph: Graph, args: argparse.Namespace) -> int:
+    """The time from each message's header stamp to its arrival, on this node's clock (the sim's with
+    --use-sim-time), as ros2 topic delay prints it."""
+    msg_type = import_message(graph.topic_type(args.topic))
+    if not _has_header(msg_type):
+        raise CliError(f"topic '{args.topic}' carries {msg_type.__name__}, which has no header to take stamps from")
+    if args.use_sim_time:
+        from rclpy.parameter import Parameter
+
+        graph.node.set_parameters([Parameter("use_sim_time", value=True)])
+    delays: deque[float] = deque(maxlen=args.window)
+    fresh = [False]
+
+    def on_raw(data: bytes) -> None:
+        stamp, now_ns = _header_stamp_s(data), graph.node.get_clock().now().nanoseconds
+        if stamp is not None and now_ns > 0:  # a clock at 0: sim time before its first /clock
+            delays.append(now_ns * 1e-9 - stamp)
+            fresh[0] = True
+
+    graph.node.create_subscription(msg_type, args.topic, on_raw, _qos_for(graph, args.topic), raw=True)
+
+    def report() -> str:
+        stats = delay_stats(list(delays))
+        if stats is None or not fresh[0]:
+            return "no new messages"
+        fresh[0] = False
+        mean, lo, hi, std = stats
+        return f"average delay: {mean:.3f}\n\tmin: {lo:.3f}s max: {hi:.3f}s std dev: {std:.5f}s window: {len(delays)}"
 
     _print_every_second(graph, args.duration, report)
     return 0

@@ -135,6 +135,52 @@ def test_topic_hz_reports_statistics(chatter):
     assert "average rate:" in out.stdout and "window: " in out.stdout
 
 
+def test_topic_hz_by_header_stamp_and_topic_delay(chatter):
+    """Messages sent at 20 Hz of the wall clock whose stamps step 0.1 s: hz by header stamp says 10 Hz. Messages
+    stamped 0.25 s before they are sent: delay says at least that."""
+    from geometry_msgs.msg import PoseStamped
+
+    node = rclpy.create_node("stamper", context=chatter)
+    pub = node.create_publisher(PoseStamped, "/stamped", 10)
+    start, sent = time.time(), [0]
+
+    def send() -> None:
+        msg = PoseStamped()
+        stamp_s = start + 0.1 * sent[0]
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp_s), int(stamp_s % 1 * 1e9)
+        sent[0] += 1
+        pub.publish(msg)
+
+    def lagging() -> None:
+        msg = PoseStamped()
+        stamp_s = time.time() - 0.25
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp_s), int(stamp_s % 1 * 1e9)
+        late.publish(msg)
+
+    late = node.create_publisher(PoseStamped, "/late", 10)
+    node.create_timer(0.05, send)
+    node.create_timer(0.05, lagging)
+    executor = SingleThreadedExecutor(context=chatter)
+    executor.add_node(node)
+    try:
+        procs = [subprocess.Popen([sys.executable, "-m", "hawkeye_tools.cli", "topic", *args, "--duration", "3"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+                 for args in (("hz", "/stamped", "--header-stamp"), ("delay", "/late"))]
+        deadline = time.monotonic() + 60
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        (hz, hz_err), (delay, delay_err) = (p.communicate(timeout=10) for p in procs)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    rates = [float(line.split()[-1]) for line in hz.splitlines() if line.startswith("average rate:")]
+    assert rates and rates[-1] == pytest.approx(10.0, rel=1e-3), hz + hz_err
+    delays = [float(line.split()[-1]) for line in delay.splitlines() if line.startswith("average delay:")]
+    assert delays and 0.25 <= delays[-1] < 1.0, delay + delay_err  # the lag, and the transport on top of it
+    no_header = hawkeye("topic", "delay", "/chatter", "--duration", "1")
+    assert_one_line_error(no_header, "/chatter", "no header")
+
+
 def test_node_list_and_unknown_topic(chatter):
     assert "/talker" in hawkeye("node", "list").stdout.split()
     out = hawkeye("topic", "echo", "/no_such_topic", "--once")
