@@ -4,6 +4,7 @@ needed).
     python -m hawkeye_tools.bag_tools record (-a | TOPIC ... [-e REGEX]) [--exclude-regex REGEX]
         [--exclude-topics T ...] [-o DIR] [--compression lz4|zstd|none]
     python -m hawkeye_tools.bag_tools info DIR
+    python -m hawkeye_tools.bag_tools reindex DIR
     python -m hawkeye_tools.bag_tools play DIR [--rate R] [--clock] [--topics T ...] [--loop] [--start-offset S]
 
 `record` runs the recorder node (hawkeye_tools.recorder_node) until Ctrl-C, which finishes the bag.
@@ -27,13 +28,14 @@ from pathlib import Path
 import yaml
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Schema
+from mcap.records import Attachment, Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from hawkeye_common.dds import default_environment
 from hawkeye_common.diagnostics import published_per_node, published_total
 from hawkeye_common.topics import DIAGNOSTICS
 from hawkeye_bag.layout import mcap_file
+from hawkeye_bag.writer import SCENARIO_KEY
 from hawkeye_bag.messages import MessageDefinitionError, message_class
 
 
@@ -109,6 +111,56 @@ def salvage(path: Path) -> tuple[list[TopicInfo], int, int, bool]:
             pass  # the torn tail
     topics = [TopicInfo(name, type_, counts.get(cid, 0), enc) for cid, (name, type_, enc) in channels.items()]
     return sorted(topics, key=lambda t: t.name), t_min or 0, t_max or 0, clean
+
+
+def reindex(bag_dir: Path) -> tuple[Path, int, Path | None]:
+    """Make a bag whose recording was killed (no MCAP summary, no metadata.yaml, a torn last chunk) whole again, as
+    `ros2 bag reindex` does: every message of its completed chunks, its topics with their QoS, and the scenario it
+    keeps, written again into a finished MCAP file with its metadata.yaml. The original file is kept beside it as
+    `<file>.torn`. Returns (the new file, messages written, the kept original; None for a bag that was whole,
+    which is left alone)."""
+    from hawkeye_bag.writer import BagWriter
+
+    path = _mcap_file(bag_dir)
+    if salvage(path)[3] and (path.parent / "metadata.yaml").is_file():
+        return path, read_info(bag_dir).message_count, None
+    staging = path.parent / ".reindex" / path.parent.name  # the same name, so the same file name inside
+    if staging.parent.exists():
+        raise BagError(f"'{staging.parent}' is in the way: a reindex that did not finish? Remove it and try again")
+    schemas: dict[int, str] = {}
+    written = 0
+    with open(path, "rb") as f, BagWriter(staging) as bag:
+        topics: dict[int, str] = {}
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    try:
+                        bag.add_topic(record.topic, schemas[record.schema_id],
+                                      record.metadata.get("offered_qos_profiles", ""))
+                    except (KeyError, ValueError, MessageDefinitionError) as exc:
+                        print(f"hawkeye bag: reindex leaves out '{record.topic}': {exc}", file=sys.stderr)
+                        continue
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message) and record.channel_id in topics:
+                    bag.write(topics[record.channel_id], record.data, record.log_time, record.publish_time,
+                              record.sequence)
+                    written += 1
+                elif isinstance(record, Attachment):
+                    if record.media_type == "application/yaml":  # what keep_scenario keeps
+                        bag.attach(record.name, record.data, record.media_type, record.log_time)
+                        bag.set_custom_data(SCENARIO_KEY, record.name)
+        except (McapError, EndOfFile, ValueError, OSError, struct.error):
+            pass  # the torn tail
+    kept = path.with_name(path.name + ".torn")
+    path.rename(kept)
+    new = path.parent / bag.file_name
+    (staging / bag.file_name).rename(new)
+    (staging / "metadata.yaml").replace(path.parent / "metadata.yaml")
+    staging.rmdir()
+    staging.parent.rmdir()
+    return new, written, kept
 
 
 def read_info(bag_dir: Path) -> BagInfo:
@@ -297,6 +349,8 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--exclude-topics", nargs="+", default=[], metavar="TOPIC", help="topics not to record")
     i = sub.add_parser("info", help="print a bag's summary like ros2 bag info")
     i.add_argument("bag", type=Path)
+    ri = sub.add_parser("reindex", help="make a bag whose recording was killed whole again, like ros2 bag reindex")
+    ri.add_argument("bag", type=Path)
     pl = sub.add_parser("play", help="republish a bag's messages with their original timing")
     pl.add_argument("bag", type=Path)
     pl.add_argument("--rate", "-r", type=float, default=1.0, help="playback speed factor")
@@ -316,6 +370,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.cmd == "info":
             sys.stdout.write(format_info(read_info(args.bag)))
+        elif args.cmd == "reindex":
+            path, n, kept = reindex(args.bag)
+            print(f"{args.bag} is whole: nothing to do" if kept is None else
+                  f"reindexed {args.bag}: {n} messages in {path.name}, with metadata.yaml (the original kept as "
+                  f"{kept.name})")
         else:
             n = play(args.bag, args.rate, args.clock, args.topics, args.wait_for_subscribers, args.loop,
                      args.start_offset)

@@ -137,6 +137,20 @@ def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp
         ctx.try_shutdown()
     info = read_info(bag)
     assert "not finalised" in info.files[0]
+    # reindex makes it whole: a finished file with every message of its completed chunks, and its metadata.yaml.
+    from rosbags.rosbag2 import Reader
+
+    from hawkeye_tools.bag_tools import reindex
+
+    out = subprocess.run([sys.executable, "-m", "hawkeye_tools.bag_tools", "reindex", str(bag)], capture_output=True,
+                         text=True)
+    assert out.returncode == 0 and "reindexed" in out.stdout, out.stderr
+    whole = read_info(bag)
+    assert whole.files == ["killed_0.mcap"] and whole.message_count == info.message_count > 0
+    with Reader(bag) as reader:
+        assert reader.message_count == info.message_count
+    assert (bag / "killed_0.mcap.torn").is_file()
+    assert reindex(bag)[2] is None  # whole: left alone
     got = {t.name: t.count for t in info.topics}["/img"]
     # Every message of the three completed 4 MiB chunks (about 20 images each) can be read back.
     assert got >= 3 * (4 * 1024 * 1024 // len(img.data)) - 3 and got <= sent
