@@ -32,8 +32,8 @@ def mcap_file(bag: Path | str) -> Path:
 
 def bag_scenario(bag: Path | str) -> tuple[str, bytes] | None:
     """(file name, contents) of the scenario params file a bag keeps (hawkeye_bag.writer.BagWriter.keep_scenario),
-    None when it keeps none. Its custom_data names the attachment; the MCAP file's bag information is read when the
-    directory has no metadata.yaml (a bag whose recording was killed keeps its attachments only if it was closed)."""
+    None when it keeps none. Its custom_data names the attachment: metadata.yaml's, else that of the bag information
+    inside the MCAP file."""
     from mcap.reader import make_reader
 
     from hawkeye_bag.writer import BAG_INFORMATION, SCENARIO_KEY

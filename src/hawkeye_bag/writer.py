@@ -113,11 +113,11 @@ class BagWriter:
                     )
                 return self._channels[name]
             if ros_type not in self._schemas:
-                definition = message_definition(ros_type)
+                definition, type_hash = message_definition(ros_type), message_type_hash(ros_type)
                 self._schemas[ros_type] = self._writer.register_schema(
                     name=ros_type, encoding="ros2msg", data=definition.encode("utf-8")
                 )
-                self._hashes[ros_type] = message_type_hash(ros_type)
+                self._hashes[ros_type] = type_hash
             self._channels[name] = self._writer.register_channel(
                 topic=name,
                 message_encoding="cdr",

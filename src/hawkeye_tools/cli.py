@@ -13,9 +13,11 @@
     hawkeye param get NODE NAME
     hawkeye param set NODE NAME VALUE
     hawkeye param describe NODE NAME ...
-    hawkeye bag record (-a | TOPIC ...) [-o DIR] [--compression C]          (hawkeye_tools.bag_tools)
+    hawkeye bag record (-a | TOPIC ... [-e RE]) [--exclude-regex RE] [--exclude-topics T ...] [-o DIR]
+        [--compression C]                                                     (hawkeye_tools.bag_tools)
     hawkeye bag info DIR
-    hawkeye bag play DIR [--rate R] [--clock] [--topics ...]
+    hawkeye bag reindex DIR
+    hawkeye bag play DIR [--rate R] [--clock] [--topics ...] [--loop] [--start-offset S]
     hawkeye analyze DIR [--out OUT] [--config PARAMS] [--band B]               (hawkeye_eval.analyze)
     hawkeye config generate --seed S [--usvs N] [--shape SHAPE] [-o FILE]      (hawkeye_tools.scenario_generator)
     hawkeye interface show TYPE [--all-comments | --no-comments]               (hawkeye_tools.interface_verbs)
