@@ -89,9 +89,8 @@ def kept_settings(bag_dir: Path, out_dir: Path) -> dict[str, Any]:
     return scenario_settings(out_dir / name)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="hawkeye analyze",
-                                     description="Metrics, plots and a report from a recorded Hawk-eye bag.")
+def arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """`parser` with `hawkeye analyze`'s arguments (the shell completion builds one tree of every verb)."""
     parser.add_argument("dir", metavar="DIR", type=Path, help="bag directory (metadata.yaml + .mcap)")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default: DIR/../analysis)")
     parser.add_argument("--config", type=Path, default=None,
@@ -100,6 +99,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--band", type=float, default=None,
                         help="formation error band of the headline convergence time in m (default: the scenario's, "
                         f"else {DEFAULT_BAND_M})")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = arguments(argparse.ArgumentParser(prog="hawkeye analyze",
+                                               description="Metrics, plots and a report from a recorded Hawk-eye "
+                                               "bag."))
     args = parser.parse_args(argv)
     out = args.out if args.out is not None else args.dir.resolve().parent / "analysis"
     try:

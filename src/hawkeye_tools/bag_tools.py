@@ -335,8 +335,8 @@ def record(topics: list[str], output: Path | None, compression: str, regex: str 
                           *recorder_arguments(topics, out, compression, regex, exclude_regex, exclude_topics)])
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="hawkeye bag", description="Record, inspect and replay rosbag2 (MCAP) bags.")
+def arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """`p` with `hawkeye bag`'s verbs (the shell completion builds one tree of every verb)."""
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("record", help="record topics into a bag until Ctrl-C")
     r.add_argument("topics", nargs="*", help="topics to record (relative names are taken from /)")
@@ -361,6 +361,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="start S seconds after the bag's first message")
     pl.add_argument("--wait-for-subscribers", type=float, default=2.0, metavar="S",
                     help="wait up to S seconds for every topic to have a subscriber before playing (default 2)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = arguments(argparse.ArgumentParser(prog="hawkeye bag",
+                                          description="Record, inspect and replay rosbag2 (MCAP) bags."))
     args = p.parse_args(argv)
     if args.cmd == "record":
         if [args.all, bool(args.topics or args.regex)].count(True) != 1:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Any
 
@@ -52,13 +53,18 @@ def _periodic(topic: Any, name: str, help: str, func: Any, window: int, window_h
     return sub
 
 
-def parser() -> argparse.ArgumentParser:
+def parser(complete: bool = False) -> argparse.ArgumentParser:
+    """The command's parser. With `complete` (shell completion) the verbs that work on files get their own whole
+    parsers, which cost their modules' imports; otherwise they are named only, and take over before it runs."""
     p = argparse.ArgumentParser(prog="hawkeye", description="Inspect a running Hawk-eye (or any ROS 2) graph, its "
                                 "bags, scenario files and message definitions, as ros2cli does. "
                                 "'hawkeye VERB --help' for a verb's own options.")
     verbs = p.add_subparsers(dest="verb", required=True)
-    for name, help_text in OFFLINE_HELP.items():  # taken over by their modules before this parser runs
-        verbs.add_parser(name, help=help_text, add_help=False)
+    for name, help_text in OFFLINE_HELP.items():
+        if complete:
+            importlib.import_module(OFFLINE_VERBS[name]).arguments(verbs.add_parser(name, help=help_text))
+        else:
+            verbs.add_parser(name, help=help_text, add_help=False)
     topic = verbs.add_parser("topic", help="topics of the graph").add_subparsers(dest="cmd", required=True)
     t_list = topic.add_parser("list", help="list topics")
     t_list.add_argument("-t", "--show-types", action="store_true", help="also show each topic's type")
@@ -134,6 +140,10 @@ OFFLINE_HELP = {"bag": "record, inspect and play bags (record, info, play)",
 
 
 def main(argv: list[str] | None = None) -> int:
+    if "_ARGCOMPLETE" in os.environ:  # the shell asks for completions (register-python-argcomplete hawkeye)
+        import argcomplete
+
+        argcomplete.autocomplete(parser(complete=True))  # prints them and exits
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] in OFFLINE_VERBS:
         return importlib.import_module(OFFLINE_VERBS[argv[0]]).main(argv[1:])

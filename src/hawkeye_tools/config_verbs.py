@@ -5,10 +5,19 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
 
 VERBS = {"generate": "hawkeye_tools.scenario_generator"}
+
+
+def arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """`parser` with `hawkeye config`'s verbs and theirs (the shell completion builds one tree of every verb)."""
+    verbs = parser.add_subparsers(dest="verb", required=True)
+    for name, module in VERBS.items():
+        importlib.import_module(module).arguments(verbs.add_parser(name))
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

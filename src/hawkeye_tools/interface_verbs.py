@@ -55,14 +55,19 @@ def show_lines(type_name: str, comments: bool = True, nested_comments: bool = Fa
             yield from show_lines(nested, nested_comments, nested_comments, indent + 1, share_dirs)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="hawkeye interface", description="ROS 2 interface definitions.")
+def arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """`parser` with `hawkeye interface`'s verbs (the shell completion builds one tree of every verb)."""
     verbs = parser.add_subparsers(dest="verb", required=True)
     show = verbs.add_parser("show", help="output the interface definition, as `ros2 interface show`")
     show.add_argument("type", help="e.g. geometry_msgs/msg/Twist; '-' reads it from stdin")
     which = show.add_mutually_exclusive_group()
     which.add_argument("--all-comments", action="store_true", help="also the nested definitions' comments")
     which.add_argument("--no-comments", action="store_true", help="no comments and no blank lines")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = arguments(argparse.ArgumentParser(prog="hawkeye interface", description="ROS 2 interface definitions."))
     args = parser.parse_args(argv)
     type_name = sys.stdin.readline().strip() if args.type == "-" else args.type
     try:

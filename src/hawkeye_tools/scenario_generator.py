@@ -163,14 +163,19 @@ def write(generated: Generated, path: Path) -> None:
     path.write_text(head + yaml.safe_dump(generated.params, sort_keys=False, default_flow_style=None, width=120))
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="hawkeye config generate", description=__doc__.split("\n\n")[0])
+def arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """`p` with `hawkeye config generate`'s arguments (the shell completion builds one tree of every verb)."""
     p.add_argument("--seed", type=int, required=True)
     p.add_argument("--usvs", type=int, default=4, help=f"number of USVs, 1 to {MAX_USVS}")
     p.add_argument("--shape", choices=SHAPES, default="v")
     p.add_argument("--spacing", type=float, default=5.0, help=f"least distance between slots (>= {MIN_SPACING_M} m)")
     p.add_argument("--perception", choices=("ideal", "camera"), default="ideal")
     p.add_argument("-o", "--output", type=Path, help="params file to write (default: standard output)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = arguments(argparse.ArgumentParser(prog="hawkeye config generate", description=__doc__.split("\n\n")[0]))
     args = p.parse_args(argv)
     try:
         generated = generate(args.seed, args.usvs, args.shape, args.spacing, args.perception)

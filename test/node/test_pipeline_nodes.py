@@ -148,15 +148,16 @@ def test_qos_overrides_make_a_controller_take_a_best_effort_stream(ros_context, 
 
 
 def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_context, executor):
-    # usv_1's controller gets all of three frames. usv_2's gets the second without its pose report, and waits a
-    # minute for what is lost: a reference carries its report, so that frame is answered at once. usv_3's, waiting
-    # 20 ms, gets the third without its reference, which it carries on from the second under the acceleration of
-    # the first two. Each answers as usv_1's does.
+    # usv_1's controller waits for both inputs of each of three frames. usv_2's gets the second without its pose
+    # report, and waits a minute for what is lost: a reference carries its report, so that frame is answered at
+    # once. usv_3's, waiting a second (more than a loaded machine may put between a frame's two inputs), gets the
+    # third without its reference, which it carries on from the second under the acceleration of the first two.
+    # Each answers as usv_1's does.
     def controller(i: int, partial_after_s: float) -> StageNode:
         return StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}", parameter_overrides=[
             Parameter("partial_after_s", value=partial_after_s), Parameter("input_timeout_s", value=0.0)])
 
-    nodes = [controller(1, 0.02), controller(2, 60.0), controller(3, 0.02)]
+    nodes = [controller(1, 0.0), controller(2, 60.0), controller(3, 1.0)]
     driver = rclpy.create_node("driver", context=ros_context)
     for node in (*nodes, driver):
         executor.add_node(node)
@@ -197,15 +198,16 @@ def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_con
 
 
 def test_a_controller_answers_a_frame_of_which_nothing_came_on_its_dead_reckoned_pose(ros_context, executor):
-    # usv_2's controller, on sim time, gets two frames whole and of the third only its /clock: 20 ms later it
+    # usv_2's controller, on sim time, gets two frames whole and of the third only its /clock: a second later it
     # answers that frame as usv_1's answers the frame's reference (the last one moved on along its velocity) with
-    # the pose that the last report and the last command lead to.
+    # the pose that the last report and the last command lead to. (A second, not the launcher's 40 ms: on a loaded
+    # machine the whole frames' inputs can come later than that, and would then be answered as lost.)
     def controller(i: int, *extra: Parameter) -> StageNode:
         return StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}",
                          parameter_overrides=[Parameter("input_timeout_s", value=0.0), *extra])
 
-    blind = controller(2, Parameter("use_sim_time", value=True), Parameter("partial_after_s", value=0.02),
-                       Parameter("silent_after_s", value=0.02))
+    blind = controller(2, Parameter("use_sim_time", value=True), Parameter("partial_after_s", value=1.0),
+                       Parameter("silent_after_s", value=1.0))
     nodes = [controller(1), blind]
     driver = rclpy.create_node("driver", context=ros_context)
     for node in (*nodes, driver):

@@ -92,3 +92,27 @@ def test_the_top_level_help_lists_every_verb_and_each_verb_has_its_own(capsys) -
             code = exc.code
         assert code == 0, verb
         assert "usage" in capsys.readouterr().out.lower(), verb
+
+
+def test_the_shell_completes_the_verbs_and_flags_of_every_verb(tmp_path: Path) -> None:
+    """What `register-python-argcomplete hawkeye` has the shell ask: argcomplete's protocol, by environment."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "completions"
+
+    def complete(line: str) -> set[str]:
+        env = dict(os.environ, _ARGCOMPLETE="1", _ARGCOMPLETE_IFS="\n", COMP_LINE=line, COMP_POINT=str(len(line)),
+                   _ARGCOMPLETE_STDOUT_FILENAME=str(out))
+        done = subprocess.run([sys.executable, "-m", "hawkeye_tools.cli"], env=env, capture_output=True, text=True,
+                              timeout=60)
+        assert done.returncode == 0, done.stderr
+        return {word.strip() for word in out.read_text().split("\n")}  # a single one ends in a space
+
+    assert {"bag", "analyze", "config", "interface", "topic", "node", "param"} <= complete("hawkeye ")
+    assert {"record", "reindex"} <= complete("hawkeye bag re")
+    assert "--exclude-regex" in complete("hawkeye bag record --exclude-r")
+    assert "--header-stamp" in complete("hawkeye topic hz /x --he")
+    assert "--seed" in complete("hawkeye config generate --se")
+    assert "--no-comments" in complete("hawkeye interface show --no")
