@@ -11,7 +11,6 @@ far ahead, so that a node restarted in the middle of a run takes the step the si
 from __future__ import annotations
 
 import copy
-import functools
 import time
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
@@ -62,22 +61,17 @@ class StageNode(HawkeyeNode):
         stage = self.stage
         inputs = params.config(InputConfig)
         sim_time = self._sim_time = bool(self.get_parameter("use_sim_time").value)
-        publish = functools.partial(self.create_counted_publisher, qos_overriding_options=topics.OVERRIDABLE)
-        self.out = OutputCache([publish(p.msg_type, p.topic, copy.copy(p.qos)) for p in stage.outputs])
-        self.extra_pubs = [publish(p.msg_type, p.topic, copy.copy(p.qos)) for p in stage.extras]
+        self.out = OutputCache([self._publisher(p) for p in stage.outputs])
+        self.extra_pubs = [self._publisher(p) for p in stage.extras]
         self._latched: dict[Hashable, Any] = {key: None for key in stage.latched}
         self._answer_stamp = self.latest_only(self._answer) if stage.latest_only else self._answer
         self._lead_ns = round(inputs.max_stamp_lead_s * 1e9)
         self.join = StampJoin(stage.inputs, self._on_complete, self.out.publish, lead_ns=self._lead_ns,
                               hold=sim_time)
         for key, port in stage.inputs.items():  # refusals name the topic as resolved
-            self.create_subscription(port.msg_type, port.topic,
-                                     self._on_input(key, port, self.resolve_topic_name(port.topic)),
-                                     copy.copy(port.qos), raw=port.raw, qos_overriding_options=topics.OVERRIDABLE)
+            self._subscribe(port, self._on_input(key, port, self.resolve_topic_name(port.topic)), raw=port.raw)
         for key, port in stage.latched.items():
-            self.create_subscription(port.msg_type, port.topic,
-                                     self._on_latched(key, port, self.resolve_topic_name(port.topic)),
-                                     copy.copy(port.qos), qos_overriding_options=topics.OVERRIDABLE)
+            self._subscribe(port, self._on_latched(key, port, self.resolve_topic_name(port.topic)))
         self._silent_stamp: int | None = None  # the stamp the clock reached last, while the silent timer runs
         if sim_time and stage.silent_after_s > 0.0:
             self._silent_timer = self._steady_timer(stage.silent_after_s, self._answer_silent)
@@ -122,6 +116,15 @@ class StageNode(HawkeyeNode):
                     if self._partial_timer.is_canceled():
                         self._partial_timer.reset()
         return on_data
+
+    # A port's QoS is copied: rclpy writes a topic's qos_overrides parameters into the profile it is given.
+    def _publisher(self, port: Port) -> Any:
+        return self.create_counted_publisher(port.msg_type, port.topic, copy.copy(port.qos),
+                                             qos_overriding_options=topics.OVERRIDABLE)
+
+    def _subscribe(self, port: Port, callback: Callable[[Any], None], raw: bool = False) -> Any:
+        return self.create_subscription(port.msg_type, port.topic, callback, copy.copy(port.qos), raw=raw,
+                                        qos_overriding_options=topics.OVERRIDABLE)
 
     def _steady_timer(self, period_s: float, callback: Callable[[], None]) -> Any:
         """A timer on the steady clock, cancelled: it runs only while it has something to wait for."""

@@ -71,15 +71,13 @@ class ControllerStage(Stage):
         # What was lost on the radio (partial_after_s, silent_after_s): a pose report is in the reference too (its
         # `own`, the planner's copy: None where the camera did not see the USV), the last reference carries
         # forward, and with neither the pose is dead-reckoned.
-        ref = msgs.get("reference")
+        ref, last = msgs.get("reference"), self._reference
         if ref is None:
-            last = self._reference
             if last is None or (stamp_ns - last.stamp_ns) * 1e-9 > (self.input_timeout_s or math.inf) + 1e-9:
                 self.logger.warning("reference lost and none recent to carry forward", throttle_duration_sec=2.0)
                 return None
             ref = carried_forward(last, stamp_ns, self._acceleration)
         else:
-            last = self._reference
             if last is not None and ref.stamp_ns > last.stamp_ns:
                 dt = (ref.stamp_ns - last.stamp_ns) * 1e-9
                 self._acceleration = (ref.slot_velocity - last.slot_velocity) / dt

@@ -21,9 +21,11 @@ import json
 import struct
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
 import yaml
 from mcap.exceptions import EndOfFile, McapError
@@ -87,30 +89,42 @@ class BagInfo:
                 if recorded.get(topic, 0) != n}
 
 
-def salvage(path: Path) -> tuple[list[TopicInfo], int, int, bool]:
-    """Read an MCAP file record by record up to where it stops making sense (a recorder killed with SIGKILL
-    leaves no summary and a torn last chunk): (topics with message counts, first and last log time, whether the
-    file ended cleanly). Every completed chunk is read, with its CRC checked."""
+def readable_records(path: Path) -> Iterator[Any]:
+    """The records of an MCAP file up to where it stops making sense (a recorder killed with SIGKILL leaves no
+    summary and a torn last chunk), with every completed chunk's CRC checked."""
+    with open(path, "rb") as f:
+        try:
+            yield from StreamReader(f, validate_crcs=True).records
+        except (McapError, EndOfFile, ValueError, OSError, struct.error):
+            return  # the torn tail
+
+
+def salvage(path: Path) -> tuple[list[TopicInfo], int, int]:
+    """(topics with message counts, first and last log time) of the readable records of an MCAP file."""
     channels: dict[int, tuple[str, str, str]] = {}
     schemas: dict[int, str] = {}
     counts: dict[int, int] = {}
-    t_min, t_max, clean = None, None, False
-    with open(path, "rb") as f:
-        try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, schemas.get(record.schema_id, "?"), record.message_encoding)
-                elif isinstance(record, Message):
-                    counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
-                    t_min = record.log_time if t_min is None else min(t_min, record.log_time)
-                    t_max = record.log_time if t_max is None else max(t_max, record.log_time)
-            clean = True
-        except (McapError, EndOfFile, ValueError, OSError, struct.error):
-            pass  # the torn tail
+    t_min, t_max = None, None
+    for record in readable_records(path):
+        if isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channels[record.id] = (record.topic, schemas.get(record.schema_id, "?"), record.message_encoding)
+        elif isinstance(record, Message):
+            counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
+            t_min = record.log_time if t_min is None else min(t_min, record.log_time)
+            t_max = record.log_time if t_max is None else max(t_max, record.log_time)
     topics = [TopicInfo(name, type_, counts.get(cid, 0), enc) for cid, (name, type_, enc) in channels.items()]
-    return sorted(topics, key=lambda t: t.name), t_min or 0, t_max or 0, clean
+    return sorted(topics, key=lambda t: t.name), t_min or 0, t_max or 0
+
+
+def _summary(reader: Any) -> Any:
+    """The MCAP summary with its statistics, None for a file without (an unfinished one)."""
+    try:
+        summary = reader.get_summary()
+    except Exception:  # the mcap reader raises several types for a damaged or unfinished file
+        return None
+    return summary if summary is not None and summary.statistics is not None else None
 
 
 def reindex(bag_dir: Path) -> tuple[Path, int, Path | None]:
@@ -122,37 +136,35 @@ def reindex(bag_dir: Path) -> tuple[Path, int, Path | None]:
     from hawkeye_bag.writer import BagWriter
 
     path = _mcap_file(bag_dir)
-    if salvage(path)[3] and (path.parent / "metadata.yaml").is_file():
+    with open(path, "rb") as f:
+        finished = _summary(make_reader(f)) is not None
+    if finished and (path.parent / "metadata.yaml").is_file():
         return path, read_info(bag_dir).message_count, None
     staging = path.parent / ".reindex" / path.parent.name  # the same name, so the same file name inside
     if staging.parent.exists():
         raise BagError(f"'{staging.parent}' is in the way: a reindex that did not finish? Remove it and try again")
     schemas: dict[int, str] = {}
     written = 0
-    with open(path, "rb") as f, BagWriter(staging) as bag:
+    with BagWriter(staging) as bag:
         topics: dict[int, str] = {}
-        try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    try:
-                        bag.add_topic(record.topic, schemas[record.schema_id],
-                                      record.metadata.get("offered_qos_profiles", ""))
-                    except (KeyError, ValueError, MessageDefinitionError) as exc:
-                        print(f"hawkeye bag: reindex leaves out '{record.topic}': {exc}", file=sys.stderr)
-                        continue
-                    topics[record.id] = record.topic
-                elif isinstance(record, Message) and record.channel_id in topics:
-                    bag.write(topics[record.channel_id], record.data, record.log_time, record.publish_time,
-                              record.sequence)
-                    written += 1
-                elif isinstance(record, Attachment):
-                    if record.media_type == "application/yaml":  # what keep_scenario keeps
-                        bag.attach(record.name, record.data, record.media_type, record.log_time)
-                        bag.set_custom_data(SCENARIO_KEY, record.name)
-        except (McapError, EndOfFile, ValueError, OSError, struct.error):
-            pass  # the torn tail
+        for record in readable_records(path):
+            if isinstance(record, Schema):
+                schemas[record.id] = record.name
+            elif isinstance(record, Channel):
+                try:
+                    bag.add_topic(record.topic, schemas[record.schema_id],
+                                  record.metadata.get("offered_qos_profiles", ""))
+                except (KeyError, ValueError, MessageDefinitionError) as exc:
+                    print(f"hawkeye bag: reindex leaves out '{record.topic}': {exc}", file=sys.stderr)
+                    continue
+                topics[record.id] = record.topic
+            elif isinstance(record, Message) and record.channel_id in topics:
+                bag.write(topics[record.channel_id], record.data, record.log_time, record.publish_time,
+                          record.sequence)
+                written += 1
+            elif isinstance(record, Attachment) and record.media_type == "application/yaml":  # keep_scenario's
+                bag.attach(record.name, record.data, record.media_type, record.log_time)
+                bag.set_custom_data(SCENARIO_KEY, record.name)
     kept = path.with_name(path.name + ".torn")
     path.rename(kept)
     new = path.parent / bag.file_name
@@ -170,14 +182,11 @@ def read_info(bag_dir: Path) -> BagInfo:
     published_by: dict[str, dict[str, int]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
-        try:
-            summary = reader.get_summary()
-        except Exception:  # the mcap reader raises several types for a damaged or unfinished file
-            summary = None
-        if summary is not None and summary.statistics is not None:
+        summary = _summary(reader)
+        if summary is not None:
             published_by = _published_in(reader)
-    if summary is None or summary.statistics is None:
-        topics, start, end, _clean = salvage(path)
+    if summary is None:
+        topics, start, end = salvage(path)
         return BagInfo([path.name + " (not finalised: completed chunks only)"], path.stat().st_size, "mcap",
                        "jazzy", start, end, topics)
     stats = summary.statistics

@@ -54,13 +54,17 @@ def cmd_topic_echo(graph: Graph, args: argparse.Namespace) -> int:
     return 0
 
 
+def _mean_std(values: list[float]) -> tuple[float, float]:
+    mean = sum(values) / len(values)
+    return mean, math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+
+
 def rate_stats(stamps: list[float]) -> tuple[float, float, float, float] | None:
     """(rate Hz, min, max, std of the periods in s) of arrival times, or None for fewer than two."""
     if len(stamps) < 2:
         return None
     periods = [b - a for a, b in zip(stamps, stamps[1:])]
-    mean = sum(periods) / len(periods)
-    std = math.sqrt(sum((p - mean) ** 2 for p in periods) / len(periods))
+    mean, std = _mean_std(periods)
     return (1.0 / mean if mean > 0 else math.inf), min(periods), max(periods), std
 
 
@@ -74,9 +78,11 @@ def _header_stamp_s(data: bytes) -> float | None:
         return None
 
 
-def _has_header(msg_type: type) -> bool:
+def _require_header(msg_type: type, topic: str) -> None:
+    """CliError unless `msg_type` starts with a std_msgs/Header, whose stamp hz and delay read."""
     fields = msg_type.get_fields_and_field_types()
-    return bool(fields) and next(iter(fields.items())) == ("header", "std_msgs/Header")
+    if not fields or next(iter(fields.items())) != ("header", "std_msgs/Header"):
+        raise CliError(f"topic '{topic}' carries {msg_type.__name__}, which has no header to take stamps from")
 
 
 def cmd_topic_hz(graph: Graph, args: argparse.Namespace) -> int:
@@ -84,8 +90,7 @@ def cmd_topic_hz(graph: Graph, args: argparse.Namespace) -> int:
     stamps: deque[float] = deque(maxlen=args.window + 1)
     if args.header_stamp:
         # The rate in the messages' own time: in lockstep, steps per simulated second, whatever the wall clock does.
-        if not _has_header(msg_type):
-            raise CliError(f"topic '{args.topic}' carries {msg_type.__name__}, which has no header to take stamps from")
+        _require_header(msg_type, args.topic)
 
         def on_raw(data: bytes) -> None:
             stamp = _header_stamp_s(data)
@@ -111,16 +116,15 @@ def delay_stats(delays: list[float]) -> tuple[float, float, float, float] | None
     """(mean, min, max, std) of delays in s, or None for none."""
     if not delays:
         return None
-    mean = sum(delays) / len(delays)
-    return mean, min(delays), max(delays), math.sqrt(sum((d - mean) ** 2 for d in delays) / len(delays))
+    mean, std = _mean_std(delays)
+    return mean, min(delays), max(delays), std
 
 
 def cmd_topic_delay(graph: Graph, args: argparse.Namespace) -> int:
     """The time from each message's header stamp to its arrival, on this node's clock (the sim's with
     --use-sim-time), as ros2 topic delay prints it."""
     msg_type = import_message(graph.topic_type(args.topic))
-    if not _has_header(msg_type):
-        raise CliError(f"topic '{args.topic}' carries {msg_type.__name__}, which has no header to take stamps from")
+    _require_header(msg_type, args.topic)
     if args.use_sim_time:
         from rclpy.parameter import Parameter
 
