@@ -24,12 +24,18 @@ _WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
 _domains = (110 + (_WORKER + _WORKERS * k) % 40 for k in itertools.count())
 
 
-@pytest.fixture
-def ros_context():
+def new_context(args: list[str] | None = None):
+    """A private rclpy context in a domain of this worker's own, given command-line `args` (`--ros-args ...`)."""
     import rclpy
 
     ctx = rclpy.Context()
-    ctx.init(domain_id=next(_domains))
+    ctx.init(args=args, domain_id=next(_domains))
+    return ctx
+
+
+@pytest.fixture
+def ros_context():
+    ctx = new_context()
     yield ctx
     ctx.try_shutdown()
 

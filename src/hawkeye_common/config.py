@@ -91,6 +91,12 @@ def field_default(f: dataclasses.Field) -> Any:
     return f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
 
 
+def field_description(f: dataclasses.Field) -> str:
+    """A config field's description, its units after it in brackets: what its ROS parameter's descriptor says."""
+    units = f.metadata.get("units", "")
+    return f.metadata.get("description", "") + (f" [{units}]" if units else "")
+
+
 def build_config(cls: type[T], values: Mapping[str, Any], prefix: str = "") -> T:
     """`cls` from {field name: value} (the defaults for missing fields), each value coerced to its field's type; a
     ConfigError names the parameter, `prefix` + field."""
@@ -129,3 +135,27 @@ class MappingParams:
 
     def config(self, cls: type[T], prefix: str = "") -> T:
         return from_params(cls, self.values, prefix)
+
+
+class RecordingParams(MappingParams):
+    """MappingParams that keeps each config it builds, with its prefix: what a node built from the same values
+    declares (`declared`)."""
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        super().__init__(values)
+        self.built: list[tuple[str, Any]] = []
+
+    def config(self, cls: type[T], prefix: str = "") -> T:
+        cfg = from_params(cls, self.values, prefix)
+        self.built.append((prefix, cfg))
+        return cfg
+
+    def declared(self) -> dict[str, tuple[Any, str]]:
+        """{parameter name: (value, description with its units)} of every config built so far."""
+        out: dict[str, tuple[Any, str]] = {}
+        for prefix, cfg in self.built:
+            for f in dataclasses.fields(cfg):
+                if f.init:
+                    out[prefix + f.name] = (getattr(cfg, f.name), field_description(f))
+        return out
+

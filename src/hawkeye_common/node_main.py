@@ -15,6 +15,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from types import FrameType
 from typing import Any
 
@@ -38,6 +39,7 @@ from hawkeye_common.dds import default_environment
 from hawkeye_common.diagnostics import published_report, refused_report
 from hawkeye_common.memory import retain_freed_memory
 from hawkeye_common.readiness import Announcement
+from hawkeye_common.scenario import flattened, read_params_file
 from hawkeye_common.throttled_log import ThrottledLogger
 from hawkeye_common.timing import StepTrace
 
@@ -246,6 +248,20 @@ def params_files(args: Iterable[str]) -> list[str]:
     return [args[k + 1] for k in range(len(args) - 1) if args[k] == "--params-file"]
 
 
+def check_own_sections(node: Node, files: Iterable[str]) -> None:
+    """Raise ConfigError for a key of a params file's section of this node's own name (`/sim`, `/usv_1/controller`)
+    that the node has not declared: a misspelt key would otherwise leave its parameter at the default, silently.
+    Keys of sections that name nodes by wildcards (`/**`, `/**/controller`) may be meant for others; the launcher
+    checks those against the whole graph (hawkeye_tools.scenario_check)."""
+    fqn = node.get_fully_qualified_name()
+    for file in files:
+        for key, section in read_params_file(Path(file)).items():
+            if key in (fqn, fqn.lstrip("/")) and isinstance(section, dict):
+                for name in flattened(section.get("ros__parameters") or {}):
+                    if not node.has_parameter(name):
+                        raise ConfigError(name, f"{fqn} declares no such parameter (section '{key}' of {file})")
+
+
 def run(factory: Callable[[], HawkeyeNode], name: str, argv: list[str] | None = None) -> int:
     """Build the node with `factory`, announce it, and spin it until it finishes or the process is asked to stop.
 
@@ -272,6 +288,7 @@ def run_nodes(factories: Sequence[Callable[[], HawkeyeNode]], name: str, argv: l
     try:
         for factory in factories:
             nodes.append(factory())
+            check_own_sections(nodes[-1], params_files(args))
         executor = type(nodes[0]).executor_type()
         for node in nodes:
             executor.add_node(node)

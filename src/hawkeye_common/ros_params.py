@@ -8,7 +8,7 @@ from typing import Any, TypeVar
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-from hawkeye_common.config import build_config, field_default
+from hawkeye_common.config import build_config, field_default, field_description
 
 C = TypeVar("C")
 
@@ -23,9 +23,7 @@ def declare_config(node: Node, cls: type[C], prefix: str = "") -> C:
         default = field_default(f)
         if isinstance(default, tuple):
             default = list(default)
-        units = f.metadata.get("units", "")
-        description = f.metadata.get("description", "") + (f" [{units}]" if units else "")
-        descriptor = ParameterDescriptor(description=description, dynamic_typing=True)
+        descriptor = ParameterDescriptor(description=field_description(f), dynamic_typing=True)
         values[f.name] = node.declare_parameter(prefix + f.name, default, descriptor).value
     return build_config(cls, values, prefix)
 

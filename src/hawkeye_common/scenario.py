@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 PERCEPTIONS = ("camera", "ideal")
+BRINGUP_KEYS = ("band_m", "perception")  # what the launcher reads from `/bringup`
 
 
 class ScenarioError(ValueError):
@@ -53,6 +54,10 @@ def load_scenario(path: Path) -> tuple[dict, dict]:
     """(bringup settings, shared `/**` parameters) of a scenario params file."""
     section = sections(path)
     bringup, shared = section("/bringup"), section("/**")
+    unknown = sorted(set(bringup) - set(BRINGUP_KEYS))
+    if unknown:
+        raise ScenarioError(f"{path}: section '/bringup': unknown key '{unknown[0]}' (the launcher reads "
+                            f"{', '.join(BRINGUP_KEYS)})")
     perception = bringup.get("perception", "camera")
     if perception not in PERCEPTIONS:
         raise ScenarioError(f"{path}: /bringup perception must be one of {PERCEPTIONS}, got {perception!r}")
@@ -70,14 +75,29 @@ def matches(key: str, node: str) -> bool:
     return re.fullmatch(pattern, node) is not None
 
 
+def flattened(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A section's parameters by their names, as rcl reads them: a nested mapping's keys joined to its own with
+    dots (`qos_overrides: {/usv_1/pose: {subscription: {depth: 5}}}` is
+    `qos_overrides./usv_1/pose.subscription.depth`)."""
+    out: dict[str, Any] = {}
+    for key, value in params.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flattened(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
 def parameters_of(node: str, files: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
     """The parameters node `node` (fully qualified name) takes from params files (each as loaded: section key ->
-    {"ros__parameters": ...}): every section whose key names it, in file order, later values winning."""
+    {"ros__parameters": ...}), by name (see flattened): every section whose key names it, in file order, later
+    values winning."""
     params: dict[str, Any] = {}
     for data in files:
         for key, section in data.items():
             if matches(key, node) and isinstance(section, dict):
-                params.update(section.get("ros__parameters") or {})
+                params.update(flattened(section.get("ros__parameters") or {}))
     return params
 
 

@@ -28,7 +28,7 @@ from hawkeye_common.config import Params, param, require_nonnegative
 from hawkeye_common.lockstep import AHEAD_OF_CLOCK, OutputCache, StampJoin
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
-from hawkeye_common.stage import Port, Stage, StageFactory
+from hawkeye_common.stage import Logger, Port, Stage, StageFactory
 
 _CLOCK_HISTORY = 64  # stamps whose /clock arrival is kept (3 s at 20 Hz)
 # Reasons for refusing a message besides the join's (hawkeye_common.lockstep): its port cannot read it, or reads a
@@ -51,15 +51,19 @@ class InputConfig:
         require_nonnegative(self, "max_stamp_lead_s")
 
 
+def build_stage(factory: StageFactory, params: Params, log: Logger) -> tuple[Stage, InputConfig]:
+    """The stage and the input settings a stage node takes from `params`: every parameter it declares but the
+    `qos_overrides` of its ports."""
+    return factory(params, log), params.config(InputConfig)
+
+
 class StageNode(HawkeyeNode):
     """Runs the stage `factory` builds from this node's parameters."""
 
     def __init__(self, factory: StageFactory, **kwargs: Any) -> None:
         super().__init__(factory.name, **kwargs)
-        params: Params = NodeParams(self)
-        self.stage: Stage = factory(params, self.log)
+        self.stage, inputs = build_stage(factory, NodeParams(self), self.log)
         stage = self.stage
-        inputs = params.config(InputConfig)
         sim_time = self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self.out = OutputCache([self._publisher(p) for p in stage.outputs])
         self.extra_pubs = [self._publisher(p) for p in stage.extras]

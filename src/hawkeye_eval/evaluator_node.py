@@ -23,10 +23,10 @@ from std_msgs.msg import Header
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
-from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.config import Params, param, require, require_positive
 from hawkeye_common.diagnostics import run_complete_values
 from hawkeye_common.node_main import EXIT_FAILURE, EXIT_OK, HawkeyeNode, run
-from hawkeye_common.ros_params import declare_config
+from hawkeye_common.ros_params import NodeParams
 from hawkeye_common.stage_node import MALFORMED
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_common.usv import UsvLimits
@@ -51,12 +51,15 @@ class EvaluatorConfig:
         require_positive(self, "band_m", "completion_timeout_s")
 
 
+def configure(params: Params) -> tuple[EvaluatorConfig, FormationConfig, UsvLimits]:
+    """The evaluator node's settings, the formation it scores and the hulls' limits (all it declares)."""
+    return params.config(EvaluatorConfig), params.config(FormationConfig, "formation."), params.config(UsvLimits)
+
+
 class EvaluatorNode(HawkeyeNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("evaluator", **kwargs)
-        self.cfg = declare_config(self, EvaluatorConfig)
-        self.formation = declare_config(self, FormationConfig, "formation.")
-        self.limits = declare_config(self, UsvLimits)
+        self.cfg, self.formation, self.limits = configure(NodeParams(self))
         n = self.n = self.formation.n_usv
         self.tables = StepTables(n)
         self.sim_report: dict[str, str] | None = None

@@ -37,10 +37,10 @@ from std_msgs.msg import Header
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
-from hawkeye_common.config import param, require, require_positive
+from hawkeye_common.config import Params, param, require, require_positive
 from hawkeye_common.diagnostics import run_complete_report
 from hawkeye_common.node_main import EXIT_OK, HawkeyeNode, run
-from hawkeye_common.ros_params import NodeParams, declare_config
+from hawkeye_common.ros_params import NodeParams
 from hawkeye_common.stage import Port
 from hawkeye_sim.plant import Plant
 from hawkeye_sim.start_barrier import StartBarrier
@@ -85,6 +85,11 @@ class SimConfig:
         return t_ns * 1e-9 + 1e-9 >= self.duration_s
 
 
+def configure(params: Params) -> tuple[SimConfig, Plant]:
+    """The run's settings and the plant, from the sim node's parameters (all it declares)."""
+    return params.config(SimConfig), Plant.from_params(params)
+
+
 def outputs(n_usv: int) -> list[Port]:
     """The sim's publications, in the order `observations` gives their messages."""
     return [Port(topics.CLOCK, ClockMsg, QoSProfile(depth=10)), Port(topics.UAV_ODOM, Odometry),
@@ -125,8 +130,7 @@ def _twist_tuple(t: Twist) -> tuple[float, ...]:
 class SimNode(HawkeyeNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("sim", **kwargs)
-        self.cfg = declare_config(self, SimConfig)
-        self.plant = Plant.from_params(NodeParams(self))
+        self.cfg, self.plant = configure(NodeParams(self))
         n = self.plant.n_usv
         self._last_twist: list[Twist | None] = [None] * n
         self._arrived: list[tuple[float, int, Twist]] = []  # real time: (monotonic s, USV, cmd_vel) not yet applied

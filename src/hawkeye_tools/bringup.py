@@ -13,10 +13,11 @@ SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that
 that dies is started again after `--respawn-delay` (as a ROS launch file's `respawn`, `respawn_delay`), by default
 in real time only; one that dies more than `--max-restarts` times within a minute stops the run. `--in-process`
 runs the same stages in this one process instead, in lockstep and without DDS (hawkeye_tools.in_process), with the
-same results; it records only with `--bag`. Before any node starts, a camera scenario's hull colours are checked
-as the detector checks them at start-up. Exit status: 0 on a complete run, 1 if a node failed, 2 on a bad scenario
-file (hull colours the detector cannot tell apart included), 130 when interrupted. The summary counts each
-process's restarts.
+same results; it records only with `--bag`. Before any node starts, the scenario is checked against the graph
+(hawkeye_tools.scenario_check: every section names a node, every key is a parameter of a node it names, every value
+one that node takes, hull colours the detector can tell apart). `--foxglove HOST:PORT` serves the live graph to
+Foxglove (hawkeye_tools.foxglove_bridge). Exit status: 0 on a complete run, 1 if a node failed, 2 on a bad scenario
+file, 130 when interrupted. The summary counts each process's restarts.
 """
 
 from __future__ import annotations
@@ -42,15 +43,16 @@ import yaml
 from rclpy.expand_topic_name import expand_topic_name
 
 from hawkeye_common import topics
-from hawkeye_common.config import ConfigError, MappingParams
+from hawkeye_common.config import ConfigError
 from hawkeye_common.dds import default_environment
 from hawkeye_common.node_main import STACK_DUMP_SIGNAL
-from hawkeye_common.scenario import ScenarioError, load_scenario, parameters_of, read_params_file
+from hawkeye_common.scenario import ScenarioError, flattened, load_scenario, parameters_of, read_params_file
 from hawkeye_common.timing import TRACE_DIR_ENV
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
-from hawkeye_perception.detector_node import detector_hulls
 from hawkeye_tools.bag_tools import BagInfo, read_info
-from hawkeye_tools.scenario_nodes import NodeSpec, scenario_nodes
+from hawkeye_tools.foxglove_bridge import host_port
+from hawkeye_tools.scenario_check import require_valid
+from hawkeye_tools.scenario_nodes import FOXGLOVE, NodeSpec, scenario_nodes
 from hawkeye_tools.step_timing import load_traces, print_timing, timing_summary
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -64,7 +66,7 @@ STACK_DUMP_WAIT_S = 0.5  # for a stuck node's stack to reach the log before it i
 # stage keeps its fair share of the cores. The nodes off the loop's path (they record and judge; nothing waits for
 # them but the run's end) take SCHED_IDLE: they run on what the others leave and never preempt them, which a
 # niceness of 10 did not achieve (docs/experiments/realtime.md).
-BACKGROUND_NODES = ("recorder", "evaluator")
+BACKGROUND_NODES = ("recorder", "evaluator", "foxglove")
 STAGE_POLICY, BACKGROUND_POLICY = "batch", "idle"
 _POLICIES = {"batch": getattr(os, "SCHED_BATCH", None), "idle": getattr(os, "SCHED_IDLE", None)}
 CONTROLLERS = "/**/controller"  # every USV's controller, as a params file names them
@@ -156,6 +158,8 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
            "/sim": sim}
     if bag_dir is not None:
         out["/recorder"] = {"output": str(bag_dir), "scenario_file": str(Path(args.config).resolve())}
+    if args.foxglove:
+        out[fully_qualified(FOXGLOVE.name)] = {"address": args.foxglove}
     latency = controller_latency(args)
     if latency:
         out[CONTROLLERS] = latency
@@ -172,8 +176,8 @@ def radio_links(config: Path, n_usv: int) -> dict:
     both lost). The publishers stay reliable: the recorder and the evaluator, on links that lose nothing, get every
     message. Not what the scenario sets itself (those keys, or `qos_overrides` of the topic)."""
     data = read_params_file(config)
-    chosen = {topic for section in data.values() if isinstance(section, dict)
-              for topic in ((section.get("ros__parameters") or {}).get("qos_overrides") or {})}
+    chosen = {name.split(".")[1] for section in data.values() if isinstance(section, dict)
+              for name in flattened(section.get("ros__parameters") or {}) if name.startswith("qos_overrides.")}
     out = {}
     for i in range(1, n_usv + 1):
         name = f"/{topics.usv_name(i)}/controller"
@@ -212,14 +216,6 @@ def controller_latency(args: argparse.Namespace) -> dict:
             "/usv_1/controller", [read_params_file(args.config)]):
         return {}
     return {"compensate_latency": True, **({"command_delay_s": args.command_delay} if args.command_delay else {})}
-
-
-def check_perception(config: Path, bringup: dict) -> None:
-    """The detector node's start-up check (detector_hulls) on the parameters that node takes from the scenario, so
-    that hull colours it cannot tell apart stop the launch before any node starts. ConfigError naming the key."""
-    if bringup.get("perception", "camera") != "camera":
-        return
-    detector_hulls(MappingParams(parameters_of("/detector", [read_params_file(config)])))
 
 
 def _split_patterns(option: str) -> list[str]:
@@ -527,6 +523,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--max-restarts", type=int, default=RespawnPolicy.max_restarts, metavar="N",
                    help=f"a node that dies more than N times within {RESTART_WINDOW_S:g} s stops the run "
                         "(default %(default)s)")
+    p.add_argument("--foxglove", metavar="HOST:PORT",
+                   help="serve the live graph to Foxglove over WebSocket (hawkeye_tools.foxglove_bridge), e.g. "
+                        "127.0.0.1:8765; connect Foxglove to ws://HOST:PORT")
     p.add_argument("--in-process", action="store_true",
                    help="run every stage in this process, in lockstep and without DDS (records only with --bag)")
     p.add_argument("--command-delay", type=float, default=0.0, metavar="S",
@@ -545,6 +544,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("--respawn and --no-respawn exclude each other")
     if args.in_process and args.prefix:
         p.error("--in-process starts no node processes to prefix")
+    if args.in_process and args.foxglove:
+        p.error("--in-process has no graph to serve; --foxglove is for the graph")
+    if args.foxglove:
+        try:
+            host_port(args.foxglove)
+        except ValueError as exc:
+            p.error(f"--foxglove {exc}")
     if args.in_process and args.respawn is not None:
         p.error("--in-process runs no processes to respawn")
     if not args.respawn_delay >= 0.0:
@@ -596,11 +602,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     args.config = args.config.resolve()
     try:
+        require_valid(args.config)
         bringup, shared = load_scenario(args.config)
-        check_perception(args.config, bringup)
         recorded = recorded_topics(args.config)
     except ScenarioError as exc:
-        print(f"[bringup] {exc}", file=sys.stderr)
+        print("\n".join(f"[bringup] {line}" for line in str(exc).splitlines()), file=sys.stderr)
         return 2
     except ConfigError as exc:
         print(f"[bringup] configuration error in {args.config}: {exc}", file=sys.stderr)
@@ -631,6 +637,8 @@ def main(argv: list[str] | None = None) -> int:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     overrides_file = summary_path.with_name(summary_path.stem + ".overrides.yaml")
     specs = scenario_nodes(bringup.get("perception", "camera"), int(shared["n_usv"]), bag_dir is not None)
+    waited = [spec.name for spec in specs if spec.name != "sim"]
+    specs += [FOXGLOVE] if args.foxglove else []
     try:
         children = build_children(args, specs, overrides_file)
         apply_prefixes(children, args.prefix)
@@ -639,9 +647,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"[bringup] {exc}", file=sys.stderr)
         return 2
-    overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir,
-                                                       [spec.name for spec in specs if spec.name != "sim"],
-                                                       recorded, int(shared["n_usv"]))))
+    overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir, waited, recorded,
+                                                       int(shared["n_usv"]))))
     launcher = Launcher(children, RespawnPolicy(args.respawn_delay, args.max_restarts))
 
     def on_signal(signum, _frame) -> None:

@@ -20,7 +20,10 @@
     hawkeye bag play DIR [--rate R] [--clock] [--topics ...] [--loop] [--start-offset S]
     hawkeye analyze DIR [--out OUT] [--config PARAMS] [--band B]               (hawkeye_eval.analyze)
     hawkeye config generate --seed S [--usvs N] [--shape SHAPE] [-o FILE]      (hawkeye_tools.scenario_generator)
+    hawkeye config check FILE | show FILE [NODE]                               (hawkeye_tools.scenario_check)
     hawkeye interface show TYPE [--all-comments | --no-comments]               (hawkeye_tools.interface_verbs)
+    hawkeye interface list|packages [-m|-s|-a] | package PKG | proto TYPE [--no-quotes]
+    hawkeye foxglove [--address HOST:PORT] [--use-sim-time] [--params-file F]  (hawkeye_tools.foxglove_verb)
 
 Like ros2cli, a topic's type is found from the graph. An unknown topic, node, type or parameter gives a one-line
 error and exit 1.
@@ -130,13 +133,16 @@ def parser(complete: bool = False) -> argparse.ArgumentParser:
     return p
 
 
-# Verbs that work on files, not on the graph: handed over whole, before any ROS context exists.
+# Verbs handed over whole, before any ROS context exists: those that work on files, and the live view (a node of
+# its own).
 OFFLINE_VERBS = {"bag": "hawkeye_tools.bag_tools", "analyze": "hawkeye_eval.analyze",
-                 "config": "hawkeye_tools.config_verbs", "interface": "hawkeye_tools.interface_verbs"}
+                 "config": "hawkeye_tools.config_verbs", "interface": "hawkeye_tools.interface_verbs",
+                 "foxglove": "hawkeye_tools.foxglove_verb"}
 OFFLINE_HELP = {"bag": "record, inspect and play bags (record, info, play)",
                 "analyze": "metrics, plots and a report from a recorded run's bag",
-                "config": "scenario params files (generate)",
-                "interface": "message, service and action definitions (show)"}
+                "config": "scenario params files (generate, check, show)",
+                "interface": "message, service and action definitions (show, list, packages, package, proto)",
+                "foxglove": "serve the live graph to Foxglove over WebSocket"}
 
 
 def main(argv: list[str] | None = None) -> int:

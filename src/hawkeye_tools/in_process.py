@@ -36,7 +36,6 @@ from hawkeye_common.usv import UsvLimits
 from hawkeye_eval.evaluate import DEFAULT_BAND_M, RunRecord, StepTables, evaluate_run
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_sim import sim_node
-from hawkeye_sim.plant import Plant
 from hawkeye_tools.recorder_node import RecorderConfig, qos_profile_dict
 from hawkeye_tools.scenario_nodes import NodeSpec, scenario_nodes
 
@@ -101,9 +100,7 @@ class InProcessGraph:
         def params(name: str) -> dict[str, Any]:
             return parameters_of("/" + name, files)
 
-        sim = params("sim")
-        self.sim_cfg = from_params(sim_node.SimConfig, sim)
-        self.plant = Plant.from_params(MappingParams(sim))
+        self.sim_cfg, self.plant = sim_node.configure(MappingParams(params("sim")))
         if not 0.0 <= command_delay_s <= MAX_COMMAND_DELAY_S:
             raise ValueError(f"command delay {command_delay_s} s must be in [0, {MAX_COMMAND_DELAY_S:g}] s")
         self.command_delay_s = command_delay_s

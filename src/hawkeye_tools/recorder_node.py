@@ -34,9 +34,9 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from hawkeye_common.topics import CLOCK, DIAGNOSTICS, NODE_READY
-from hawkeye_common.config import ConfigError, param, require, require_positive
+from hawkeye_common.config import ConfigError, Params, param, require, require_positive
 from hawkeye_common.node_main import HawkeyeNode, run
-from hawkeye_common.ros_params import declare_config
+from hawkeye_common.ros_params import NodeParams
 from hawkeye_bag.messages import MessageDefinitionError, message_class
 from hawkeye_bag.writer import BagWriter, offered_qos_yaml
 
@@ -84,6 +84,11 @@ class RecorderConfig:
                 raise ConfigError(key, f"not a regular expression: {exc}") from None
 
 
+def configure(params: Params) -> RecorderConfig:
+    """The recorder node's parameters (all it declares)."""
+    return params.config(RecorderConfig)
+
+
 def _duration_yaml(ns: int) -> dict[str, int]:
     """rmw_time_t as rosbag2 writes it; the infinite duration (INT64_MAX ns) becomes {9223372036, 854775807}."""
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
@@ -126,7 +131,7 @@ class RecorderNode(HawkeyeNode):
         self._closed = True  # nothing to finish until the bag exists
         self._timer: Timer | None = None
         try:
-            self.config: RecorderConfig = declare_config(self, RecorderConfig)
+            self.config: RecorderConfig = configure(NodeParams(self))
             self._wanted = self._expand_topics(self.config.topics, "topics")
             self._excluded = self._expand_topics(self.config.exclude_topics, "exclude_topics") or frozenset()
             self._regex = re.compile(self.config.regex) if self.config.regex else None

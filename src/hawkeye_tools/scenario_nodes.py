@@ -31,6 +31,11 @@ class NodeSpec:
         return "/" + self.name
 
 
+# The live view (hawkeye_tools.foxglove_bridge), which the launcher starts with --foxglove: an observer the sim does
+# not wait for.
+FOXGLOVE = NodeSpec("foxglove", "hawkeye_tools.foxglove_bridge")
+
+
 def scenario_nodes(perception: str, n_usv: int, record: bool) -> list[NodeSpec]:
     """The graph's nodes in start order: observers first (they must be subscribed before the sim's first step),
     then the sim, perception (`camera`: camera and detector; `ideal`: the ideal sensor), planner and controllers."""

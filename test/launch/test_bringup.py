@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import socket
 import os
 import subprocess
 import sys
@@ -92,6 +93,27 @@ def test_a_recorder_limited_to_some_topics_records_those_and_the_run_starts(tmp_
     assert refused.returncode == 2 and "parameter 'topics': invalid topic name in the recorder" in refused.stderr
 
 
+def test_a_misspelt_key_stops_the_launch_and_a_node_started_by_hand(tmp_path):
+    """Before any node starts, the launcher names each misspelt key with its section and file; the sim started by
+    hand on the file stops on the key of its own section."""
+    misspelt = tmp_path / "misspelt.yaml"
+    misspelt.write_text((ROOT / "config" / "paper.yaml").read_text().replace("    v_max_mps:", "    v_mx_mps:")
+                        .replace("    duration_s:", "    duraton_s:"))
+    proc = _bringup("--config", str(misspelt), "--no-record", timeout=60)
+    assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert proc.stderr.splitlines() == [
+        f"[bringup] {misspelt}: section '/**': unknown parameter 'v_mx_mps' (no node of the graph declares it; did "
+        "you mean 'v_max_mps'?)",
+        f"[bringup] {misspelt}: section '/sim': unknown parameter 'duraton_s' (/sim declares no such parameter; did "
+        "you mean 'duration_s'?)"]
+    assert "[bringup] scenario" not in proc.stdout  # no node started
+    env = {**os.environ, "ROS_DOMAIN_ID": "152", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    sim = subprocess.run([sys.executable, "-m", "hawkeye_sim.sim_node", "--ros-args", "--params-file", str(misspelt)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=60, env=env)
+    assert sim.returncode == 2 and "Traceback" not in sim.stderr, sim.stderr
+    assert f"parameter 'duraton_s': /sim declares no such parameter (section '/sim' of {misspelt})" in sim.stderr
+
+
 def test_bad_scenario_is_refused_with_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("/bringup:\n  ros__parameters:\n    perception: sonar\n/**:\n  ros__parameters:\n    n_usv: 4\n")
@@ -100,15 +122,15 @@ def test_bad_scenario_is_refused_with_exit_2(tmp_path):
     assert "perception" in proc.stderr
 
 
-def test_bad_node_parameter_fails_the_run(tmp_path):
+def test_a_value_a_node_refuses_stops_the_launch_before_any_node_starts(tmp_path):
     cfg = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
     cfg["/**/controller"]["ros__parameters"]["delta"] = 0.5
     path = tmp_path / "bad_delta.yaml"
     path.write_text(yaml.safe_dump(cfg))
     proc = _bringup("--config", str(path), "--no-record", "--duration", "1", "--domain-id", "151",
                     "--summary", str(tmp_path / "s.json"), timeout=120)
-    assert proc.returncode == 1
-    assert "parameter 'delta'" in proc.stdout
+    assert proc.returncode == 2 and "[bringup] scenario" not in proc.stdout
+    assert f"[bringup] {path}: node /usv_1/controller: parameter 'delta'" in proc.stderr
 
 
 def test_ctrl_c_stops_every_node(tmp_path):
@@ -344,7 +366,7 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
     scenario.write_text(yaml.safe_dump(data))
 
     def controllers(realtime: bool) -> dict:
-        args = argparse.Namespace(config=scenario, duration=None, realtime=realtime, command_delay=0.0)
+        args = argparse.Namespace(config=scenario, duration=None, realtime=realtime, command_delay=0.0, foxglove=None)
         out = overrides(args, {}, tmp_path / "m.json", None, ["planner"], [], 2)
         return {k: v["ros__parameters"] for k, v in out.items() if k.startswith("/usv_")}
 
@@ -357,7 +379,7 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
                               "qos_overrides": {"/usv_2/reference": fresh}}}
     # The file as the launcher writes it is one rcl parses (yaml.safe_dump would write anchors for shared objects).
     written = tmp_path / "overrides.yaml"
-    args = argparse.Namespace(config=scenario, duration=None, realtime=True, command_delay=0.0)
+    args = argparse.Namespace(config=scenario, duration=None, realtime=True, command_delay=0.0, foxglove=None)
     written.write_text(yaml.safe_dump(overrides(args, {}, tmp_path / "m.json", None, ["planner"], [], 4)))
     context = rclpy.Context()
     context.init(["--ros-args", "--params-file", str(written)], domain_id=150)
@@ -410,3 +432,43 @@ def test_a_killed_controller_is_restarted_and_rejoins_the_lockstep_at_the_step_i
     assert recording["complete"], recording
     assert recording["topics"]["/usv_2/cmd_vel"]["published"] is None
     assert recording["topics"]["/usv_1/cmd_vel"]["published"] == recording["topics"]["/usv_1/cmd_vel"]["recorded"]
+
+
+def test_a_foxglove_client_sees_the_camera_and_the_poses_of_a_real_time_run(tmp_path):
+    """`--foxglove`: a WebSocket client (the tests' own, foxglove.sdk.v1) connected during a real-time run is
+    advertised the camera's image and USV 1's pose as CDR with ros2msg schemas, and receives both, as rclpy reads
+    them; the run itself ends as it would without it."""
+    from rclpy.serialization import deserialize_message
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import Image
+
+    from foxglove_client import FoxgloveClient
+
+    with socket.socket() as probe:  # a free port
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    summary, log = tmp_path / "summary.json", tmp_path / "bringup.log"
+    with log.open("w") as out:  # a file, not a pipe: nobody reads it while the run goes on
+        run = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bringup", "--config",
+                                str(ROOT / "config" / "paper.yaml"), "--realtime", "--duration", "8", "--no-record",
+                                "--domain-id", "151", "--summary", str(summary), "--foxglove", f"127.0.0.1:{port}"],
+                               cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        with FoxgloveClient.connect(f"ws://127.0.0.1:{port}", timeout_s=90) as client:
+            image, pose = "/uav/camera/image_raw", "/usv_1/pose"
+            client.until(lambda: {image, pose} <= client.channels.keys(), timeout_s=60)
+            for topic, type_name in ((image, "sensor_msgs/msg/Image"), (pose, "geometry_msgs/msg/PoseStamped")):
+                channel = client.channels[topic]
+                assert (channel["encoding"], channel["schemaEncoding"], channel["schemaName"]) == \
+                    ("cdr", "ros2msg", type_name)
+                client.subscribe(topic)
+            client.until(lambda: client.received(image) and client.received(pose), timeout_s=60)
+            assert "time" in client.server_info["capabilities"] and client.times  # on sim time
+        frame = deserialize_message(client.received(image)[0][1], Image)
+        assert (frame.width, frame.height, frame.encoding) == (512, 512, "rgb8")
+        assert deserialize_message(client.received(pose)[-1][1], PoseStamped).header.frame_id == "map"
+        run.wait(timeout=120)
+    finally:
+        run.kill()
+    assert run.returncode == 0, log.read_text()[-3000:]
+    assert json.loads(summary.read_text())["steps"] == round(8 / 0.05) + 1  # step 0 to step 160

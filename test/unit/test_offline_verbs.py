@@ -77,6 +77,30 @@ def test_unknown_or_malformed_names_fail_with_a_line(capsys) -> None:
         list(show_lines("geometry_msgs/Twist"))
 
 
+def test_list_packages_package_and_proto_as_ros2_interface(capsys) -> None:
+    import sys
+
+    share = Path(sys.prefix) / "share"
+    assert main(["list"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    messages, services = listed.index("Messages:"), listed.index("Services:")
+    assert "    geometry_msgs/msg/Twist" in listed[messages:services]
+    assert "    rcl_interfaces/srv/SetParameters" in listed[services:]
+    assert main(["list", "-s"]) == 0 and not any("/msg/" in line for line in capsys.readouterr().out.splitlines())
+    assert main(["package", "std_srvs"]) == 0  # against the installed files themselves
+    assert capsys.readouterr().out.split() == sorted(f"std_srvs/srv/{f.stem}" for f in (share / "std_srvs" / "srv")
+                                                     .glob("*.srv"))
+    assert main(["packages", "-s"]) == 0
+    packages = capsys.readouterr().out.split()
+    assert "std_srvs" in packages and "std_msgs" not in packages  # std_msgs has no services
+    assert main(["proto", "geometry_msgs/msg/Twist"]) == 0
+    vector = "  x: 0.0\n  y: 0.0\n  z: 0.0\n"
+    assert capsys.readouterr().out == f'"linear:\n{vector}angular:\n{vector}"\n'
+    assert main(["proto", "std_msgs/msg/String", "--no-quotes"]) == 0 and capsys.readouterr().out == "data: ''\n"
+    assert main(["package", "no_such_msgs"]) == 1 and "unknown package 'no_such_msgs'" in capsys.readouterr().err
+    assert main(["proto", "std_srvs/srv/Empty"]) == 1 and "not a message type" in capsys.readouterr().err
+
+
 def test_the_top_level_help_lists_every_verb_and_each_verb_has_its_own(capsys) -> None:
     from hawkeye_tools.cli import OFFLINE_VERBS, main as hawkeye
 
