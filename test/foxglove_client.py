@@ -26,16 +26,9 @@ class FoxgloveClient:
     server_info: dict | None = None
 
     @classmethod
-    def connect(cls, url: str, timeout_s: float = 60.0) -> FoxgloveClient:
-        """Connect once the server listens (it may still be starting); use as `with ... as client:`."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                return cls(connect(url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=5).__enter__())
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.2)
+    def connect(cls, url: str) -> FoxgloveClient:
+        """Connect to a server that listens; use as `with ... as client:`."""
+        return cls(connect(url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=10).__enter__())
 
     def pump(self, timeout_s: float = 0.2) -> None:
         """Take what the server sent within `timeout_s`."""

@@ -26,6 +26,9 @@ def _read(path: Path) -> dict:
         raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: not a ROS 2 params file (top level must map node names to sections)")
+    odd = [key for key in data if not isinstance(key, str)]
+    if odd:
+        raise ScenarioError(f"{path}: section {odd[0]!r}: a section's key must be a node name such as '/sim'")
     return data
 
 

@@ -117,12 +117,11 @@ def _launcher_sets(bringup: dict) -> dict[str, dict]:
             "/recorder": {"ros__parameters": {"output": SET_BY_LAUNCHER}}}
 
 
-def _source(name: str, fqn: str, data: dict, launcher: dict) -> str:
-    if name in parameters_of(fqn, [launcher]):
-        return LAUNCHER
-    found = [key for key, section in data.items() if matches(key, fqn) and isinstance(section, dict)
-             and name in flattened(section.get("ros__parameters") or {})]
-    return found[-1] if found else DEFAULT
+def _sources(fqn: str, flat: dict[str, dict[str, Any]], launcher: dict) -> dict[str, str]:
+    """Where each parameter node `fqn` takes from the file or the launcher comes from: the last section of the file
+    that names the node and sets it (`flat`: each section's parameters by name), or `launcher`."""
+    found = {name: key for key, params in flat.items() if matches(key, fqn) for name in params}
+    return {**found, **{name: LAUNCHER for name in parameters_of(fqn, [launcher])}}
 
 
 def _unknown(path: Path, key: str, name: str, named: list[str], known: set[str], everyone: bool) -> str:
@@ -148,6 +147,14 @@ def check_scenario(path: Path) -> ScenarioCheck:
               if s not in specs] + [FOXGLOVE]
     launcher = _launcher_sets(bringup)
     problems: list[str] = []
+    flat: dict[str, dict[str, Any]] = {}  # each good section's parameters by name
+    for key in data:
+        if key == "/bringup":
+            continue
+        try:
+            flat[key] = flattened(section(key))
+        except ScenarioError as exc:  # not a mapping of parameters
+            problems.append(str(exc))
     nodes: dict[str, dict[str, Declared]] = {}
     known: dict[str, set[str]] = {}  # node -> the names of the parameters it declares
     for spec in specs + others:
@@ -164,16 +171,10 @@ def check_scenario(path: Path) -> ScenarioCheck:
             continue
         known[fqn] = set(declared)
         if spec in specs:
-            nodes[fqn] = {name: Declared(value, _source(name, fqn, data, launcher), text)
+            source = _sources(fqn, flat, launcher)
+            nodes[fqn] = {name: Declared(value, source.get(name, DEFAULT), text)
                           for name, (value, text) in sorted(declared.items())}
-    for key in data:
-        if key == "/bringup":
-            continue
-        try:
-            params = flattened(section(key))
-        except ScenarioError as exc:
-            problems.append(str(exc))
-            continue
+    for key, params in flat.items():
         named = [s.fully_qualified_name for s in specs + others if matches(key, s.fully_qualified_name)]
         if not named:
             problems.append(f"{path}: section '{key}' names no node of the graph (its nodes: "

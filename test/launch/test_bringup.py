@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
-import socket
 import os
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -447,14 +448,25 @@ def test_a_foxglove_client_sees_the_camera_and_the_poses_of_a_real_time_run(tmp_
     with socket.socket() as probe:  # a free port
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    summary, log = tmp_path / "summary.json", tmp_path / "bringup.log"
-    with log.open("w") as out:  # a file, not a pipe: nobody reads it while the run goes on
-        run = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bringup", "--config",
-                                str(ROOT / "config" / "paper.yaml"), "--realtime", "--duration", "8", "--no-record",
-                                "--domain-id", "151", "--summary", str(summary), "--foxglove", f"127.0.0.1:{port}"],
-                               cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
+    summary = tmp_path / "summary.json"
+    run = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.bringup", "--config",
+                            str(ROOT / "config" / "paper.yaml"), "--realtime", "--duration", "8", "--no-record",
+                            "--domain-id", "151", "--summary", str(summary), "--foxglove", f"127.0.0.1:{port}"],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    listening = threading.Event()
+
+    def drain() -> None:  # the launcher's output, read to the end so that it never blocks on a full pipe
+        for line in run.stdout:
+            lines.append(line)
+            if f"Foxglove WebSocket server on ws://127.0.0.1:{port}" in line:
+                listening.set()
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
     try:
-        with FoxgloveClient.connect(f"ws://127.0.0.1:{port}", timeout_s=90) as client:
+        assert listening.wait(timeout=90), "".join(lines)[-3000:]
+        with FoxgloveClient.connect(f"ws://127.0.0.1:{port}") as client:
             image, pose = "/uav/camera/image_raw", "/usv_1/pose"
             client.until(lambda: {image, pose} <= client.channels.keys(), timeout_s=60)
             for topic, type_name in ((image, "sensor_msgs/msg/Image"), (pose, "geometry_msgs/msg/PoseStamped")):
@@ -470,5 +482,6 @@ def test_a_foxglove_client_sees_the_camera_and_the_poses_of_a_real_time_run(tmp_
         run.wait(timeout=120)
     finally:
         run.kill()
-    assert run.returncode == 0, log.read_text()[-3000:]
+        reader.join(timeout=10)
+    assert run.returncode == 0, "".join(lines)[-3000:]
     assert json.loads(summary.read_text())["steps"] == round(8 / 0.05) + 1  # step 0 to step 160

@@ -94,6 +94,14 @@ def test_sections_that_name_no_node_and_bad_values_are_problems(tmp_path) -> Non
     assert "section '/usv_5/controller' names no node" in problems[2]
 
 
+def test_a_section_that_is_no_mapping_or_whose_key_is_no_name_is_a_problem(tmp_path) -> None:
+    path = _edited(tmp_path, "paper.yaml", lambda d: d.update({"/planner": 5}))
+    assert check_scenario(path).problems == [f"{path}: section '/planner' needs a 'ros__parameters' mapping"]
+    path = _edited(tmp_path, "paper.yaml", lambda d: d.update({123: {"ros__parameters": {"a": 1}}}))
+    with pytest.raises(ScenarioError, match="section 123: a section's key must be a node name"):
+        check_scenario(path)
+
+
 def test_a_switched_perception_keeps_the_other_ones_keys_checked_by_name(tmp_path) -> None:
     ideal = _edited(tmp_path, "harsh.yaml", _set("/bringup", "perception", "ideal"))
     checked = check_scenario(ideal)
