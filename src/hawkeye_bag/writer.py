@@ -226,6 +226,13 @@ class BagWriter:
             }
         }
 
+    def flush(self) -> None:
+        """Write the chunk in progress and everything buffered to the file, so that a process killed after this
+        loses none of it (`hawkeye bag reindex` makes such a file whole). A no-op once closed."""
+        with self._lock:
+            if not self._closed:
+                self._writer.flush()
+
     def close(self) -> None:
         """Finish the MCAP file (summary, CRCs) and write metadata.yaml. Safe to call more than once."""
         with self._lock:

@@ -20,6 +20,7 @@ import numpy as np
 
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_bag.messages import MessageDefinitionError
+from hawkeye_common.diagnostics import RUN_COMPLETE
 from hawkeye_eval.evaluate import run_summary
 
 DEFAULT_BAND_M = 0.005
@@ -51,6 +52,9 @@ def analyze(bag_dir: Path, out_dir: Path, band_m: float | None = None, slots: np
         slots_xy, source = FormationConfig().slots, "paper default"
     if slots_xy.shape != (n, 2):
         raise ValueError(f"slots must have shape ({n}, 2) for the bag's {n} USVs, got {slots_xy.shape}")
+    if run.sim_report is None:
+        print(f"analyze: the bag holds the run to t = {rec.t[-1]:.2f} s only (no '{RUN_COMPLETE}' report: a "
+              "recording cut short?); the metrics are of those steps", file=sys.stderr)
     metrics = run_summary(rec, slots_xy, band, v_limits, w_limits, run.sim_report)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")

@@ -126,14 +126,14 @@ def evaluate_run(tables: StepTables, final_stamp: int, sim_report: Mapping[str, 
 
 
 def run_summary(rec: RunRecord, slots: np.ndarray, band_m: float, v_limits: tuple[float, float],
-                w_limits: tuple[float, float], sim_report: Mapping[str, str]) -> dict:
-    """summarize() plus the sim's end-of-run report (hawkeye_common.diagnostics.RUN_COMPLETE)."""
+                w_limits: tuple[float, float], sim_report: Mapping[str, str] | None) -> dict:
+    """summarize() plus the sim's end-of-run report (hawkeye_common.diagnostics.RUN_COMPLETE); without one (a run
+    not recorded to its end) the report's fields are None."""
     summary = summarize(rec, slots, band_m, v_limits, w_limits)
-    summary["stale_commands"] = int(sim_report["stale_commands"])
-    summary["resent_steps"] = int(sim_report["resent_steps"])
-    summary["sim_time_s"] = float(sim_report["sim_time_s"])
-    summary["stepping_wall_time_s"] = float(sim_report["wall_time_s"])
-    summary["pacing"] = sim_report["pacing"]
+    for key, field, kind in (("stale_commands", "stale_commands", int), ("resent_steps", "resent_steps", int),
+                             ("sim_time_s", "sim_time_s", float), ("stepping_wall_time_s", "wall_time_s", float),
+                             ("pacing", "pacing", str)):
+        summary[key] = None if sim_report is None else kind(sim_report[field])
     return summary
 
 

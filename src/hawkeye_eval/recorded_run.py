@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
 from hawkeye_common import conversions as cv
-from hawkeye_common.diagnostics import RUN_COMPLETE, run_complete_values
+from hawkeye_common.diagnostics import run_complete_values
 from hawkeye_common.topics import CONTROLLER_STATE
 from hawkeye_common.camera_model import CameraIntrinsics, camera_rotation, project
 from hawkeye_common.scene import CameraConfig
@@ -53,8 +53,9 @@ class RecordedRun:
     pixels_est: np.ndarray
     # The camera's intrinsics from camera_info, else CameraConfig's.
     intrinsics: CameraIntrinsics
-    # The sim's "sim: run complete" report on /diagnostics, and its header stamp in ns.
-    sim_report: dict[str, str]
+    # The sim's "sim: run complete" report on /diagnostics, and its header stamp in ns; None for a run the bag does
+    # not hold to its end (a recording cut short), of which the rows are the steps it holds whole.
+    sim_report: dict[str, str] | None
     final_stamp_ns: int
     # (N, 2) slot offsets in m inferred from the references, or None if a USV has none or they change.
     slots: np.ndarray | None
@@ -110,8 +111,9 @@ def read_run(bag_dir: Path, progress: bool = False) -> RecordedRun:
     least PROGRESS_MIN_MESSAGES messages.
 
     Rows are the header stamps (ns) that have UAV odometry and ground truth and are <= the stamp of the sim's
-    "sim: run complete" report; a re-sent step simply overwrites its identical row. Raises BagContentError if the
-    run-complete report is missing or ground truth of some step is.
+    "sim: run complete" report; a re-sent step simply overwrites its identical row. Raises BagContentError if ground
+    truth of some step is missing. A bag without the report (its recorder killed, the bag reindexed: `hawkeye bag
+    reindex`) gives the steps it holds the UAV's odometry and every hull's ground truth of, and no sim_report.
     """
     path = mcap_file(bag_dir)
     uav: dict[int, np.ndarray] = {}
@@ -196,11 +198,16 @@ def read_run(bag_dir: Path, progress: bool = False) -> RecordedRun:
         finally:
             bar.close()
     if sim_report is None or final_stamp is None:
-        raise BagContentError(f"bag '{bag_dir}' has no '{RUN_COMPLETE}' report on /diagnostics (run not finished?)")
-    stamps = tables.steps(final_stamp)
-    expected = int(sim_report["steps"]) + 1
-    if len(stamps) != expected:
-        raise BagContentError(f"bag has UAV odometry and ground truth for {len(stamps)} of {expected} steps")
+        sim_report = None
+        stamps = [t for t in tables.steps(max(tables.leader, default=-1)) if np.all(np.isfinite(tables.usv[t]))]
+        if not stamps:
+            raise BagContentError(f"bag '{bag_dir}' holds no whole step (the UAV's odometry and every ground truth)")
+        final_stamp = stamps[-1]
+    else:
+        stamps = tables.steps(final_stamp)
+        expected = int(sim_report["steps"]) + 1
+        if len(stamps) != expected:
+            raise BagContentError(f"bag has UAV odometry and ground truth for {len(stamps)} of {expected} steps")
     rec = tables.record(stamps)
     if intrinsics is None:
         intrinsics = CameraConfig().intrinsics

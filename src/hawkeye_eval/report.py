@@ -28,8 +28,9 @@ def render_report(bag_dir: Path, metrics: dict, slots: np.ndarray, slots_source:
         "# Hawk-eye run analysis",
         "",
         f"Bag: `{bag_dir}` — {metrics['steps']} steps, {metrics['n_usv']} USVs, "
-        f"{fmt(metrics['sim_time_s'])} s simulated ({metrics['pacing']} pacing). "
-        f"Slots ({slots_source}): {fmt(np.round(slots, 6).tolist())} m.",
+        + (f"{fmt(metrics['sim_time_s'])} s simulated ({metrics['pacing']} pacing). " if metrics["pacing"] else
+           "a run the bag does not hold to its end (no run-complete report: a recording cut short). ")
+        + f"Slots ({slots_source}): {fmt(np.round(slots, 6).tolist())} m.",
         "",
         "| metric | value |",
         "|---|---|",

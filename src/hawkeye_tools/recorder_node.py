@@ -34,7 +34,7 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from hawkeye_common.topics import CLOCK, DIAGNOSTICS, NODE_READY
-from hawkeye_common.config import ConfigError, Params, param, require, require_positive
+from hawkeye_common.config import ConfigError, Params, param, require, require_nonnegative, require_positive
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
 from hawkeye_bag.messages import MessageDefinitionError, message_class
@@ -57,6 +57,9 @@ class RecorderConfig:
     compression: str = param("lz4", "MCAP chunk compression: none, lz4 or zstd (lz4 keeps up with 400 camera "
                              "frames/s and shrinks them about 200 times: benchmarks/recorder_throughput.py)")
     discovery_period_s: float = param(0.2, "period of the poll that finds new topics", "s")
+    flush_period_s: float = param(1.0, "wall time between writes of what is buffered to the file: a recorder that "
+                                  "is killed (SIGKILL) loses at most this much, which `hawkeye bag reindex` then "
+                                  "makes a whole bag of; 0: written only as each chunk fills", "s")
     regex: str = param("", "record only the topics a search with this regular expression finds in their fully "
                        "qualified names (with `topics` too: either), as ros2 bag record -e; empty: no such limit")
     exclude_regex: str = param("", "record no topic a search with this regular expression finds in its fully "
@@ -74,6 +77,7 @@ class RecorderConfig:
             f"must be one of {', '.join(COMPRESSIONS)}, got {self.compression!r}",
         )
         require_positive(self, "discovery_period_s")
+        require_nonnegative(self, "flush_period_s")
         for key in ("topics", "exclude_topics"):
             names = getattr(self, key)
             require(all(name.strip() for name in names), key, f"topic names must be non-empty, got {list(names)!r}")
@@ -155,6 +159,9 @@ class RecorderNode(HawkeyeNode):
             # Steady clock: with use_sim_time, sim time stands still until the sim starts, which may wait for us.
             self._timer = self.create_timer(self.config.discovery_period_s, self.discover,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+            if self.config.flush_period_s > 0.0:
+                self.create_timer(self.config.flush_period_s, self._bag.flush,
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(
                 f"recording {'all topics' if self._wanted is None else sorted(self._wanted)} into "
                 f"{self._bag.directory} (compression {self.config.compression})"

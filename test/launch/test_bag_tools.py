@@ -199,3 +199,48 @@ def test_play_from_an_offset_loops_and_its_own_clock_replaces_the_recorded_one(t
         ctx.try_shutdown()
     assert got["/cmd"][:40] == sent["/cmd"][20:] * 2 and got["/img"][:10] == sent["/img"][5:] * 2
     assert got["/clock"] and all(c.clock.sec != 42 for c in got["/clock"])
+
+
+def test_a_killed_recorder_loses_nothing_it_had_before_its_last_flush(tmp_path):
+    """The recorder writes what it holds every `flush_period_s`: killed (SIGKILL) after a flush, its bag, reindexed,
+    holds every message (the 4 MiB chunk would otherwise have kept them all in memory)."""
+    from rclpy.duration import Duration
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "flushed"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    rec = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args", "-p",
+                            f"output:={bag}", "-p", "topics:=['/small']", "-p", "flush_period_s:=0.2"], env=env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ctx = rclpy.Context()
+    ctx.init(domain_id=DOMAIN + 1)
+    node = rclpy.create_node("talker", context=ctx)
+    pub = node.create_publisher(Twist, "/small", 50)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + 60
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "the recorder never subscribed"
+            executor.spin_once(timeout_sec=0.05)
+        for k in range(30):
+            pub.publish(Twist())
+        assert pub.wait_for_all_acked(Duration(seconds=30))
+
+        def on_disk() -> int:
+            return {t.name: t.count for t in read_info(bag).topics}.get("/small", 0)
+        while on_disk() < 30:  # until a flush has written them
+            assert time.monotonic() < deadline, f"{on_disk()} of 30 on disk"
+            executor.spin_once(timeout_sec=0.05)
+        rec.send_signal(signal.SIGKILL)
+        rec.wait(timeout=10)
+    finally:
+        rec.kill()
+        executor.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+    out = subprocess.run([sys.executable, "-m", "hawkeye_tools.bag_tools", "reindex", str(bag)], capture_output=True,
+                         text=True)
+    assert out.returncode == 0, out.stderr
+    with Reader(bag) as reader:
+        assert reader.message_count == 30

@@ -68,7 +68,9 @@ def _odom(stamp: int, child: str, x: float, y: float, z: float, yaw: float) -> b
                                          np.zeros(3)))
 
 
-def _write_bag(path: Path, d: dict[str, np.ndarray], scenario: Path | None = None) -> None:
+def _write_bag(path: Path, d: dict[str, np.ndarray], scenario: Path | None = None, cut: int | None = None) -> None:
+    """The run of `d` as the recorder records it; `cut`: only its steps before that one, then that step's UAV
+    odometry and USV 1's ground truth, and no run-complete report (a recording cut short)."""
     with BagWriter(path) as bag:
         if scenario is not None:
             bag.keep_scenario(scenario)
@@ -104,10 +106,15 @@ def _write_bag(path: Path, d: dict[str, np.ndarray], scenario: Path | None = Non
                         bag.write(controller_state_topic(i + 1, key),
                                   serialize_message(cv.vector_stamped(stamp, rows[k, i])), stamp, stamp)
 
-        for k in range(K):
+        for k in range(K if cut is None else cut):
             step(k, k * DT_NS)
             if k == 12:
                 step(k, k * DT_NS)  # a re-sent step repeats identical data
+        if cut is not None:
+            torn = cut * DT_NS
+            bag.write("/uav/odom", _odom(torn, "uav", *d["leader"][cut], UAV_Z_M, UAV_YAW), torn, torn)
+            bag.write("/usv_1/ground_truth/odom", _odom(torn, "usv_1", *d["usv"][cut, 0, :2], 0.0, 0.0), torn, torn)
+            return
         final = (K - 1) * DT_NS
         status = DiagnosticStatus(name=RUN_COMPLETE,
                                   values=[KeyValue(key=key, value=val) for key, val in REPORT.items()])
@@ -200,6 +207,21 @@ def test_analyze_matches_summarize_and_writes_outputs(synthetic: tuple[Path, dic
     report = (tmp_path / "report.md").read_text()
     assert all(f"]({png})" in report for png in PLOTS.values())
     assert "| convergence_time_s |" in report
+
+
+def test_a_bag_cut_short_gives_the_metrics_of_the_steps_it_holds_whole(tmp_path: Path, capsys) -> None:
+    d, cut = _truth(), K - 7
+    _write_bag(tmp_path / "bag", d, cut=cut)
+    metrics = analyze(tmp_path / "bag", tmp_path / "out", band_m=0.01)
+    head = {key: rows[:cut] for key, rows in d.items() if key in ("t", "leader", "usv", "est", "v", "w")}
+    expected = summarize(RunRecord(head["t"], head["leader"], head["usv"], head["est"], head["v"], head["w"]),
+                         SLOTS, 0.01, V_LIMITS, W_LIMITS)
+    for key, value in expected.items():
+        _assert_same(metrics[key], value, key)
+    assert metrics["steps"] == cut  # the torn step, one hull's ground truth short, is not one of them
+    assert all(metrics[key] is None for key in ("stale_commands", "resent_steps", "sim_time_s", "pacing"))
+    assert f"holds the run to t = {(cut - 1) * DT_NS * 1e-9:.2f} s only" in capsys.readouterr().err
+    assert "a run the bag does not hold to its end" in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_main_writes_analysis_next_to_bag(synthetic: tuple[Path, dict[str, np.ndarray]], tmp_path: Path) -> None:
