@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -103,17 +104,18 @@ def test_play_then_record_gives_identical_messages(tmp_path):
     assert _contents(tmp_path / "b") == sent
 
 
-def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp_path):
-    bag = tmp_path / "killed"
+@contextlib.contextmanager
+def _recorder_process(bag: Path, topic: str, msg_type: type, *params: str):
+    """A recorder process of `topic` into `bag` (with more `-p` params), killed at the end, and a publisher to it
+    in a context of the same domain, once the recorder has subscribed: yields (recorder, publisher, executor)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args", "-p",
-                            f"output:={bag}", "-p", "topics:=['/img']", "-p", "compression:=none"], env=env,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            f"output:={bag}", "-p", f"topics:=['{topic}']", *(a for p in params for a in ("-p", p))],
+                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = rclpy.Context()
     ctx.init(domain_id=DOMAIN + 1)
-    node = rclpy.create_node("camera", context=ctx)
-    pub = node.create_publisher(Image, "/img", 50)
-    img = Image(height=256, width=256, encoding="rgb8", step=768, data=bytes(256 * 768))  # 196 KiB
+    node = rclpy.create_node("talker", context=ctx)
+    pub = node.create_publisher(msg_type, topic, 50)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     try:
@@ -121,6 +123,19 @@ def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp
         while pub.get_subscription_count() == 0:
             assert time.monotonic() < deadline, "the recorder never subscribed"
             executor.spin_once(timeout_sec=0.05)
+        yield rec, pub, executor
+    finally:
+        rec.kill()
+        executor.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp_path):
+    bag = tmp_path / "killed"
+    img = Image(height=256, width=256, encoding="rgb8", step=768, data=bytes(256 * 768))  # 196 KiB
+    with _recorder_process(bag, "/img", Image, "compression:=none") as (rec, pub, _):
+        deadline = time.monotonic() + 60
         mcap = bag / "killed_0.mcap"
         sent = 0
         while not (mcap.exists() and mcap.stat().st_size > 3 * 4 * 1024 * 1024):  # three 4 MiB chunks on disk
@@ -130,11 +145,6 @@ def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp
             assert time.monotonic() < deadline, "the recorder wrote no chunks"
         rec.send_signal(signal.SIGKILL)
         rec.wait(timeout=10)
-    finally:
-        rec.kill()
-        executor.shutdown()
-        node.destroy_node()
-        ctx.try_shutdown()
     info = read_info(bag)
     assert "not finalised" in info.files[0]
     # reindex makes it whole: a finished file with every message of its completed chunks, and its metadata.yaml.
@@ -208,22 +218,9 @@ def test_a_killed_recorder_loses_nothing_it_had_before_its_last_flush(tmp_path):
     from rosbags.rosbag2 import Reader
 
     bag = tmp_path / "flushed"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    rec = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args", "-p",
-                            f"output:={bag}", "-p", "topics:=['/small']", "-p", "flush_period_s:=0.2"], env=env,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ctx = rclpy.Context()
-    ctx.init(domain_id=DOMAIN + 1)
-    node = rclpy.create_node("talker", context=ctx)
-    pub = node.create_publisher(Twist, "/small", 50)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    try:
+    with _recorder_process(bag, "/small", Twist, "flush_period_s:=0.2") as (rec, pub, executor):
         deadline = time.monotonic() + 60
-        while pub.get_subscription_count() == 0:
-            assert time.monotonic() < deadline, "the recorder never subscribed"
-            executor.spin_once(timeout_sec=0.05)
-        for k in range(30):
+        for _ in range(30):
             pub.publish(Twist())
         assert pub.wait_for_all_acked(Duration(seconds=30))
 
@@ -234,11 +231,6 @@ def test_a_killed_recorder_loses_nothing_it_had_before_its_last_flush(tmp_path):
             executor.spin_once(timeout_sec=0.05)
         rec.send_signal(signal.SIGKILL)
         rec.wait(timeout=10)
-    finally:
-        rec.kill()
-        executor.shutdown()
-        node.destroy_node()
-        ctx.try_shutdown()
     out = subprocess.run([sys.executable, "-m", "hawkeye_tools.bag_tools", "reindex", str(bag)], capture_output=True,
                          text=True)
     assert out.returncode == 0, out.stderr
