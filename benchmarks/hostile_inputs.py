@@ -16,7 +16,6 @@ node's count of refused messages per topic and reason (its last /diagnostics rep
 from __future__ import annotations
 
 import argparse
-import json
 import random
 import subprocess
 import sys
@@ -26,9 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hawkeye_common.dds import default_environment
+from watched_run import ROOT, run_summary, watched_run
 
-ROOT = Path(__file__).resolve().parents[1]
 TYPES = ("PoseStamped", "MultiDOFJointTrajectory", "Odometry", "Image", "CameraInfo")
 
 
@@ -110,34 +108,22 @@ def main() -> int:
     p.add_argument("--summary", type=Path, help="also write the run's summary JSON here")
     p.add_argument("--log", type=Path, help="write the launcher's output here")
     args = p.parse_args()
-    default_environment()
-
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
-
-    from hawkeye_common.diagnostics import refused_counts
-    from hawkeye_common.topics import DIAGNOSTICS, STATE_QOS
-
     work = Path(tempfile.mkdtemp(prefix="hostile_"))
     summary = args.summary or work / "summary.json"
-    launcher = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "bringup.py"), "--realtime", "--config",
-                                 str(args.config), "--duration", str(args.duration), "--domain-id",
-                                 str(args.domain_id), "--bag", str(work / "bag"), "--summary", str(summary)],
-                                cwd=ROOT, stdout=args.log.open("w") if args.log else subprocess.DEVNULL,
-                                stderr=subprocess.STDOUT if args.log else None)
-    ctx = rclpy.Context()
-    ctx.init(domain_id=args.domain_id)
-    node = rclpy.create_node("stranger", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    bringup_args = ["--realtime", "--config", str(args.config), "--duration", str(args.duration), "--bag",
+                    str(work / "bag"), "--summary", str(summary)]
     reports: list = []
-    node.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: reports.extend(m.status), 100)
-    rng = random.Random(args.seed)
-    pubs: dict[str, object] = {}
-    sent = 0
-    try:
+    sent, cpu = 0, 0.0
+    with watched_run(bringup_args, args.domain_id, "stranger", args.log) as (launcher, node, executor):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rosgraph_msgs.msg import Clock
+
+        from hawkeye_common.diagnostics import refused_counts
+        from hawkeye_common.topics import DIAGNOSTICS, STATE_QOS
+
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: reports.extend(m.status), 100)
+        rng = random.Random(args.seed)
+        pubs: dict[str, object] = {}
         # The run's time starts with the sim's first step.
         started: list[float] = []
         node.create_subscription(Clock, "/clock", lambda m: started or started.append(time.monotonic()), 10)
@@ -146,7 +132,7 @@ def main() -> int:
         if not started:
             raise SystemExit(f"the run ended before its first step (launcher exit {launcher.returncode})")
         begin, end = started[0] + args.start, started[0] + args.start + args.span
-        next_burst, cpu = begin, 0.0
+        next_burst = begin
         while launcher.poll() is None:
             now = time.monotonic()
             if begin <= now < end and now >= next_burst:
@@ -161,16 +147,12 @@ def main() -> int:
                 next_burst += 1.0 / args.rate
                 cpu += time.process_time()
             executor.spin_once(timeout_sec=0.002 if now < end else 0.1)
-    finally:
-        code = launcher.wait()
-        node.destroy_node()
-        ctx.try_shutdown()
+    code = launcher.returncode
     print(f"{sent} bad messages sent from t = {args.start:g} to {args.start + args.span:g} s "
           f"({100 * cpu / max(args.span, 1e-9):.0f} % of a core to make and send them); launcher exit {code}")
-    if not summary.exists():
-        print("no summary: the run failed")
+    s = run_summary(summary)
+    if s is None:
         return 1
-    s = json.loads(summary.read_text())
     steps = s["steps"] * args.n_usv
     print(f"stale commands {s['stale_commands']} of {steps} ({100 * s['stale_commands'] / steps:.2f} %), "
           f"steady-state max error {1000 * s['steady_state_max_error_m']:.2f} mm, "

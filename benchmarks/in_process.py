@@ -20,8 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from hawkeye_tools.bringup import RUN_KEYS, metric_differences
+
 ROOT = Path(__file__).resolve().parents[1]
-NOT_COMPARED = {"wall_time_s", "real_time_factor", "mode", "scenario", "bag", "recording", "timing"}
 KEYS = ("convergence_times_s", "steady_state_max_error_m", "min_separation_m", "max_abs_error_after_convergence_m",
         "perception_rms_error_m", "heading_rms_error_rad", "saturation_fraction")
 
@@ -57,11 +58,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  run {k + 1}: graph {graph_s:6.2f} s, in-process {alone_s:6.2f} s, {ratios[-1]:5.2f} times "
                       "faster", flush=True)
             first = summaries[0]
-            same = all(s.keys() == first.keys() and all(s[key] == first[key] for key in first.keys() - NOT_COMPARED)
-                       for s in summaries)
+            same = all(not metric_differences(s, first) for s in summaries)
             same_everywhere &= same
             print(f"  median {statistics.median(ratios):.2f} times faster (min {min(ratios):.2f}, max "
-                  f"{max(ratios):.2f}); every summary equal on all {len(first.keys() - NOT_COMPARED)} result keys: "
+                  f"{max(ratios):.2f}); every summary equal on all {len(first.keys() - RUN_KEYS)} result keys: "
                   f"{'yes' if same else 'NO'}")
             for key in KEYS:
                 print(f"    {key}: {json.dumps(first[key])}")

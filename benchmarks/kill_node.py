@@ -14,7 +14,6 @@ approach of two hulls.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import subprocess
@@ -23,10 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from hawkeye_common.dds import default_environment
 from hawkeye_common.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+from watched_run import ROOT, run_summary, watched_run
 
 
 SILENCE_WINDOW_S = 10.0  # wall time after the signal in which the node's output topic is watched for its gap
@@ -86,34 +84,23 @@ def main() -> int:
     args = p.parse_args()
     sig = signal.Signals["SIG" + args.signal.upper()]
     topic = watched_topic(args.node)
-    default_environment()
-
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
-
-    from hawkeye_common.topics import STATE_QOS
-
     work = Path(tempfile.mkdtemp(prefix="kill_node_"))
     summary = args.summary or work / "summary.json"
-    argv = [sys.executable, str(ROOT / "scripts" / "bringup.py"), "--config", str(args.config), "--duration",
-            str(args.duration), "--domain-id", str(args.domain_id), "--bag", str(work / "bag"), "--summary",
-            str(summary), *(["--realtime"] if args.pacing == "realtime" else ["--respawn"]), *args.bringup_args]
-    launcher = subprocess.Popen(argv, cwd=ROOT, stdout=args.log.open("w") if args.log else subprocess.DEVNULL,
-                                stderr=subprocess.STDOUT if args.log else None)
-    ctx = rclpy.Context()
-    ctx.init(domain_id=args.domain_id)
-    node = rclpy.create_node("watcher", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    bringup_args = ["--config", str(args.config), "--duration", str(args.duration), "--bag", str(work / "bag"),
+                    "--summary", str(summary), *(["--realtime"] if args.pacing == "realtime" else ["--respawn"]),
+                    *args.bringup_args]
     clock_ns: list[int] = [0]
     arrivals: list[float] = []
-    node.create_subscription(Clock, "/clock", lambda m: clock_ns.__setitem__(0, m.clock.sec * 10**9 + m.clock.nanosec),
-                             10)
-    node.create_subscription(node_msg_type(topic), topic, lambda _m: arrivals.append(time.monotonic()), STATE_QOS,
-                             raw=True)
     killed_at: float | None = None
-    try:
+    with watched_run(bringup_args, args.domain_id, "watcher", args.log) as (launcher, node, executor):
+        from rosgraph_msgs.msg import Clock
+
+        from hawkeye_common.topics import STATE_QOS
+
+        node.create_subscription(Clock, "/clock",
+                                 lambda m: clock_ns.__setitem__(0, m.clock.sec * 10**9 + m.clock.nanosec), 10)
+        node.create_subscription(node_msg_type(topic), topic, lambda _m: arrivals.append(time.monotonic()),
+                                 STATE_QOS, raw=True)
         while launcher.poll() is None:
             executor.spin_once(timeout_sec=0.05)
             if killed_at is None and clock_ns[0] >= args.at * 1e9:
@@ -121,10 +108,7 @@ def main() -> int:
                 os.kill(pid, sig)
                 killed_at = time.monotonic()
                 print(f"t = {clock_ns[0] * 1e-9:.2f} s: {sig.name} to {args.node} (pid {pid})", flush=True)
-    finally:
-        code = launcher.wait()
-        node.destroy_node()
-        ctx.try_shutdown()
+    code = launcher.returncode
     print(f"launcher exit {code}")
     if killed_at is None:
         print("the run ended before the node was killed")
@@ -140,10 +124,9 @@ def main() -> int:
               f"the signal; last message {killed_at - before[-1]:.3f} s before it)")
     else:
         print(f"{topic}: {len(before)} messages before the signal, {len(after)} after")
-    if not summary.exists():
-        print("no summary: the run failed")
+    s = run_summary(summary)
+    if s is None:
         return 1
-    s = json.loads(summary.read_text())
     commands = s["steps"] * int(load_scenario(args.config)[1]["n_usv"])
     back = s["convergence_times_s"].get("0.02")
     print(f"restarts {s['restarts']}; stale commands {s['stale_commands']} of {commands}; steady-state max error "

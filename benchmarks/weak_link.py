@@ -23,7 +23,8 @@ import tempfile
 from pathlib import Path
 
 from hawkeye_common.scenario import load_scenario
-from hawkeye_tools.hosts import Hosts, HostsError, environment, metric_differences, unavailable
+from hawkeye_tools.bringup import metric_differences
+from hawkeye_tools.hosts import Hosts, HostsError, environment, unavailable
 from hawkeye_tools.scenario_nodes import scenario_nodes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,7 +103,7 @@ def main() -> int:
     print(f"split: {describe(split, n_usv)}")
     status = 0
     if single is not None:
-        diff = metric_differences(single, split)
+        diff = metric_differences(single, split, ignored={"resent_steps"})
         print("the split run's metrics equal the single host's" if not diff else
               "the metrics differ from the single host's: " + "; ".join(f"{k} {a} vs {b}" for k, (a, b) in
                                                                          diff.items()))

@@ -415,6 +415,16 @@ class Launcher:
                 pass
 
 
+# Summary keys of where and how long a run ran, not what it computed: they differ between any two runs.
+RUN_KEYS = frozenset({"wall_time_s", "real_time_factor", "bag", "recording", "scenario", "mode", "timing"})
+
+
+def metric_differences(a: dict, b: dict, ignored: Collection[str] = ()) -> dict[str, tuple]:
+    """The keys outside RUN_KEYS and `ignored` on which two runs' summaries differ: key -> (a's, b's)."""
+    keys = (a.keys() | b.keys()) - RUN_KEYS - set(ignored)
+    return {k: (a.get(k), b.get(k)) for k in sorted(keys) if a.get(k) != b.get(k)}
+
+
 def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: Path, mode: str,
                    timing: dict | None = None, recorded: Collection[str] = (),
                    restarts: Mapping[str, int] | None = None, restarted_nodes: Collection[str] = ()) -> dict:

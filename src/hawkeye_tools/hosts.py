@@ -26,9 +26,6 @@ from hawkeye_tools.scenario_nodes import NodeSpec
 SUBNET = "10.213.0"  # /24 of the hosts' eth0 (inside the namespaces only)
 UAV, WORLD = "uav", "world"
 WORLD_NODES = ("sim", "evaluator", "recorder")
-# Summary keys about how a run went rather than what it computed: they differ from run to run.
-RUN_KEYS = frozenset({"wall_time_s", "real_time_factor", "bag", "recording", "scenario", "mode", "restarts", "timing",
-                      "resent_steps"})
 
 
 class HostsError(RuntimeError):
@@ -169,8 +166,3 @@ def environment(env: dict[str, str], domain_id: int) -> dict[str, str]:
     env = {key: value for key, value in env.items() if key != "FASTRTPS_DEFAULT_PROFILES_FILE"}
     return dict(default_environment({**env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
                                      "ROS_DOMAIN_ID": str(domain_id)}))
-
-
-def metric_differences(a: dict, b: dict) -> dict[str, tuple]:
-    """The metrics (summary keys outside RUN_KEYS) on which two runs' summaries differ: key -> (a's, b's)."""
-    return {k: (a.get(k), b.get(k)) for k in sorted((a.keys() | b.keys()) - RUN_KEYS) if a.get(k) != b.get(k)}

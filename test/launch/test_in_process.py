@@ -16,14 +16,13 @@ from rclpy.serialization import deserialize_message
 
 from hawkeye_bag.layout import mcap_file
 from hawkeye_bag.messages import message_class
+from hawkeye_tools.bringup import RUN_KEYS, metric_differences
 
 # Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("domains 160-169")]
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "config").glob("*.yaml"))
-# What differs by construction: how long the run took, where it ran, and where its files are.
-NOT_COMPARED = {"wall_time_s", "real_time_factor", "mode", "scenario", "bag", "recording", "timing"}
 # Topics only the graph has: ROS's own, the readiness protocol and the evaluator's lockstep acknowledgement.
 GRAPH_ONLY = {"/rosout", "/parameter_events", "/hawkeye/node_ready", "/evaluator/step_done", "/diagnostics"}
 
@@ -46,8 +45,7 @@ def test_in_process_gives_the_graphs_summary_exactly(path: Path, tmp_path: Path)
                      "--summary", str(tmp_path / "in_process.json"))
     assert (graph["mode"], alone["mode"]) == ("graph", "in_process")
     assert graph.keys() == alone.keys()
-    for key in graph.keys() - NOT_COMPARED:
-        assert alone[key] == graph[key], key
+    assert metric_differences(graph, alone) == {}
     assert alone["steps"] == 81 and alone["stale_commands"] == 0
 
 
@@ -59,8 +57,7 @@ def test_a_graph_of_containers_gives_the_summary_exactly(tmp_path: Path) -> None
                      str(tmp_path / "graph.json"))
     alone = _bringup("--config", str(path), "--duration", "4", "--in-process", "--summary",
                      str(tmp_path / "in_process.json"))
-    for key in graph.keys() - NOT_COMPARED:
-        assert alone[key] == graph[key], key
+    assert metric_differences(graph, alone) == {}
     nodes = graph["timing"]["nodes"]
     assert nodes["camera"]["process"] == ["camera", "detector", "planner"]
     assert nodes["usv_1.controller"]["process"] == [f"usv_{i}.controller" for i in range(1, 5)]
@@ -110,5 +107,5 @@ def test_in_process_records_the_graphs_messages(tmp_path: Path) -> None:
     from hawkeye_eval.analyze import analyze
 
     offline = analyze(tmp_path / "bag", tmp_path / "analysis")
-    for key in offline.keys() - NOT_COMPARED - {"stepping_wall_time_s"}:
+    for key in offline.keys() - RUN_KEYS - {"stepping_wall_time_s"}:
         assert offline[key] == alone[key], key

@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from hawkeye_common.scenario import load_scenario
-from hawkeye_tools.hosts import Hosts, environment, metric_differences, unavailable
+from hawkeye_tools.bringup import metric_differences
+from hawkeye_tools.hosts import Hosts, environment, unavailable
 from hawkeye_tools.scenario_nodes import scenario_nodes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -85,5 +86,5 @@ def test_lockstep_over_a_lossy_radio_gives_the_single_host_summary(tmp_path):
         radio = hosts.radio_counts()
     single, split = (json.loads((tmp_path / f"{name}.json").read_text()) for name in ("single", "split"))
     assert split["steps"] == 61 and split["recording"]["complete"]
-    assert metric_differences(single, split) == {}
+    assert metric_differences(single, split, ignored={"resent_steps"}) == {}
     assert all(dropped > 0 for _arrived, dropped in radio.values()), radio  # the loss was there to be overcome
