@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,18 +33,18 @@ def _read(path: Path) -> dict:
     return data
 
 
+def _section(path: Path, data: Mapping[str, Any], name: str) -> dict:
+    sec = data.get(name, {}) or {}
+    params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else None
+    if not isinstance(params, dict):
+        raise ScenarioError(f"{path}: section '{name}' needs a 'ros__parameters' mapping")
+    return params
+
+
 def sections(path: Path) -> Callable[[str], dict]:
     """The `ros__parameters` of a params file's section by its key ("/**", "/sim", ...; {} if absent)."""
     data = _read(path)
-
-    def section(name: str) -> dict:
-        sec = data.get(name, {}) or {}
-        params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else None
-        if not isinstance(params, dict):
-            raise ScenarioError(f"{path}: section '{name}' needs a 'ros__parameters' mapping")
-        return params
-
-    return section
+    return lambda name: _section(path, data, name)
 
 
 def node_parameters(path: Path, node: str) -> dict:
@@ -53,10 +54,38 @@ def node_parameters(path: Path, node: str) -> dict:
     return {**section("/**"), **section(node)}
 
 
-def load_scenario(path: Path) -> tuple[dict, dict]:
-    """(bringup settings, shared `/**` parameters) of a scenario params file."""
-    section = sections(path)
-    bringup, shared = section("/bringup"), section("/**")
+@dataclass(frozen=True)
+class Scenario:
+    """A scenario file read once: its path, its sections as loaded (key -> section), the launcher's `/bringup`
+    settings and the shared `/**` parameters."""
+
+    path: Path
+    data: dict[str, Any]
+    bringup: dict
+    shared: dict
+
+    @property
+    def n_usv(self) -> int:
+        return int(self.shared["n_usv"])
+
+    @property
+    def perception(self) -> str:
+        return self.bringup.get("perception", "camera")
+
+    def section(self, name: str) -> dict:
+        """The `ros__parameters` of the section of key `name` ({} if absent); ScenarioError if it has none."""
+        return _section(self.path, self.data, name)
+
+    def parameters_of(self, node: str) -> dict[str, Any]:
+        """What node `node` (fully qualified name) takes from the file, by name (see parameters_of)."""
+        return parameters_of(node, [self.data])
+
+
+def read_scenario(path: Path) -> Scenario:
+    """The scenario in params file `path`. ScenarioError if it is none: unreadable, no positive integer n_usv, an
+    unknown /bringup key or perception."""
+    data = _read(path)
+    bringup, shared = _section(path, data, "/bringup"), _section(path, data, "/**")
     unknown = sorted(set(bringup) - set(BRINGUP_KEYS))
     if unknown:
         raise ScenarioError(f"{path}: section '/bringup': unknown key '{unknown[0]}' (the launcher reads "
@@ -67,7 +96,13 @@ def load_scenario(path: Path) -> tuple[dict, dict]:
     n = shared.get("n_usv")
     if not isinstance(n, int) or n < 1:
         raise ScenarioError(f"{path}: /** n_usv must be a positive integer, got {n!r}")
-    return bringup, shared
+    return Scenario(Path(path), data, bringup, shared)
+
+
+def load_scenario(path: Path) -> tuple[dict, dict]:
+    """(bringup settings, shared `/**` parameters) of a scenario params file (read_scenario)."""
+    scenario = read_scenario(path)
+    return scenario.bringup, scenario.shared
 
 
 def matches(key: str, node: str) -> bool:

@@ -46,7 +46,7 @@ from hawkeye_common import topics
 from hawkeye_common.config import ConfigError
 from hawkeye_common.dds import default_environment
 from hawkeye_common.node_main import STACK_DUMP_SIGNAL
-from hawkeye_common.scenario import ScenarioError, flattened, load_scenario, parameters_of, read_params_file
+from hawkeye_common.scenario import Scenario, ScenarioError, flattened, read_scenario
 from hawkeye_common.timing import TRACE_DIR_ENV
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
 from hawkeye_tools.bag_tools import BagInfo, read_info
@@ -139,8 +139,8 @@ def fully_qualified(child_name: str) -> str:
     return "/" + child_name
 
 
-def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_dir: Path | None,
-              nodes: list[str], recorded: list[str], n_usv: int) -> dict:
+def overrides(args: argparse.Namespace, scenario: Scenario, metrics_path: Path, bag_dir: Path | None,
+              nodes: list[str], recorded: list[str]) -> dict:
     """Per-node parameters the command line sets; written as a second params file, which wins over the scenario's
     node sections (a `-p` argument would not: it applies as `/**` and loses to them). `nodes` are the run's
     nodes other than the sim, which waits for all of them (and for the recorder's subscriptions, to `recorded`
@@ -154,34 +154,34 @@ def overrides(args: argparse.Namespace, bringup: dict, metrics_path: Path, bag_d
         sim["duration_s"] = float(args.duration)
     if args.realtime:
         sim["pacing"] = "realtime"
-    out = {"/evaluator": {"output": str(metrics_path), "band_m": float(bringup.get("band_m", DEFAULT_BAND_M))},
+    out = {"/evaluator": {"output": str(metrics_path),
+                          "band_m": float(scenario.bringup.get("band_m", DEFAULT_BAND_M))},
            "/sim": sim}
     if bag_dir is not None:
-        out["/recorder"] = {"output": str(bag_dir), "scenario_file": str(Path(args.config).resolve())}
+        out["/recorder"] = {"output": str(bag_dir), "scenario_file": str(scenario.path.resolve())}
     if args.foxglove:
         out[fully_qualified(FOXGLOVE.name)] = {"address": args.foxglove}
-    latency = controller_latency(args)
+    latency = controller_latency(args, scenario)
     if latency:
         out[CONTROLLERS] = latency
     if args.realtime:
-        out.update(radio_links(args.config, n_usv))
+        out.update(radio_links(scenario))
     return {name: {"ros__parameters": params} for name, params in out.items()}
 
 
-def radio_links(config: Path, n_usv: int) -> dict:
+def radio_links(scenario: Scenario) -> dict:
     """What the launcher sets on each controller (by its fully qualified name) in real time for the UAV-boat radio,
     which may lose what it carries: its subscriptions to its pose report and reference best effort (a reliable
     stream holds every later frame back until a lost one is sent again), `partial_after_s` (a frame with one of
     the two lost is answered without it, hawkeye_control.controller.LatencyConfig) and `silent_after_s` (one with
     both lost). The publishers stay reliable: the recorder and the evaluator, on links that lose nothing, get every
     message. Not what the scenario sets itself (those keys, or `qos_overrides` of the topic)."""
-    data = read_params_file(config)
-    chosen = {name.split(".")[1] for section in data.values() if isinstance(section, dict)
+    chosen = {name.split(".")[1] for section in scenario.data.values() if isinstance(section, dict)
               for name in flattened(section.get("ros__parameters") or {}) if name.startswith("qos_overrides.")}
     out = {}
-    for i in range(1, n_usv + 1):
+    for i in range(1, scenario.n_usv + 1):
         name = f"/{topics.usv_name(i)}/controller"
-        own = parameters_of(name, [data])
+        own = scenario.parameters_of(name)
         params: dict = {key: value for key, value in (("partial_after_s", PARTIAL_AFTER_S),
                                                       ("silent_after_s", SILENT_AFTER_S)) if key not in own}
         fresh = {topic: {"subscription": {"reliability": "best_effort"}}
@@ -193,14 +193,14 @@ def radio_links(config: Path, n_usv: int) -> dict:
     return out
 
 
-def recorded_topics(config: Path) -> list[str]:
+def recorded_topics(scenario: Scenario) -> list[str]:
     """The topics the scenario's recorder section limits it to, fully qualified as the recorder (in `/`) resolves
     them; empty when it records every topic."""
-    section = parameters_of(fully_qualified("recorder"), [read_params_file(config)])
+    section = scenario.parameters_of(fully_qualified("recorder"))
     for key in UNSUPPORTED_RECORDER_KEYS:
         if section.get(key):
-            raise ConfigError(key, f"{config}: the launcher's recorder takes `topics` only (the sim's start waits "
-                              f"for it to subscribe to what it records); `{key}` is for `hawkeye bag record`")
+            raise ConfigError(key, f"{scenario.path}: the launcher's recorder takes `topics` only (the sim's start "
+                              f"waits for it to subscribe to what it records); `{key}` is for `hawkeye bag record`")
     names = section.get("topics") or []
     try:
         return [expand_topic_name(str(name), "recorder", "/") for name in names]
@@ -208,12 +208,12 @@ def recorded_topics(config: Path) -> list[str]:
         raise ConfigError("topics", f"invalid topic name in the recorder's section: {exc}") from None
 
 
-def controller_latency(args: argparse.Namespace) -> dict:
+def controller_latency(args: argparse.Namespace, scenario: Scenario) -> dict:
     """What the launcher sets on the controllers about latency: in real time and with --command-delay a command
     reaches its hull after its frame, so they compensate (hawkeye_control.controller.LatencyConfig), in process
     for the whole delay (no frame ages there), unless the scenario sets `compensate_latency` itself."""
-    if not (args.realtime or args.command_delay) or "compensate_latency" in parameters_of(
-            "/usv_1/controller", [read_params_file(args.config)]):
+    if not (args.realtime or args.command_delay) or "compensate_latency" in scenario.parameters_of(
+            "/usv_1/controller"):
         return {}
     return {"compensate_latency": True, **({"command_delay_s": args.command_delay} if args.command_delay else {})}
 
@@ -574,12 +574,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def in_process(args: argparse.Namespace, summary_path: Path, bag_dir: Path | None, recorded: list[str]) -> int:
+def in_process(args: argparse.Namespace, scenario: Scenario, summary_path: Path, bag_dir: Path | None,
+               recorded: list[str]) -> int:
     """The scenario in this process (hawkeye_tools.in_process); the same summary as the graph's."""
     from hawkeye_tools.in_process import InProcessError, InProcessGraph
 
     overrides = {} if args.duration is None else {"/sim": {"duration_s": float(args.duration)}}
-    latency = controller_latency(args)
+    latency = controller_latency(args, scenario)
     if latency:
         overrides[CONTROLLERS] = latency
     print(f"[bringup] scenario {args.config.name}, in process", flush=True)
@@ -612,9 +613,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     args.config = args.config.resolve()
     try:
-        require_valid(args.config)
-        bringup, shared = load_scenario(args.config)
-        recorded = recorded_topics(args.config)
+        scenario = read_scenario(args.config)
+        require_valid(scenario)
+        recorded = recorded_topics(scenario)
     except ScenarioError as exc:
         print("\n".join(f"[bringup] {line}" for line in str(exc).splitlines()), file=sys.stderr)
         return 2
@@ -634,7 +635,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
     if args.in_process:
-        return in_process(args, summary_path, bag_dir, recorded)
+        return in_process(args, scenario, summary_path, bag_dir, recorded)
     metrics_path.parent.mkdir(parents=True, exist_ok=True)
     metrics_path.unlink(missing_ok=True)
 
@@ -646,7 +647,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     overrides_file = summary_path.with_name(summary_path.stem + ".overrides.yaml")
-    specs = scenario_nodes(bringup.get("perception", "camera"), int(shared["n_usv"]), bag_dir is not None)
+    specs = scenario_nodes(scenario.perception, scenario.n_usv, bag_dir is not None)
     waited = [spec.name for spec in specs if spec.name != "sim"]
     specs += [FOXGLOVE] if args.foxglove else []
     try:
@@ -657,8 +658,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"[bringup] {exc}", file=sys.stderr)
         return 2
-    overrides_file.write_text(yaml.safe_dump(overrides(args, bringup, metrics_path, bag_dir, waited, recorded,
-                                                       int(shared["n_usv"]))))
+    overrides_file.write_text(yaml.safe_dump(overrides(args, scenario, metrics_path, bag_dir, waited, recorded)))
     launcher = Launcher(children, RespawnPolicy(args.respawn_delay, args.max_restarts))
 
     def on_signal(signum, _frame) -> None:

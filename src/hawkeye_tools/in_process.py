@@ -29,7 +29,7 @@ from hawkeye_common.config import MappingParams, from_params
 from hawkeye_common.conversions import MessageError
 from hawkeye_common.diagnostics import published_report, run_complete_report
 from hawkeye_common.memory import retain_freed_memory
-from hawkeye_common.scenario import load_scenario, parameters_of, read_params_file
+from hawkeye_common.scenario import parameters_of, read_scenario
 from hawkeye_common.stage import Port, Stage
 from hawkeye_common.throttled_log import ThrottledLogger
 from hawkeye_common.usv import UsvLimits
@@ -89,11 +89,10 @@ class InProcessGraph:
                  bag_dir: Path | None = None, tap: Tap | None = None, log_level: str | None = None,
                  command_delay_s: float = 0.0) -> None:
         self.scenario = Path(scenario)
-        files = [read_params_file(self.scenario),
-                 {key: {"ros__parameters": dict(values)} for key, values in (overrides or {}).items()}]
-        bringup, shared = load_scenario(self.scenario)
-        bringup = {**bringup, **parameters_of("/bringup", files[1:])}
-        n_usv = shared["n_usv"]
+        from_file = read_scenario(self.scenario)
+        files = [from_file.data, {key: {"ros__parameters": dict(values)} for key, values in (overrides or {}).items()}]
+        bringup = {**from_file.bringup, **parameters_of("/bringup", files[1:])}
+        n_usv = from_file.n_usv
         self.tap = tap
         self.specs = scenario_nodes(bringup.get("perception", "camera"), n_usv, record=False)
 

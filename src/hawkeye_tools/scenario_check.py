@@ -21,8 +21,8 @@ from rclpy.expand_topic_name import expand_topic_name
 
 from hawkeye_common import topics
 from hawkeye_common.config import ConfigError, RecordingParams
-from hawkeye_common.scenario import (PERCEPTIONS, ScenarioError, flattened, load_scenario, matches,
-                                     parameters_of, read_params_file, sections)
+from hawkeye_common.scenario import (PERCEPTIONS, Scenario, ScenarioError, flattened, matches, parameters_of,
+                                     read_scenario)
 from hawkeye_common.stage import Port
 from hawkeye_common.stage_node import build_stage
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
@@ -132,27 +132,26 @@ def _unknown(path: Path, key: str, name: str, named: list[str], known: set[str],
             + (f"; did you mean '{close[0]}'?)" if close else ")"))
 
 
-def check_scenario(path: Path) -> ScenarioCheck:
-    """Every node's parameters from scenario `path`, and the file's problems. Raises ScenarioError if the file is
-    not a scenario at all (unreadable, no n_usv, an unknown /bringup key)."""
-    path = Path(path)
-    data = read_params_file(path)
-    bringup, shared = load_scenario(path)
-    section = sections(path)
-    perception, n_usv = bringup.get("perception", "camera"), int(shared["n_usv"])
+def check_scenario(scenario: Path | Scenario) -> ScenarioCheck:
+    """Every node's parameters from a scenario (or the file at a path), and the file's problems. Raises
+    ScenarioError if a file is not a scenario at all (unreadable, no n_usv, an unknown /bringup key)."""
+    if not isinstance(scenario, Scenario):
+        scenario = read_scenario(scenario)
+    path, data = scenario.path, scenario.data
+    perception, n_usv = scenario.perception, scenario.n_usv
     specs = scenario_nodes(perception, n_usv, record=True)
     # Checked by name only: the other perception's nodes (a file whose perception is switched keeps their keys)
     # and the live view, which runs on request.
     others = [s for p in PERCEPTIONS if p != perception for s in scenario_nodes(p, n_usv, record=False)
               if s not in specs] + [FOXGLOVE]
-    launcher = _launcher_sets(bringup)
+    launcher = _launcher_sets(scenario.bringup)
     problems: list[str] = []
     flat: dict[str, dict[str, Any]] = {}  # each good section's parameters by name
     for key in data:
         if key == "/bringup":
             continue
         try:
-            flat[key] = flattened(section(key))
+            flat[key] = flattened(scenario.section(key))
         except ScenarioError as exc:  # not a mapping of parameters
             problems.append(str(exc))
     nodes: dict[str, dict[str, Declared]] = {}
@@ -191,9 +190,9 @@ def check_scenario(path: Path) -> ScenarioCheck:
     return ScenarioCheck(path, nodes, problems)
 
 
-def require_valid(path: Path) -> ScenarioCheck:
+def require_valid(scenario: Path | Scenario) -> ScenarioCheck:
     """check_scenario, raising ScenarioError with every problem (one a line) unless there are none."""
-    checked = check_scenario(path)
+    checked = check_scenario(scenario)
     if checked.problems:
         raise ScenarioError("\n".join(checked.problems))
     return checked

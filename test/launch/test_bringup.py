@@ -358,17 +358,19 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
 
     import rclpy
 
+    from hawkeye_common.scenario import read_scenario
     from hawkeye_tools.bringup import PARTIAL_AFTER_S, SILENT_AFTER_S, overrides
 
     scenario = tmp_path / "s.yaml"
     data = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
+    data["/**"]["ros__parameters"]["n_usv"] = 2
     data["/usv_2/controller"] = {"ros__parameters": {
         "partial_after_s": 0.05, "qos_overrides": {"/usv_2/pose": {"subscription": {"reliability": "reliable"}}}}}
     scenario.write_text(yaml.safe_dump(data))
 
     def controllers(realtime: bool) -> dict:
         args = argparse.Namespace(config=scenario, duration=None, realtime=realtime, command_delay=0.0, foxglove=None)
-        out = overrides(args, {}, tmp_path / "m.json", None, ["planner"], [], 2)
+        out = overrides(args, read_scenario(scenario), tmp_path / "m.json", None, ["planner"], [])
         return {k: v["ros__parameters"] for k, v in out.items() if k.startswith("/usv_")}
 
     fresh = {"subscription": {"reliability": "best_effort"}}
@@ -381,7 +383,8 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
     # The file as the launcher writes it is one rcl parses (yaml.safe_dump would write anchors for shared objects).
     written = tmp_path / "overrides.yaml"
     args = argparse.Namespace(config=scenario, duration=None, realtime=True, command_delay=0.0, foxglove=None)
-    written.write_text(yaml.safe_dump(overrides(args, {}, tmp_path / "m.json", None, ["planner"], [], 4)))
+    written.write_text(yaml.safe_dump(overrides(args, read_scenario(scenario), tmp_path / "m.json", None, ["planner"],
+                                                [])))
     context = rclpy.Context()
     context.init(["--ros-args", "--params-file", str(written)], domain_id=150)
     context.try_shutdown()
