@@ -25,7 +25,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import yaml
 from mcap.exceptions import EndOfFile, McapError
@@ -118,13 +118,15 @@ def salvage(path: Path) -> tuple[list[TopicInfo], int, int]:
     return sorted(topics, key=lambda t: t.name), t_min or 0, t_max or 0
 
 
-def _summary(reader: Any) -> Any:
-    """The MCAP summary with its statistics, None for a file without (an unfinished one)."""
+def _summary(f: BinaryIO) -> tuple[Any, Any]:
+    """(a reader, the MCAP summary with its statistics) of an open file; the summary None for a file without (an
+    unfinished one, even one too short to hold its magic)."""
     try:
+        reader = make_reader(f)
         summary = reader.get_summary()
     except Exception:  # the mcap reader raises several types for a damaged or unfinished file
-        return None
-    return summary if summary is not None and summary.statistics is not None else None
+        return None, None
+    return reader, summary if summary is not None and summary.statistics is not None else None
 
 
 def reindex(bag_dir: Path) -> tuple[Path, int, Path | None]:
@@ -137,7 +139,7 @@ def reindex(bag_dir: Path) -> tuple[Path, int, Path | None]:
 
     path = _mcap_file(bag_dir)
     with open(path, "rb") as f:
-        finished = _summary(make_reader(f)) is not None
+        finished = _summary(f)[1] is not None
     if finished and (path.parent / "metadata.yaml").is_file():
         return path, read_info(bag_dir).message_count, None
     staging = path.parent / ".reindex" / path.parent.name  # the same name, so the same file name inside
@@ -181,8 +183,7 @@ def read_info(bag_dir: Path) -> BagInfo:
     path = _mcap_file(bag_dir)
     published_by: dict[str, dict[str, int]] = {}
     with open(path, "rb") as f:
-        reader = make_reader(f)
-        summary = _summary(reader)
+        reader, summary = _summary(f)
         if summary is not None:
             published_by = _published_in(reader)
     if summary is None:

@@ -278,3 +278,25 @@ def test_bag_info_compares_recorded_with_published_counts():
     complete = BagInfo(["x_0.mcap"], 100, "mcap", "jazzy", 0, 10**9, topics[:1], published_by={"/n": {"/a": 3}})
     assert complete.incomplete() == {}
     assert "every message of the 1 topics with publisher reports" in format_info(complete)
+
+
+def test_bag_info_reads_every_prefix_of_a_bag_the_messages_of_its_whole_chunks(tmp_path: Path) -> None:
+    """A file cut anywhere (a recorder killed, or read while it writes), even inside its magic or empty."""
+    from hawkeye_tools.bag_tools import read_info
+
+    with BagWriter(tmp_path / "whole", chunk_size=200) as bag:
+        bag.add_topic("/cmd", "geometry_msgs/msg/Twist", QOS)
+        for i in range(40):
+            bag.write("/cmd", serialize_message(_twist(i)), 1_000 + i, 1_000 + i)
+    data = (tmp_path / "whole" / "whole_0.mcap").read_bytes()
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    counts = []
+    for size in [*range(0, 16), *range(16, len(data), 37)]:
+        (cut / "cut_0.mcap").write_bytes(data[:size])
+        info = read_info(cut)
+        assert "not finalised" in info.files[0]
+        counts.append(info.message_count)
+    assert counts == sorted(counts) and counts[0] == 0 and 0 < counts[-1] <= 40
+    (cut / "cut_0.mcap").write_bytes(data)
+    assert read_info(cut).message_count == 40
