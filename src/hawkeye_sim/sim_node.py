@@ -8,7 +8,9 @@ Pacing. `lockstep`: step k+1 is integrated only once every controller has answer
 arrive within `lockstep_timeout_s` of wall time is re-sent; with `observer_topic` set, an observer (the evaluator)
 must also have taken in step k-1 (so that it works beside step k rather than on the loop's path), and the last
 step before the run ends. A node of `wait_for_nodes` that announces itself while a step waits (it was restarted)
-gets the step re-sent at once, once it has matched its publishers, and again every REJOIN_WAIT_S until answered.
+gets the step re-sent at once, once it has matched its publishers, and again every REJOIN_WAIT_S until it is
+answered and the observer has taken that step itself (not only the one before: the observer may match the new
+node's publishers after the sim has, and would then miss its answer and hold back the next step for good).
 An ack or an observer's report stamped ahead of the step in hand is refused and counted: it can only be a stranger's.
 `realtime`: steps follow the wall clock; each cmd_vel is applied from the moment it arrives, within the step, as a
 boat's autopilot would; a USV whose answer to the previous step has not arrived at the next step's time counts a
@@ -174,12 +176,14 @@ class SimNode(HawkeyeNode):
         if self._rejoins(msg.name):
             self._rejoining = True
             self.get_logger().info(f"{msg.name} announced itself while step {self.plant.k} waits (restarted?): "
-                                   f"re-sending the step every {REJOIN_WAIT_S:g} s until it is answered")
+                                   f"re-sending the step every {REJOIN_WAIT_S:g} s until it is answered"
+                                   + (" and observed" if self.cfg.observer_topic else ""))
             self._resend_for_rejoin()
 
     def _resend_for_rejoin(self) -> None:
-        """Re-send the waiting step for a node that rejoined, until it is answered: the node's subscriptions have
-        matched, but the writers at their other ends may match them a little later."""
+        """Re-send the waiting step for a node that rejoined, until it is answered (and observed): the node's
+        subscriptions have matched, but the writers at their other ends, and the readers of its answers, may
+        match a little later."""
         if self._rejoining and not self._done and time.monotonic() - self._sent_at >= REJOIN_WAIT_S:
             self.resends += 1
             self._publish_step()
@@ -236,11 +240,12 @@ class SimNode(HawkeyeNode):
         self._maybe_advance()
 
     def _observed(self) -> bool:
-        """The observer keeps up: it has the step before this one (this one, at the last step)."""
+        """The observer keeps up: it has the step before this one (this one, at the last step or a node's
+        rejoin)."""
         if not self.cfg.observer_topic:
             return True
-        last = self.cfg.is_last(self.plant.t_ns)
-        needed = self.plant.t_ns if last else self.plant.t_ns - self.plant.cfg.step_ns
+        whole = self.cfg.is_last(self.plant.t_ns) or self._rejoining
+        needed = self.plant.t_ns if whole else self.plant.t_ns - self.plant.cfg.step_ns
         return needed < 0 or (self._observer_stamp is not None and self._observer_stamp >= needed)
 
     def _answered(self, i: int) -> bool:

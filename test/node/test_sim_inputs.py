@@ -106,3 +106,37 @@ def test_what_a_stranger_sends_the_sim_fails_nothing_and_moves_no_step(ros_conte
     finally:
         clean.destroy_node()
         fuzzed.destroy_node()
+
+
+def test_a_step_a_restarted_node_rejoins_at_waits_until_the_observer_has_taken_it_too(ros_context) -> None:
+    """The observer may match the new node's publisher after the sim has: had the sim gone on once the observer
+    had the step before, the observer would miss the node's answer, never report the step, and hold back the next
+    one for good."""
+    from hawkeye_sim.sim_node import REJOIN_WAIT_S
+
+    sim = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("duration_s", value=0.5), Parameter("lockstep_timeout_s", value=600.0),
+        Parameter("observer_topic", value="evaluator/step_done"), Parameter("wait_for_nodes", value="/usv_2/ctl"),
+        Parameter("usv_initial_poses", value=[0.0, 0.0, 0.0, 0.0, 5.0, math.pi / 2])])
+    announcement = DiagnosticStatus(name="/usv_2/ctl", values=[  # its one publisher matched by the sim
+        KeyValue(key=PUB + "/usv_2/cmd_vel", value="geometry_msgs/msg/Twist"),
+        KeyValue(key=PUB_MATCHED + "/usv_2/cmd_vel", value="1")])
+    try:
+        sim._on_ready(announcement)
+        sim._start_when_ready()
+        _answer(sim, 1.0)
+        _answer(sim, 1.0)
+        _observe(sim, 0)
+        assert sim.plant.k == 2 and sim.resends == 0
+        sim._sent_at -= 2 * REJOIN_WAIT_S  # step 2 has waited: the node died and came back
+        sim._on_ready(announcement)
+        assert sim.resends == 1  # re-sent at once
+        _answer(sim, 1.0)
+        _observe(sim, STEP_NS)
+        assert sim.plant.k == 2  # answered, but not yet observed
+        _observe(sim, 2 * STEP_NS)
+        assert sim.plant.k == 3
+        _answer(sim, 1.0)
+        assert sim.plant.k == 4  # past the rejoin, the observer works beside the loop again
+    finally:
+        sim.destroy_node()
