@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from watched_run import ROOT, run_summary, watched_run
+from watched_run import ROOT, read_summary, watched_run
 
 TYPES = ("PoseStamped", "MultiDOFJointTrajectory", "Odometry", "Image", "CameraInfo")
 
@@ -150,7 +150,7 @@ def main() -> int:
     code = launcher.returncode
     print(f"{sent} bad messages sent from t = {args.start:g} to {args.start + args.span:g} s "
           f"({100 * cpu / max(args.span, 1e-9):.0f} % of a core to make and send them); launcher exit {code}")
-    s = run_summary(summary)
+    s = read_summary(summary)
     if s is None:
         return 1
     steps = s["steps"] * args.n_usv

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from hawkeye_common.scenario import load_scenario
 
-from watched_run import ROOT, run_summary, watched_run
+from watched_run import ROOT, read_summary, watched_run
 
 
 SILENCE_WINDOW_S = 10.0  # wall time after the signal in which the node's output topic is watched for its gap
@@ -124,7 +124,7 @@ def main() -> int:
               f"the signal; last message {killed_at - before[-1]:.3f} s before it)")
     else:
         print(f"{topic}: {len(before)} messages before the signal, {len(after)} after")
-    s = run_summary(summary)
+    s = read_summary(summary)
     if s is None:
         return 1
     commands = s["steps"] * int(load_scenario(args.config)[1]["n_usv"])

@@ -46,7 +46,7 @@ def watched_run(bringup_args: list[str], domain_id: int, node_name: str, log: Pa
             out.close()
 
 
-def run_summary(path: Path) -> dict | None:
+def read_summary(path: Path) -> dict | None:
     """The launcher's summary at `path`, or None (printing so) if the run left none."""
     if not path.exists():
         print("no summary: the run failed")
