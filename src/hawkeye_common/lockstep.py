@@ -78,6 +78,10 @@ class StampJoin:
             self._evict()
         return None
 
+    def pending(self) -> list[int]:
+        """Every stamp that has some of its inputs or waits for the clock, oldest first."""
+        return sorted(self._pending)
+
     def incomplete(self) -> list[int]:
         """The stamps that have some of their inputs and are due (not held for the clock), oldest first."""
         return sorted(s for s, slot in self._pending.items() if len(slot) < len(self.keys) and self._due(s))
@@ -127,22 +131,3 @@ class StampJoin:
             if self._on_repeat is not None:
                 self._on_repeat(self._done_stamp)  # type: ignore[arg-type]
 
-
-class OutputCache:
-    """The messages a node published for its latest completed stamp, in order, so that a re-sent step is answered
-    by publishing them again (`publish` fits StampJoin's `on_repeat`)."""
-
-    def __init__(self, publishers: list) -> None:
-        self.publishers = publishers
-        self._msgs: list = []
-
-    def set(self, msgs: list) -> None:
-        """Cache one message per publisher (same order) and publish them."""
-        if len(msgs) != len(self.publishers):
-            raise ValueError(f"{len(msgs)} messages for {len(self.publishers)} publishers")
-        self._msgs = list(msgs)
-        self.publish()
-
-    def publish(self, _stamp_ns: int | None = None) -> None:
-        for pub, msg in zip(self.publishers, self._msgs):
-            pub.publish(msg)

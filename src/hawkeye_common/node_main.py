@@ -194,6 +194,11 @@ class HawkeyeNode(Node):
             self.destroy_timer(self._announce_timer)
             self._announce_timer = None
 
+    def trace_notes(self) -> dict[str, Any]:
+        """What the step trace keeps beside its marks (hawkeye_common.timing): the messages refused, per topic and
+        reason."""
+        return {"refused": {f"{topic}: {reason}": n for (topic, reason), n in sorted(self.refused.items())}}
+
     def on_exit(self, executor: Executor) -> None:
         """Called after the final report, with the context still up; the recorder drains its queues here."""
 
@@ -319,7 +324,7 @@ def run_nodes(factories: Sequence[Callable[[], HawkeyeNode]], name: str, argv: l
         code = EXIT_CONFIG
     finally:
         for node in nodes:
-            node.trace.write()
+            node.trace.write(node.trace_notes())
             node.destroy_node()
         rclpy.try_shutdown()
         # The stack dump stays registered to the end of the process: a node stuck after this (in the interpreter's

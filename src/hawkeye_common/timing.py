@@ -10,6 +10,7 @@ the steps between them. Marks cost about a microsecond; nothing is kept unless t
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from pathlib import Path
@@ -53,9 +54,10 @@ class StepTrace:
             self.mark(stamp_ns, "end")
             self._cpu[stamp_ns] = time.process_time_ns()
 
-    def write(self) -> Path | None:
+    def write(self, notes: dict | None = None) -> Path | None:
         """Write the trace (npz: `stamp_ns` and, per mark name, ns with -1 where a stamp has none; `cpu_ns`; `pid`,
-        which nodes of one process share) and return its path; None when disabled or empty."""
+        which nodes of one process share; `notes`, a JSON text of what the node counted besides) and return its
+        path; None when disabled or empty."""
         if self.path is None or not self._cpu:
             return None
         stamps = np.array(sorted({s for marks in self._marks.values() for s in marks}), dtype=np.int64)
@@ -63,5 +65,6 @@ class StepTrace:
                    for name, marks in self._marks.items()}
         columns["cpu_ns"] = np.array([self._cpu.get(int(s), -1) for s in stamps], dtype=np.int64)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(self.path, stamp_ns=stamps, pid=np.array(os.getpid()), **columns)
+        np.savez(self.path, stamp_ns=stamps, pid=np.array(os.getpid()), notes=np.array(json.dumps(notes or {})),
+                 **columns)
         return self.path

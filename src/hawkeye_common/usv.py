@@ -48,17 +48,22 @@ class SafetyConfig:
                               "at full speed) gives way and the other stands on, until the giver's way is longer "
                               "than the other's by more than this; one with less way to go than this counts as in "
                               "its slot, and the giver expects it to keep to it", "s")
+    age_margin_mps: float = param(1.0, "the barrier and the velocity obstacles keep the hull centres this much "
+                                  "further apart per second of the picture's age when a command acts (the frame's "
+                                  "delay, plus how far a lost reference was carried forward; no age in lockstep): "
+                                  "how much the hulls' velocities may have changed since they were seen", "m/s")
     neighbour_range_m: float = param(12.0, "the planner tells each USV of the others whose hull centres are closer "
                                      "than this (at least the safety distance plus the two USVs' closing at full "
                                      "speed over horizon_s, or a threat is seen late)", "m")
 
     def __post_init__(self) -> None:
         require_finite(self, "margin_m", "barrier_rate", "horizon_s", "passing_margin_m", "starboard_bias_rad",
-                       "give_way_s", "neighbour_range_m")
+                       "give_way_s", "age_margin_mps", "neighbour_range_m")
         require_positive(self, "barrier_rate", "horizon_s", "neighbour_range_m")
         require(self.passing_margin_m >= 0.0, "passing_margin_m", f"must be >= 0, got {self.passing_margin_m}")
         require(self.give_way_s >= 0.0, "give_way_s", f"must be >= 0, got {self.give_way_s}")
         require(self.margin_m >= 0.0, "margin_m", f"must be >= 0, got {self.margin_m}")
+        require(self.age_margin_mps >= 0.0, "age_margin_mps", f"must be >= 0, got {self.age_margin_mps}")
         require(0.0 <= self.starboard_bias_rad < 0.5 * math.pi, "starboard_bias_rad",
                 f"must be in [0, pi/2), got {self.starboard_bias_rad}")
 

@@ -105,6 +105,11 @@ class PosePredictor:
                 pose, at, in_force = _drive(pose, in_force[1:], arrival - at), arrival, (arrival, v, w)
         return _drive(pose, in_force[1:], end - at)
 
+    def take_commands(self, other: PosePredictor) -> None:
+        """The commands `other` sent (and their arrivals) as this one's: they are on their way to the hull whatever
+        this predictor's estimates were (a step taken back, a blind answer worked out on a copy)."""
+        self._command, self._sent = other._command, deque(other._sent, maxlen=_COMMANDS_KEPT)
+
     def commanded(self, v: float, w: float, arrival_s: float | None = None) -> None:
         """The command sent for the pose just returned: the motion the next prediction follows. `arrival_s`: when
         (s, the frames' time) it reaches the hull, for `ahead`."""

@@ -15,6 +15,7 @@ from hawkeye_common.usv import UsvLimits
 from hawkeye_eval import metrics as m
 
 BANDS_M = (0.005, 0.01, 0.02, 0.05)
+TRACKED_WINDOW_S = 1.0  # a run tracks every USV to its end when each was seen within this of its last step
 DEFAULT_BAND_M = BANDS_M[0]  # the paper's band, unless a scenario names another
 
 
@@ -169,6 +170,9 @@ def summarize(rec: RunRecord, slots: np.ndarray, band_m: float, v_limits: tuple[
         "perception_rms_error_m": float(m.rms_position_error(est[:, :2], true[:, :2])) if seen.any() else None,
         "heading_rms_error_rad": float(m.rms_heading_error(est[:, 2], true[:, 2])) if seen.any() else None,
         "missed_detections": int(np.count_nonzero(~seen)),
+        # Every USV seen in the run's last second: none lost from the camera's view, or the control of it.
+        "tracked_to_end": bool(all(s is not None and s >= rec.t[-1] - TRACKED_WINDOW_S
+                                   for s in m.last_seen(rec.t, rec.est))),
         "n_usv": n,
         "steps": int(len(rec.t)),
     }

@@ -27,7 +27,7 @@ from hawkeye_common.config import Params, param, require, require_positive
 from hawkeye_common.diagnostics import run_complete_values
 from hawkeye_common.node_main import EXIT_FAILURE, EXIT_OK, HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
-from hawkeye_common.stage_node import MALFORMED
+from hawkeye_common.stage_runner import MALFORMED
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_common.usv import UsvLimits
 from hawkeye_eval.evaluate import DEFAULT_BAND_M, IncompleteRun, StepTables, evaluate_run

@@ -238,6 +238,13 @@ def saturation_fraction(
     return float(np.count_nonzero(at_limit)) / at_limit.size
 
 
+def last_seen(t: ArrayLike, est: ArrayLike) -> list[float | None]:
+    """Per USV, the last time (s) the camera saw it (its estimate finite), None if never: est (K, N, >= 2)."""
+    t, est = np.asarray(t, dtype=float), np.asarray(est, dtype=float)
+    seen = np.all(np.isfinite(est[..., :2]), axis=-1)  # (K, N)
+    return [float(t[np.flatnonzero(seen[:, i])[-1]]) if seen[:, i].any() else None for i in range(seen.shape[1])]
+
+
 def _valid_rows(est: np.ndarray) -> np.ndarray:
     """Rows of an estimate array with no NaN component (a missing detection is NaN)."""
     return ~np.any(np.isnan(est), axis=1) if est.ndim == 2 else ~np.isnan(est)

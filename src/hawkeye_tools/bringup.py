@@ -51,9 +51,10 @@ from hawkeye_common.timing import TRACE_DIR_ENV
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
 from hawkeye_tools.bag_tools import BagInfo, read_info
 from hawkeye_tools.foxglove_bridge import host_port
+from hawkeye_tools.links import Links
 from hawkeye_tools.scenario_check import require_valid
 from hawkeye_tools.scenario_nodes import FOXGLOVE, NodeSpec, scenario_nodes
-from hawkeye_tools.step_timing import load_traces, print_timing, timing_summary
+from hawkeye_tools.step_timing import inputs_summary, load_traces, print_timing, timing_summary
 
 ROOT = Path(__file__).resolve().parents[2]
 EVALUATOR_TIMEOUT_S = 30.0
@@ -76,9 +77,14 @@ RESTART_WINDOW_S = 60.0  # wall time over which --max-restarts counts a node's d
 # answered some lossless frames on a reference carried forward, docs/experiments/faults.md).
 PARTIAL_AFTER_S = 0.02
 UNSUPPORTED_RECORDER_KEYS = ("regex", "exclude_regex", "exclude_topics")
-# And how long after /clock reached a frame a controller waits for any of its inputs before it answers the frame
-# blind, as lost: the pose report comes 25-35 ms after its frame here, and the frames are 50 ms apart.
-SILENT_AFTER_S = 0.04
+# The launcher warns that the loop ran blind when a controller answered more of its frames than this share without
+# any of their inputs, or once went this long on no new input.
+BLIND_WARN_SHARE = 0.05
+BLIND_WARN_S = 0.25
+# And how long a controller goes without sending a command before it commands blind, on the frame its clock has
+# reached, as lost: a little more than the 50 ms between frames, so that a pipeline slower than a frame, whose
+# answers all come late but regularly, is not interrupted by blind commands.
+BLIND_AFTER_S = 0.06
 
 
 @dataclass
@@ -169,13 +175,14 @@ def overrides(args: argparse.Namespace, scenario: Scenario, metrics_path: Path, 
     return {name: {"ros__parameters": params} for name, params in out.items()}
 
 
-def radio_links(scenario: Scenario) -> dict:
+def radio_links(scenario: Scenario, qos: bool = True) -> dict:
     """What the launcher sets on each controller (by its fully qualified name) in real time for the UAV-boat radio,
-    which may lose what it carries: its subscriptions to its pose report and reference best effort (a reliable
-    stream holds every later frame back until a lost one is sent again), `partial_after_s` (a frame with one of
-    the two lost is answered without it, hawkeye_control.controller.LatencyConfig) and `silent_after_s` (one with
-    both lost). The publishers stay reliable: the recorder and the evaluator, on links that lose nothing, get every
-    message. Not what the scenario sets itself (those keys, or `qos_overrides` of the topic)."""
+    which may lose or delay what it carries: its subscriptions to its pose report and reference best effort (a
+    reliable stream holds every later frame back until a lost one is sent again; not with `qos` False, for the
+    in-process mode, which has no DDS), `partial_after_s` (a frame with one of the two lost is answered without it,
+    and again with it if it comes late, hawkeye_control.controller.LatencyConfig) and `blind_after_s` (a frame of
+    which nothing came). The publishers stay reliable: the recorder and the evaluator, on links that lose nothing,
+    get every message. Not what the scenario sets itself (those keys, or `qos_overrides` of the topic)."""
     chosen = {name.split(".")[1] for section in scenario.data.values() if isinstance(section, dict)
               for name in flattened(section.get("ros__parameters") or {}) if name.startswith("qos_overrides.")}
     out = {}
@@ -183,13 +190,22 @@ def radio_links(scenario: Scenario) -> dict:
         name = f"/{topics.usv_name(i)}/controller"
         own = scenario.parameters_of(name)
         params: dict = {key: value for key, value in (("partial_after_s", PARTIAL_AFTER_S),
-                                                      ("silent_after_s", SILENT_AFTER_S)) if key not in own}
+                                                      ("blind_after_s", BLIND_AFTER_S)) if key not in own}
         fresh = {topic: {"subscription": {"reliability": "best_effort"}}
                  for topic in ("/" + topics.pose(i), "/" + topics.reference(i)) if topic not in chosen}
-        if fresh:
+        if fresh and qos:
             params["qos_overrides"] = fresh
         if params:
             out[name] = params
+    return out
+
+
+def realtime_overrides(scenario: Scenario) -> dict:
+    """The controllers' parameters of real time for the in-process mode over delayed or lossy links: the latency
+    compensation and the radio's (radio_links without the QoS), as overrides (section -> parameters)."""
+    out = {name: dict(params) for name, params in radio_links(scenario, qos=False).items()}
+    if "compensate_latency" not in scenario.parameters_of("/usv_1/controller"):
+        out[CONTROLLERS] = {"compensate_latency": True}
     return out
 
 
@@ -416,7 +432,8 @@ class Launcher:
 
 
 # Summary keys of where and how long a run ran, not what it computed: they differ between any two runs.
-RUN_KEYS = frozenset({"wall_time_s", "real_time_factor", "bag", "recording", "scenario", "mode", "timing"})
+RUN_KEYS = frozenset({"wall_time_s", "real_time_factor", "bag", "recording", "scenario", "mode", "timing",
+                      "inputs", "links"})
 
 
 def metric_differences(a: dict, b: dict, ignored: Collection[str] = ()) -> dict[str, tuple]:
@@ -427,13 +444,16 @@ def metric_differences(a: dict, b: dict, ignored: Collection[str] = ()) -> dict[
 
 def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: Path, mode: str,
                    timing: dict | None = None, recorded: Collection[str] = (),
-                   restarts: Mapping[str, int] | None = None, restarted_nodes: Collection[str] = ()) -> dict:
+                   restarts: Mapping[str, int] | None = None, restarted_nodes: Collection[str] = (),
+                   inputs: dict | None = None, links: dict | None = None) -> dict:
     """The run's summary: the evaluator's metrics, the run's wall time (start-up and shut-down included), the
     real-time factor while stepping, the bag and how complete it is (on the `recorded` topics if the scenario limits
     the recorder; not on those published by one of `restarted_nodes`, fully qualified: a killed process leaves no
     count), the scenario, the mode ("graph" or "in_process"), the restarts of each process that respawns
-    (`restarts`: name -> count) and where the time went (hawkeye_tools.step_timing; None in process: no per-node
-    traces)."""
+    (`restarts`: name -> count), where the time went (hawkeye_tools.step_timing; None in process: no per-node
+    traces), what each node did with its inputs (`inputs`, step_timing.inputs_summary's form; None in process in
+    lockstep, where every stage steps every frame whole) and the links of an in-process run (`links`,
+    hawkeye_tools.links.Links.describe)."""
     summary = dict(metrics)
     summary["wall_time_s"] = round(wall_s, 3)
     # Simulated seconds per wall second while the sim was stepping (from its first step to its last).
@@ -445,12 +465,17 @@ def finish_summary(metrics: dict, wall_s: float, bag_dir: Path | None, config: P
     summary["mode"] = mode
     summary["restarts"] = dict(restarts or {})
     summary["timing"] = timing
+    summary["inputs"] = inputs
+    if links is not None:
+        summary["links"] = links
     return summary
 
 
 def report(summary: dict, summary_path: Path) -> None:
     if summary["timing"]:
         print_timing(summary["timing"])
+    if summary.get("inputs"):
+        print_inputs(summary["inputs"])
     print_table(summary)
     if summary["bag"] is not None:
         print_recording(summary["recording"])
@@ -485,6 +510,37 @@ def print_recording(rec: dict) -> None:
           flush=True)
 
 
+def blind_running(inputs: dict) -> list[str]:
+    """The nodes that ran blind (BLIND_WARN_SHARE, BLIND_WARN_S), each as a phrase for the launcher's warning."""
+    out = []
+    for node, what in inputs.items():
+        answers = what.get("answers") or {}
+        frames, blind, longest = answers.get("frames", 0), answers.get("blind", 0), answers.get("longest_blind_s", 0.0)
+        if frames and (blind > BLIND_WARN_SHARE * frames or longest >= BLIND_WARN_S):
+            out.append(f"{node} answered {blind} of {frames} frames blind ({100.0 * blind / frames:.0f} %), the "
+                       f"longest stretch {longest:.2f} s")
+    return out
+
+
+def print_inputs(inputs: dict) -> None:
+    """Per node, how its frames were answered and what it refused; a warning when the loop ran blind."""
+    print("[bringup] inputs (frames: whole / in part / again, late / blind, the longest blind stretch; refused)")
+    for node, what in inputs.items():
+        answers, refused = what.get("answers") or {}, what.get("refused") or {}
+        line = f"  {node:22s}"
+        if answers.get("frames") or answers.get("whole"):
+            line += (f" {answers['frames']:6d}: {answers['whole']} / {answers['partial']} / {answers['corrected']} / "
+                     f"{answers['blind']}, {answers['longest_blind_s']:.2f} s;")
+        elif not refused:
+            continue
+        worst = max(refused.items(), key=lambda item: item[1], default=None)
+        line += f" refused {sum(refused.values())}" + (f" (most: {worst[0]}, {worst[1]})" if worst else "")
+        print(line)
+    blind = blind_running(inputs)
+    if blind:
+        print(f"[bringup] WARNING: the loop ran blind: {'; '.join(blind)}", flush=True)
+
+
 def print_table(summary: dict) -> None:
     rows = [
         ("convergence time (band %g m)" % summary["band_m"], summary["convergence_time_s"], "s"),
@@ -493,6 +549,7 @@ def print_table(summary: dict) -> None:
         ("max |error| after convergence", summary["max_abs_error_after_convergence_m"], "m"),
         ("steady-state max |error| (last 20 s)", summary["steady_state_max_error_m"], "m"),
         ("min separation", summary["min_separation_m"], "m"),
+        ("every USV tracked to the end", {True: "yes", False: "no"}.get(summary.get("tracked_to_end")), ""),
         ("saturated commands", summary["saturation_fraction"], ""),
         ("perception RMS error", summary["perception_rms_error_m"], "m"),
         ("heading RMS error", summary["heading_rms_error_rad"], "rad"),
@@ -541,6 +598,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--command-delay", type=float, default=0.0, metavar="S",
                    help="with --in-process: every command reaches its hull S seconds after its frame (at most 1 s; "
                         "beyond a step, several are on their way at once), as in real time")
+    p.add_argument("--delay", action="append", default=[], metavar="TOPICS[>NODES]=MS[~JITTER_MS]",
+                   help="with --in-process: run in virtual real time, the messages of these topics (to these nodes) "
+                        "MS +/- JITTER_MS late (hawkeye_tools.links), e.g. '/usv_*/pose>/usv_*/controller=100~25'; "
+                        "repeatable")
+    p.add_argument("--loss", action="append", default=[], metavar="TOPICS[>NODES]=PERCENT",
+                   help="with --in-process: ... and lost with this probability; repeatable")
+    p.add_argument("--link-seed", type=int, default=0, metavar="N", help="the seed of the delays' and losses' draws")
     args = p.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         p.error("--duration must be > 0")
@@ -569,6 +633,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("--max-restarts must be >= 0")
     if args.command_delay and not args.in_process:
         p.error("--command-delay needs --in-process (in the graph, commands arrive when they arrive)")
+    if (args.delay or args.loss) and not args.in_process:
+        p.error("--delay and --loss need --in-process (the graph's links delay and lose what they do)")
+    if (args.delay or args.loss) and args.command_delay:
+        p.error("--command-delay is a --delay of '/usv_*/cmd_vel>/sim' when there are links")
+    try:
+        args.links = Links.parse(args.delay, args.loss, args.link_seed) if args.delay or args.loss else None
+    except ValueError as exc:
+        p.error(f"--{exc}")
     if not args.command_delay >= 0.0:
         p.error("--command-delay must be >= 0")
     return args
@@ -576,19 +648,23 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def in_process(args: argparse.Namespace, scenario: Scenario, summary_path: Path, bag_dir: Path | None,
                recorded: list[str]) -> int:
-    """The scenario in this process (hawkeye_tools.in_process); the same summary as the graph's."""
+    """The scenario in this process (hawkeye_tools.in_process): in lockstep the same summary as the graph's; over
+    --delay and --loss links in virtual real time, with the controllers' real-time settings."""
     from hawkeye_tools.in_process import InProcessError, InProcessGraph
 
     overrides = {} if args.duration is None else {"/sim": {"duration_s": float(args.duration)}}
     latency = controller_latency(args, scenario)
     if latency:
         overrides[CONTROLLERS] = latency
-    print(f"[bringup] scenario {args.config.name}, in process", flush=True)
+    if args.links is not None:
+        overrides.update(realtime_overrides(scenario))
+    how = "in lockstep" if args.links is None else f"in virtual real time over links {args.links.describe()}"
+    print(f"[bringup] scenario {args.config.name}, in process, {how}", flush=True)
     t0 = time.monotonic()
     try:
         try:
             graph = InProcessGraph(args.config, overrides, bag_dir, log_level=args.log_level,
-                                   command_delay_s=args.command_delay)
+                                   command_delay_s=args.command_delay, links=args.links)
         except ValueError as exc:
             if isinstance(exc, ConfigError):
                 raise
@@ -602,7 +678,8 @@ def in_process(args: argparse.Namespace, scenario: Scenario, summary_path: Path,
         print(f"[bringup] FAILED: {exc}", file=sys.stderr, flush=True)
         return 1
     summary = finish_summary(result.metrics, time.monotonic() - t0, bag_dir, args.config, "in_process",
-                             recorded=recorded)
+                             recorded=recorded, inputs=result.inputs,
+                             links=None if args.links is None else args.links.describe())
     summary_path.parent.mkdir(parents=True, exist_ok=True)
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     report(summary, summary_path)
@@ -707,10 +784,11 @@ def main(argv: list[str] | None = None) -> int:
     if recorder is not None and recorder.proc.returncode != 0:
         print(f"[bringup] FAILED: recorder exited with code {recorder.proc.returncode}", file=sys.stderr)
         return 1
+    traces = load_traces(trace_dir)
     summary = finish_summary(json.loads(metrics_path.read_text()), wall, bag_dir, args.config, "graph",
-                             timing_summary(load_traces(trace_dir)), recorded,
-                             {c.name: c.restarts for c in children if c.respawn},
-                             [fully_qualified(n) for c in children if c.restarts for n in c.nodes or [c.name]])
+                             timing_summary(traces), recorded, {c.name: c.restarts for c in children if c.respawn},
+                             [fully_qualified(n) for c in children if c.restarts for n in c.nodes or [c.name]],
+                             inputs_summary(traces))
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     metrics_path.unlink()
     overrides_file.unlink()

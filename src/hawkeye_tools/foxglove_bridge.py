@@ -38,7 +38,7 @@ from hawkeye_common.config import ConfigError, Params, param, require_positive
 from hawkeye_common.interfaces import Reference
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
-from hawkeye_common.stage_node import MALFORMED
+from hawkeye_common.stage_runner import MALFORMED
 from hawkeye_eval.metrics import formation_errors
 from hawkeye_planner.formation import FormationConfig
 from hawkeye_tools.recorder_node import subscription_qos

@@ -6,6 +6,7 @@ max) over the steps after start-up."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +97,18 @@ def timing_summary(traces: dict[str, dict[str, np.ndarray]], skip_steps: int = 2
     return {"steps": len(published), "step_ms": _percentiles_ms(step),
             "image_to_command_ms": _percentiles_ms(delays),
             "commands_answered": f"{delays.size} of {expected}", "nodes": nodes}
+
+
+def inputs_summary(traces: dict[str, dict[str, np.ndarray]]) -> dict:
+    """What each node did with its inputs, from the notes of its trace (hawkeye_common.node_main.HawkeyeNode
+    .trace_notes): by fully qualified name, the frames it stepped whole, in part, again with what came late and
+    answered blind (hawkeye_common.stage_runner.AnswerCounts), and the messages it refused, per topic and reason."""
+    out = {}
+    for name, trace in sorted(traces.items()):
+        notes = json.loads(str(trace["notes"])) if "notes" in trace else {}
+        if notes.get("answers") or notes.get("refused"):
+            out["/" + name.replace(".", "/")] = {key: notes[key] for key in ("answers", "refused") if key in notes}
+    return out
 
 
 def print_timing(timing: dict, title: str = "[bringup] where the time went") -> None:

@@ -212,6 +212,32 @@ def test_a_command_delay_needs_the_in_process_mode_and_at_most_a_second(tmp_path
     assert long.returncode == 2 and "must be in [0, 1] s" in long.stderr
 
 
+def test_links_need_the_in_process_mode_and_a_spec_it_can_read(tmp_path):
+    graph = _bringup("--delay", "/usv_*/pose=50", "--no-record", timeout=60)
+    assert graph.returncode == 2 and "--delay and --loss need --in-process" in graph.stderr
+    bad = _bringup("--in-process", "--loss", "/usv_*/pose=95", timeout=60)
+    assert bad.returncode == 2 and "--loss '/usv_*/pose=95': PERCENT must be within 0 and 90" in bad.stderr
+
+
+def test_an_in_process_run_over_late_lossy_links_says_how_its_frames_were_answered(tmp_path):
+    summary_path = tmp_path / "s.json"
+    radio = "/usv_*/controller"
+    links = [option for topic in ("pose", "reference")
+             for option in ("--delay", f"/usv_*/{topic}>{radio}=100~25", "--loss", f"/usv_*/{topic}>{radio}=50")]
+    proc = _bringup("--in-process", "--config", str(ROOT / "config" / "paper_ideal.yaml"), "--duration", "10",
+                    *links, "--link-seed", "2", "--summary", str(summary_path), timeout=120)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    summary = json.loads(summary_path.read_text())
+    assert summary["links"] == {
+        "delays_ms": {f"/usv_*/{t}>{radio}": [100.0, 25.0] for t in ("pose", "reference")},
+        "losses_percent": {f"/usv_*/{t}>{radio}": 50.0 for t in ("pose", "reference")}, "seed": 2}
+    answers = summary["inputs"]["/usv_1/controller"]["answers"]
+    assert answers["frames"] == 201 and answers["partial"] > 0 and answers["blind"] > 0
+    assert summary["inputs"]["/planner"]["answers"]["whole"] == 201  # its own links lose nothing
+    assert "[bringup] WARNING: the loop ran blind: /usv_1/controller answered" in proc.stdout
+    assert summary["stale_commands"] == 4 * 201  # every answer comes after the next step
+
+
 def test_each_process_takes_its_scheduling_policy(tmp_path):
     import argparse
     import functools
@@ -359,7 +385,7 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
     import rclpy
 
     from hawkeye_common.scenario import read_scenario
-    from hawkeye_tools.bringup import PARTIAL_AFTER_S, SILENT_AFTER_S, overrides
+    from hawkeye_tools.bringup import BLIND_AFTER_S, PARTIAL_AFTER_S, overrides
 
     scenario = tmp_path / "s.yaml"
     data = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
@@ -376,9 +402,9 @@ def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_fram
     fresh = {"subscription": {"reliability": "best_effort"}}
     assert controllers(False) == {}  # lockstep: every stream reliable, every frame whole
     assert controllers(True) == {
-        "/usv_1/controller": {"partial_after_s": PARTIAL_AFTER_S, "silent_after_s": SILENT_AFTER_S,
+        "/usv_1/controller": {"partial_after_s": PARTIAL_AFTER_S, "blind_after_s": BLIND_AFTER_S,
                               "qos_overrides": {"/usv_1/pose": fresh, "/usv_1/reference": fresh}},
-        "/usv_2/controller": {"silent_after_s": SILENT_AFTER_S,  # what the scenario sets stays
+        "/usv_2/controller": {"blind_after_s": BLIND_AFTER_S,  # what the scenario sets stays
                               "qos_overrides": {"/usv_2/reference": fresh}}}
     # The file as the launcher writes it is one rcl parses (yaml.safe_dump would write anchors for shared objects).
     written = tmp_path / "overrides.yaml"
@@ -478,7 +504,8 @@ def test_a_foxglove_client_sees_the_camera_and_the_poses_of_a_real_time_run(tmp_
                     ("cdr", "ros2msg", type_name)
                 client.subscribe(topic)
             client.until(lambda: client.received(image) and client.received(pose), timeout_s=60)
-            assert "time" in client.server_info["capabilities"] and client.times  # on sim time
+            assert "time" in client.server_info["capabilities"]  # on sim time
+            client.until(lambda: client.times, timeout_s=30)  # the bridge runs on what the loop leaves it
         frame = deserialize_message(client.received(image)[0][1], Image)
         assert (frame.width, frame.height, frame.encoding) == (512, 512, "rgb8")
         assert deserialize_message(client.received(pose)[-1][1], PoseStamped).header.frame_id == "map"

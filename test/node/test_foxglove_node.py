@@ -19,7 +19,7 @@ from foxglove_client import FoxgloveClient
 from hawkeye_bag.messages import message_definition
 from hawkeye_common import conversions as cv
 from hawkeye_common.config import ConfigError
-from hawkeye_common.stage_node import MALFORMED
+from hawkeye_common.stage_runner import MALFORMED
 from hawkeye_tools.foxglove_bridge import ERROR_TOPIC, FoxgloveBridge
 
 SLOTS = [-5.0, -5.0, -10.0, 10.0]  # two USVs

@@ -21,7 +21,7 @@ from hawkeye_common.diagnostics import RUN_COMPLETE
 from hawkeye_common.topics import IMAGE_QOS, STATE_QOS
 from hawkeye_perception.detector_node import DetectorStage
 from hawkeye_sim.camera_node import CameraStage
-from hawkeye_common.stage_node import MALFORMED
+from hawkeye_common.stage_runner import MALFORMED
 from hawkeye_eval.evaluator_node import REPORT_AHEAD, REPORT_OVERTAKEN, REPORT_PENDING, EvaluatorNode
 
 TRUTH = np.array([[-20.0, -2.5, 0.0], [-12.3, 7.52, 0.4], [-20.0, -7.5, -0.3], [-18.77, 2.5, 3.0]])
@@ -191,7 +191,7 @@ def test_a_frame_that_comes_before_the_first_camera_info_is_detected_when_it_arr
     spin_until(executor, lambda: all(p.get_subscription_count() for p in (img_pub, info_pub, uav_pub)))
     img_pub.publish(cv.image_msg(0, "cam", np.full((512, 512, 3), (28, 72, 118), np.uint8)))
     uav_pub.publish(_uav(0))
-    spin_until(executor, lambda: detector.join._pending.get(0, {}).keys() == {"image", "uav"})
+    spin_until(executor, lambda: detector.runner.join._pending.get(0, {}).keys() == {"image", "uav"})
     assert got == []  # held: no intrinsics yet
     info_pub.publish(cv.camera_info_msg(0, "cam", 512, 512, 214.81, 214.81, 256.0, 256.0))
     spin_until(executor, lambda: len(got) >= 1)  # no re-send of the frame needed

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import partial
 import math
+import time
 
 import numpy as np
 import pytest
@@ -84,12 +85,12 @@ def test_controller_answers_each_step_once_and_stops_when_unseen(ros_context, ex
     np.testing.assert_allclose([(m[0].vector.x, m[0].vector.y) for m in state.values()],
                                [(-2.7, 0.0), (2.0, 2.0), (1.0, 1.0)], rtol=0, atol=1e-12)
     # A re-sent step is answered again with the same command (no second integration of the controller state).
-    integral = ctrl.stage.core.law.integral.copy()
+    integral = ctrl.stage.loop.core.law.integral.copy()
     n = len(acks)
     send(0, np.array([0.0, 0.0, 0.0]))
     spin_until(executor, lambda: len(acks) > n)
     assert acks[-1].twist == first.twist
-    np.testing.assert_array_equal(ctrl.stage.core.law.integral, integral)
+    np.testing.assert_array_equal(ctrl.stage.loop.core.law.integral, integral)
     # A USV reported "not seen" is told to stop.
     n = len(acks)
     send(50_000_000, None)
@@ -198,16 +199,17 @@ def test_a_controller_answers_a_frame_whose_report_or_reference_was_lost(ros_con
 
 
 def test_a_controller_answers_a_frame_of_which_nothing_came_on_its_dead_reckoned_pose(ros_context, executor):
-    # usv_2's controller, on sim time, gets two frames whole and of the third only its /clock: a second later it
-    # answers that frame as usv_1's answers the frame's reference (the last one moved on along its velocity) with
-    # the pose that the last report and the last command lead to. (A second, not the launcher's 40 ms: on a loaded
-    # machine the whole frames' inputs can come later than that, and would then be answered as lost.)
+    # usv_2's controller, on sim time, gets two frames whole and of the third only its /clock: a second after its
+    # last command it commands blind, as usv_1 answers the frame's reference (the last one moved on along its
+    # velocity) with the pose that the last report and the last command lead to; on cmd_vel alone, since it answered
+    # no frame's inputs. (A second, not the launcher's 60 ms: on a loaded machine the whole frames' inputs can come
+    # later than that, and would then be answered as lost.)
     def controller(i: int, *extra: Parameter) -> StageNode:
         return StageNode(ControllerStage, context=ros_context, namespace=f"/usv_{i}",
                          parameter_overrides=[Parameter("input_timeout_s", value=0.0), *extra])
 
     blind = controller(2, Parameter("use_sim_time", value=True), Parameter("partial_after_s", value=1.0),
-                       Parameter("silent_after_s", value=1.0))
+                       Parameter("blind_after_s", value=1.0))
     nodes = [controller(1), blind]
     driver = rclpy.create_node("driver", context=ros_context)
     for node in (*nodes, driver):
@@ -215,7 +217,8 @@ def test_a_controller_answers_a_frame_of_which_nothing_came_on_its_dead_reckoned
     clock_pub = driver.create_publisher(ClockMsg, topics.CLOCK, STATE_QOS)
     pubs = {(i, t): driver.create_publisher(msg, f"/usv_{i}/{t}", STATE_QOS) for i in (1, 2)
             for t, msg in (("pose", PoseStamped), ("reference", MultiDOFJointTrajectory))}
-    acks = Collector(driver, [(TwistStamped, f"/usv_{i}/lockstep/ack") for i in (1, 2)]).msgs
+    out = Collector(driver, [(TwistStamped, f"/usv_{i}/lockstep/ack") for i in (1, 2)] + [(Twist, "/usv_2/cmd_vel")])
+    acks = out.msgs
     step = 50_000_000
     poses = [np.array([0.1 * k, 0.02 * k, 0.05 * k]) for k in range(3)]
 
@@ -245,11 +248,15 @@ def test_a_controller_answers_a_frame_of_which_nothing_came_on_its_dead_reckoned
         assert (part.linear.x, part.angular.z) == pytest.approx((whole.linear.x, whole.angular.z), abs=1e-9)
     last = whole
     reckoned = step_unicycle(poses[1][None, :], np.array([last.linear.x]), np.array([last.angular.z]), 0.05)[0]
-    silent = answer(2, 2, None, None)
-    expected = answer(1, 2, reckoned, poses[1])  # a report carried forward keeps its pose (it has no velocity)
-    assert silent.twist.linear.x == pytest.approx(expected.twist.linear.x, abs=1e-9)
-    assert silent.twist.angular.z == pytest.approx(expected.twist.angular.z, abs=1e-9)
-    assert [cv.to_ns(a.header.stamp) for a in acks["/usv_2/lockstep/ack"]] == [step, 2 * step, 3 * step]
+    commands = acks["/usv_2/cmd_vel"]
+    spin_until(executor, lambda: len(commands) == 2)
+    clock_pub.publish(ClockMsg(clock=cv.to_stamp(3 * step)))
+    spin_until(executor, lambda: len(commands) == 3)
+    expected = answer(1, 2, reckoned, poses[1]).twist  # a report carried forward keeps its pose (no velocity)
+    assert commands[-1].linear.x == pytest.approx(expected.linear.x, abs=1e-9)
+    assert commands[-1].angular.z == pytest.approx(expected.angular.z, abs=1e-9)
+    assert [cv.to_ns(a.header.stamp) for a in acks["/usv_2/lockstep/ack"]] == [step, 2 * step]
+    assert blind.runner.counts.blind == 1 and blind.runner.counts.whole == 2
 
 
 def test_planner_publishes_a_reference_per_usv(ros_context, executor):
@@ -492,19 +499,25 @@ def test_realtime_sim_counts_every_unanswered_step_as_stale(ros_context, executo
 def test_a_controller_compensating_latency_times_each_frame_from_its_clock(ros_context, executor):
     from rosgraph_msgs.msg import Clock
 
-    plain = StageNode(ControllerStage, context=ros_context, namespace="usv_1")
+    sim_time = Parameter("use_sim_time", value=True)
+    plain = StageNode(ControllerStage, context=ros_context, namespace="usv_1", parameter_overrides=[sim_time])
     node = StageNode(ControllerStage, context=ros_context, namespace="usv_2",
-                     parameter_overrides=[Parameter("compensate_latency", value=True)])
+                     parameter_overrides=[sim_time, Parameter("compensate_latency", value=True)])
     driver = rclpy.create_node("driver", context=ros_context)
     for n in (plain, node, driver):
         executor.add_node(n)
     clock = driver.create_publisher(Clock, topics.CLOCK, 10)
-    stamp = 1_250_000_000
-    spin_until(executor, lambda: node._clock_reached.get(stamp) is not None,
+    stamp, later = 1_250_000_000, 1_300_000_000
+    before = time.monotonic()
+    spin_until(executor, lambda: node.get_clock().now().nanoseconds == stamp,
                on_idle=lambda: clock.publish(Clock(clock=cv.to_stamp(stamp))))
-    first = node.stage.frame_age_s(stamp)
-    spin_until(executor, lambda: node.stage.frame_age_s(stamp) >= first + 0.01)  # it grows with the wall clock
-    assert node.stage.frame_age_s(stamp + 1) == 0.0  # a stamp its clock has not reached
+    reached = time.monotonic()
+    spin_until(executor, lambda: time.monotonic() - reached >= 0.02)  # the frame ages by that until the next event
+    spin_until(executor, lambda: node.get_clock().now().nanoseconds == later,
+               on_idle=lambda: clock.publish(Clock(clock=cv.to_stamp(later))))
+    age = node.stage.frame_age_s(stamp)  # as of the last event, the clock's reaching `later`
+    assert 0.02 <= age <= time.monotonic() - before
+    assert node.stage.frame_age_s(later + 1) == 0.0  # a stamp its clock has not reached
     assert not plain.stage.wants_frame_age and plain.stage.frame_age_s(stamp) == 0.0
     for n in (plain, node, driver):
         n.destroy_node()
@@ -529,7 +542,7 @@ class _SimTimeController:
         out = Collector(self.driver, [(Twist, "/usv_1/cmd_vel"), (TwistStamped, "/usv_1/lockstep/ack")])
         self.cmds, self.acks = out.msgs["/usv_1/cmd_vel"], out.msgs["/usv_1/lockstep/ack"]
         spin_until(executor, lambda: all(p.get_subscription_count() for p in (self.clock, self.pose_pub, self.ref_pub))
-                   and all(p.get_subscription_count() for p in self.node.out.publishers))
+                   and all(p.get_subscription_count() for p in self.node.out))
 
     def at(self, t_ns: int) -> None:
         """The sim's clock to t_ns, once the controller has it."""
@@ -551,7 +564,7 @@ def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_on
 
     from hawkeye_common.diagnostics import refused_counts
     from hawkeye_common.lockstep import AHEAD_OF_CLOCK, OLD_STAMP
-    from hawkeye_common.stage_node import MALFORMED
+    from hawkeye_common.stage_runner import MALFORMED
 
     c = _SimTimeController(ros_context, executor)
     reports: list = []
@@ -568,7 +581,7 @@ def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_on
     c.send(now - 50_000_000)  # older than the step taken
     # A step's inputs that come before its clock wait for it.
     c.send(now + 50_000_000)
-    spin_until(executor, lambda: c.node.join.held == [now + 50_000_000])
+    spin_until(executor, lambda: c.node.runner.join.held == [now + 50_000_000])
     c.clock.publish(c.Clock(clock=cv.to_stamp(now + 50_000_000)))
     spin_until(executor, lambda: len(c.acks) == 2)
     expected = {f"/usv_1/pose: {AHEAD_OF_CLOCK}": 1, f"/usv_1/reference: {AHEAD_OF_CLOCK}": 1,
@@ -581,14 +594,15 @@ def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_on
 def test_a_controller_restarted_in_the_middle_of_a_run_misses_its_inputs_only_from_its_first_clock(
         ros_context, executor):
     c = _SimTimeController(ros_context, executor, Parameter("input_timeout_s", value=0.5))
-    c.node._check_inputs()
-    assert not c.node._timed_out  # no /clock yet: no time has gone by
+    runner = c.node.runner
+    runner.check_inputs(c.node.get_clock().now().nanoseconds)
+    assert not runner.timed_out  # no /clock yet: no time has gone by
     c.at(15_000_000_000)  # it joins the run at 15 s
-    c.node._check_inputs()
-    assert not c.node._timed_out
+    runner.check_inputs(c.node.get_clock().now().nanoseconds)
+    assert not runner.timed_out
     c.at(15_600_000_000)
-    c.node._check_inputs()
-    assert c.node._timed_out
+    runner.check_inputs(c.node.get_clock().now().nanoseconds)
+    assert runner.timed_out
     spin_until(executor, lambda: c.cmds and c.cmds[-1] == Twist())
 
 

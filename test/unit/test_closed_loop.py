@@ -15,9 +15,12 @@ import yaml
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
+from hawkeye_common.scenario import read_scenario
 from hawkeye_eval import metrics
 from hawkeye_eval.evaluate import RunRecord
+from hawkeye_tools.bringup import realtime_overrides
 from hawkeye_tools.in_process import run_in_process
+from hawkeye_tools.links import Links
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
@@ -272,3 +275,34 @@ def test_commands_several_frames_late_are_followed_each_from_its_arrival() -> No
     run = run_in_process(CONFIG / "paper_ideal.yaml", {**IDEAL, **controllers}, command_delay_s=delay).record
     assert metrics.steady_state_max_error(run.t, _errors(run)) < 0.012
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
+
+
+@pytest.mark.parametrize("name,duration_s", [("paper_ideal.yaml", 20.0), ("paper.yaml", 6.0)])
+def test_links_that_delay_and_lose_nothing_give_the_lockstep_results(name: str, duration_s: float) -> None:
+    """In virtual real time over prompt, lossless links every stage gets each frame whole when the sim publishes
+    it, as in lockstep: the same run, to the bit (the camera's frames included)."""
+    overrides = {"/sim": {"duration_s": duration_s}}
+    lockstep = run_in_process(CONFIG / name, overrides).metrics
+    linked = run_in_process(CONFIG / name, overrides, links=Links())
+    differ = {k for k in lockstep if lockstep[k] != linked.metrics[k]}
+    assert differ == {"stepping_wall_time_s", "pacing"}, differ
+    assert all(what["answers"]["whole"] == what["answers"]["frames"] for what in linked.inputs.values())
+
+
+@pytest.mark.slow
+def test_over_a_late_lossy_radio_the_formation_holds_and_the_run_is_its_seeds() -> None:
+    """Every pose report and reference 100 +/- 25 ms late and 30 % of them lost on their way to the controllers:
+    in real time's settings the controllers answer each frame with what came, again when the rest comes late, and
+    blind when nothing came; the formation is within 2 cm by 1.3 times its bound and holds there (measured: 7.2 mm).
+    The same seed gives the same run."""
+    path = CONFIG / "paper_ideal.yaml"
+    overrides = realtime_overrides(read_scenario(path))
+    first = run_in_process(path, overrides, links=Links.radio(100, 25, 30, 3), log_level="error")
+    m = first.metrics
+    assert m["convergence_times_s"]["0.02"] <= 1.3 * m["physical_bound_s"]
+    assert m["steady_state_max_error_m"] < 0.02 and m["min_separation_m"] >= 2.0
+    answers = first.inputs["/usv_2/controller"]["answers"]
+    assert answers["partial"] > 0 and answers["corrected"] > 0 and answers["blind"] > 0
+    again = run_in_process(path, overrides, links=Links.radio(100, 25, 30, 3), log_level="error")
+    assert again.metrics == {**m, "stepping_wall_time_s": again.metrics["stepping_wall_time_s"]}
+    assert again.inputs == first.inputs

@@ -232,3 +232,11 @@ def test_bound_paths_go_straight_to_each_slot_and_stay() -> None:
     assert metrics.min_separation(abreast) == pytest.approx(10.0)
     with pytest.raises(ValueError, match="finite"):
         metrics.bound_paths(t, leader, slots, p0, np.array([10.0, np.nan]))
+
+
+def test_last_seen_is_the_last_step_with_an_estimate() -> None:
+    t = np.arange(5) * 0.5
+    est = np.zeros((5, 3, 3))
+    est[3:, 0] = np.nan  # USV 1 lost from t = 1.5 s
+    est[:, 2, 1] = np.nan  # USV 3 never seen
+    assert metrics.last_seen(t, est) == [1.0, 2.0, None]

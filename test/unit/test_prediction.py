@@ -9,6 +9,7 @@ import pytest
 
 from hawkeye_common.config import ConfigError
 from hawkeye_common.kinematics import step_unicycle
+from hawkeye_control.controller import FormationMotion, carried_forward
 from hawkeye_control.prediction import LossConfig, PosePredictor
 
 
@@ -115,7 +116,6 @@ def test_ahead_follows_each_command_on_its_way_from_when_it_reaches_the_hull() -
 
 def test_a_reference_carried_forward_moves_on_along_its_velocities() -> None:
     from hawkeye_common.interfaces import Reference
-    from hawkeye_control.controller import carried_forward
 
     ref = Reference(10**9, np.array([1.0, 2.0]), np.array([0.5, -1.0]), np.array([0.0, 0.0]), np.array([1.0, 0.0]),
                     own=np.array([1.0, 1.0, 0.1, 1.0, 0.0, 0.2]),
@@ -128,12 +128,29 @@ def test_a_reference_carried_forward_moves_on_along_its_velocities() -> None:
     np.testing.assert_allclose(moved.neighbours, [[5.0, 4.8, 0.0, 0.0, -2.0, 0.0]])
     np.testing.assert_array_equal(ref.point, [1.0, 2.0])  # the original is left alone
     # Under the formation's acceleration: on the parabola, and the velocities turned with it.
-    turning = carried_forward(ref, 10**9 + 10**8, np.array([0.0, 2.0]))
+    turning = carried_forward(ref, 10**9 + 10**8, FormationMotion(np.array([0.0, 2.0]), np.zeros(2)))
     np.testing.assert_allclose(turning.point, [1.05, 1.91])
     np.testing.assert_allclose(turning.velocity, [0.5, -0.8])
     np.testing.assert_allclose(turning.slot, [0.1, 0.01])
     np.testing.assert_allclose(turning.slot_velocity, [1.0, 0.2])
     np.testing.assert_allclose(turning.own, moved.own)
+    # And its jerk: the velocity on a parabola, the position on a cubic.
+    jerking = carried_forward(ref, 10**9 + 10**8, FormationMotion(np.array([0.0, 2.0]), np.array([6.0, 0.0])))
+    np.testing.assert_allclose(jerking.slot_velocity, [1.0 + 0.5 * 6.0 * 0.01, 0.2])
+    np.testing.assert_allclose(jerking.slot, [0.1 + 6.0 * 0.001 / 6.0, 0.01])
+
+
+def test_the_formation_motion_of_three_references_is_exact_on_a_cubic_path() -> None:
+    from hawkeye_common.interfaces import Reference
+
+    def velocity(t: float) -> np.ndarray:  # of the path x = t^3 / 3 + t^2 (acceleration 2 t + 2, jerk 2)
+        return np.array([t * t + 2.0 * t, 0.0])
+
+    refs = [Reference(round(t * 1e9), np.zeros(2), np.zeros(2), np.zeros(2), velocity(t)) for t in (0.9, 1.0, 1.2)]
+    motion = FormationMotion.still().after(refs[1], refs[2], refs[0])
+    np.testing.assert_allclose(motion.acceleration, [2.0 * 1.2 + 2.0, 0.0])
+    np.testing.assert_allclose(motion.jerk, [2.0, 0.0])
+    np.testing.assert_allclose(refs[2].slot_velocity + motion.velocity_change(0.3), velocity(1.5))
 
 
 def test_a_controller_with_a_delay_heads_for_the_meeting_point_of_when_its_command_arrives() -> None:
