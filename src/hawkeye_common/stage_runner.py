@@ -65,7 +65,8 @@ class AnswerCounts:
 class StageRunner:
     """Runs `stage` (module docstring). `publish(index, msg)` sends a message of output port `index`;
     `extras(answer)` the extra ports' messages of an answer, if anybody listens; `refuse(topic, reason, detail)`
-    counts and logs a refused message; `topics` are the ports' topics as resolved (key -> name, for those lines)."""
+    counts and logs a refused message; `topics` are the ports' topics as resolved (key -> name, for those lines).
+    `sim_time`: the node runs on sim time (steps wait for the clock; blind answers). `counts` says what it did."""
 
     def __init__(self, stage: Stage, publish: Callable[[int, Any], None], refuse: Callable[[str, str, str], None],
                  topics: Mapping[Hashable, str], log: Logger, *, lead_ns: int, sim_time: bool,
@@ -73,7 +74,7 @@ class StageRunner:
         self.stage = stage
         self._publish, self._refuse, self._extras = publish, refuse, extras
         self._topics, self.log = topics, log
-        self._lead_ns, self._sim_time = lead_ns, sim_time
+        self._lead_ns = lead_ns
         self.trace = trace or StepTrace(None)
         self.join = StampJoin(stage.inputs, self._on_complete, self._repeat, lead_ns=lead_ns, hold=sim_time)
         self._partial_ns = round(stage.partial_after_s * 1e9)
@@ -94,6 +95,7 @@ class StageRunner:
         self._now_ns = 0  # steady ns of the event in hand
         self._answered_at: int | None = None  # steady ns of the last answer published (a step's or blind)
         self._blind_stamp: int | None = None  # the last frame answered blind (or found with nothing to go on)
+        self._counted: dict[int, None] = {}  # the frames counted last, in order
         # The node puts latest_only around it: a stage that falls behind skips to its newest complete stamp.
         self.on_complete: Callable[[int, Mapping[Hashable, Any], str], None] = self.step
         if stage.wants_frame_age:
@@ -160,7 +162,7 @@ class StageRunner:
             self.since_ns = clock_ns
         if self._clock_ns is None or clock_ns > self._clock_ns:
             self._clock_ns = clock_ns
-            self.counts.frames += 1
+            self._count_frame(clock_ns)
             self._reached[clock_ns] = steady_ns
             while len(self._reached) > CLOCK_HISTORY:
                 del self._reached[next(iter(self._reached))]
@@ -173,8 +175,8 @@ class StageRunner:
             pending = set(self.join.incomplete())
             waited = [s for s, t in self._first_input.items() if s in pending and t + self._partial_ns <= steady_ns]
             if waited:
-                self.join.complete_partial(max(waited))
-            left = set(self.join.pending())
+                self.join.complete_partial(max(waited))  # the older ones go with it
+            left = set(self.join.pending()) - set(waited)
             self._first_input = {s: t for s, t in self._first_input.items() if s in left}
         stamp = self._blind_frame()
         if stamp is not None and self._answered_at is not None and self._answered_at + self._blind_ns <= steady_ns:
@@ -227,6 +229,7 @@ class StageRunner:
             self._refuse(STEP_REFUSED, REFUSED_BY_STAGE, f"stamped {stamp_ns * 1e-9:.3f} s")
             return
         setattr(self.counts, kind, getattr(self.counts, kind) + 1)
+        self._count_frame(stamp_ns)  # the clock's first stamp (0) is no jump of it
         self._cached = list(answer.messages)
         if len(self._cached) != len(self.stage.outputs):
             raise ValueError(f"{len(self._cached)} messages for {len(self.stage.outputs)} output ports")
@@ -275,6 +278,16 @@ class StageRunner:
         self.counts.blind += 1
         self.counts.longest_blind_s = max(self.counts.longest_blind_s, (stamp_ns - last) * 1e-9)
         self.trace.mark(stamp_ns, "blind")
+
+    def _count_frame(self, stamp_ns: int) -> None:
+        """Count a frame once, whether the clock reached it first or its step came first."""
+        recent = self._counted
+        if stamp_ns in recent or (len(recent) >= CLOCK_HISTORY and stamp_ns < next(iter(recent))):
+            return
+        recent[stamp_ns] = None
+        self.counts.frames += 1
+        while len(recent) > CLOCK_HISTORY:
+            del recent[next(iter(recent))]
 
     def _send_cached(self) -> None:
         for index, msg in enumerate(self._cached):

@@ -113,8 +113,8 @@ class UsvController:
         frame's time the command reaches the hull (real time); the law then acts on the pose the commands on their
         way lead to by then (hawkeye_control.prediction.PosePredictor.ahead) and on the reference moved on along
         its velocity and the formation's `motion` (none: straight on), and the safety layers on the hulls moved on
-        as far. `carried_s`: how much older than the frame the reference's picture of
-        the hulls is (a reference carried forward)."""
+        as far. `carried_s`: how much older than the frame the reference's picture of the hulls is (a reference
+        carried forward)."""
         dt = 0.0 if self._prev_stamp is None else (stamp_ns - self._prev_stamp) * 1e-9
         self._prev_stamp = stamp_ns
         pose = self.predictor.pose(estimate, dt)

@@ -2,6 +2,7 @@
 
     python3 scripts/bringup.py [--config config/paper.yaml] [--duration S] [--realtime] [--no-record] ...
     python3 scripts/bringup.py --in-process [--config F] [--summary P] [--bag DIR] [--duration S]
+        [--delay TOPICS[>NODES]=MS[~JITTER_MS] ...] [--loss TOPICS[>NODES]=PERCENT ...] [--link-seed N]
 
 Each node is started as `python -m <module> --ros-args --params-file <scenario> -r __node:=<name> ...`; with
 `--container NODES`, the pipeline stages it names run as the nodes of one process (hawkeye_common.stage_container,
@@ -13,7 +14,8 @@ SIGTERM (after the node has logged its Python stack) and SIGKILL for a node that
 that dies is started again after `--respawn-delay` (as a ROS launch file's `respawn`, `respawn_delay`), by default
 in real time only; one that dies more than `--max-restarts` times within a minute stops the run. `--in-process`
 runs the same stages in this one process instead, in lockstep and without DDS (hawkeye_tools.in_process), with the
-same results; it records only with `--bag`. Before any node starts, the scenario is checked against the graph
+same results, or with `--delay` and `--loss` in virtual real time over links that delay and lose messages
+(hawkeye_tools.links); it records only with `--bag`. Before any node starts, the scenario is checked against the graph
 (hawkeye_tools.scenario_check: every section names a node, every key is a parameter of a node it names, every value
 one that node takes, hull colours the detector can tell apart). `--foxglove HOST:PORT` serves the live graph to
 Foxglove (hawkeye_tools.foxglove_bridge). Exit status: 0 on a complete run, 1 if a node failed, 2 on a bad scenario

@@ -316,6 +316,7 @@ class _Linked:
         self._last_twist: list[tuple[float, float] | None] = [None] * n
         self._last_ack: list[tuple[int, tuple[float, float]] | None] = [None] * n
         self.stale = self.rejected = 0
+        self._done = False
         self.evaluator = ThrottledLogger(get_logger("evaluator"))
 
     def _runner(self, node: _Node) -> StageRunner:
@@ -377,9 +378,10 @@ class _Linked:
 
     def _arm(self, node: _Node) -> None:
         deadline = node.runner.deadline()
-        if deadline is not None and deadline != node.polled_at:
-            node.polled_at = max(deadline, self.now_ns)
-            self._at(node.polled_at, _EVENT, lambda: self._poll(node))
+        due = None if deadline is None else max(deadline, self.now_ns)
+        if due is not None and due != node.polled_at:
+            node.polled_at = due
+            self._at(due, _EVENT, lambda: self._poll(node))
 
     def _poll(self, node: _Node) -> None:
         if node.polled_at != self.now_ns:
@@ -466,7 +468,6 @@ class _Linked:
 
     def run(self) -> InProcessResult:
         g, plant = self.g, self.plant
-        self._done = False
         start = time.monotonic()
         try:
             self._publish_step()

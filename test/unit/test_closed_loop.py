@@ -269,11 +269,12 @@ def test_commands_that_reach_the_hulls_late_need_the_latency_compensated(compens
 def test_commands_several_frames_late_are_followed_each_from_its_arrival() -> None:
     """Every command acting 120 ms (2.4 steps) after its frame, as on a loaded machine in real time: two commands
     are still on their way at each frame. Predicted on the last command alone the loop diverged (47 m); on each
-    command from its arrival the formation holds within 1 cm (measured: 9.6 mm)."""
+    command from its arrival, the reference moved on under the formation's acceleration and jerk, the formation
+    holds within 6 mm (measured: 4.1 mm; 9.6 mm at constant velocity)."""
     delay = 0.12
     controllers = {"/**/controller": {"compensate_latency": True, "command_delay_s": delay}}
     run = run_in_process(CONFIG / "paper_ideal.yaml", {**IDEAL, **controllers}, command_delay_s=delay).record
-    assert metrics.steady_state_max_error(run.t, _errors(run)) < 0.012
+    assert metrics.steady_state_max_error(run.t, _errors(run)) < 0.006
     assert metrics.min_separation(run.usv[..., :2]) >= 2.0
 
 

@@ -193,3 +193,13 @@ def test_on_the_system_clock_nothing_is_held_and_nothing_is_blind() -> None:
     r.send("a", STEP, 1.0, 0)
     r.send("b", STEP, 1.0, 0)
     assert len(r.out) == 1 and r.runner.deadline() is None
+
+
+def test_a_frame_is_counted_once_whether_its_clock_or_its_step_comes_first() -> None:
+    r = _Run(_Toy())
+    r.send("a", 0, 1.0, 0)  # stamp 0, the clock's start: no jump of the clock to wait for
+    r.clock(STEP, 1 * MS)
+    r.send("b", 0, 1.0, 2 * MS)
+    r.send("a", STEP, 1.0, 3 * MS)
+    r.send("b", STEP, 1.0, 3 * MS)
+    assert r.runner.counts.whole == 2 and r.runner.counts.frames == 2
