@@ -42,7 +42,6 @@ STEP_REFUSED = "(step)"  # the topic under which a node counts the stamps its st
 REFUSED_BY_STAGE = "inputs refused by the stage"
 CLOCK_HISTORY = 64  # stamps whose arrival of the clock is kept, for their frames' ages (3 s at 20 Hz)
 WHOLE, PARTIAL, CORRECTED = "whole", "partial", "corrected"
-_REFUSED = object()
 
 
 @dataclass
@@ -110,21 +109,16 @@ class StageRunner:
     def take(self, key: Hashable, msg: Any, clock_ns: int | None, steady_ns: int) -> None:
         """Input `key`'s message (or its CDR, for a raw port) has arrived."""
         self._now_ns = steady_ns
-        port, topic = self.stage.inputs[key], self._topics[key]
-        try:
-            stamp_ns = cdr.header_stamp_ns(msg) if port.raw else cv.to_ns(msg.header.stamp)
-        except (ValueError, AttributeError) as exc:
-            self._refuse(topic, MALFORMED, str(exc))
+        read = self._read(self.stage.inputs[key], msg, self._topics[key])
+        if read is None:
             return
-        value = self._read(port, msg, topic)
-        if value is _REFUSED:
-            return
+        stamp_ns, value = read
         if self._partial is not None and stamp_ns == self.join.last_completed and key not in self._partial:
             self._correct(key, stamp_ns, value)
             return
         refused = self.join.add(key, stamp_ns, value, clock_ns)
         if refused is not None:
-            self._refuse(topic, refused, f"stamped {stamp_ns * 1e-9:.3f} s")
+            self._refuse(self._topics[key], refused, f"stamped {stamp_ns * 1e-9:.3f} s")
         elif self._partial_ns > 0 and stamp_ns in self.join.incomplete():
             if key in self.stage.sufficient:
                 self.join.complete_partial(stamp_ns)
@@ -134,15 +128,11 @@ class StageRunner:
     def take_latched(self, key: Hashable, msg: Any, clock_ns: int | None) -> None:
         """Latched input `key`'s message has arrived: kept as the latest, if its stamp is not older than the one
         kept and not more than the lead ahead of the clock."""
-        port, topic = self.stage.latched[key], self._topics[key]
-        try:
-            stamp_ns = cv.to_ns(msg.header.stamp)
-        except (ValueError, AttributeError) as exc:
-            self._refuse(topic, MALFORMED, str(exc))
+        topic = self._topics[key]
+        read = self._read(self.stage.latched[key], msg, topic)
+        if read is None:
             return
-        value = self._read(port, msg, topic)
-        if value is _REFUSED:
-            return
+        stamp_ns, value = read
         if clock_ns is not None and stamp_ns > clock_ns + self._lead_ns:
             self._refuse(topic, AHEAD_OF_CLOCK, f"stamped {stamp_ns * 1e-9:.3f} s")
             return
@@ -297,12 +287,13 @@ class StageRunner:
     def _repeat(self, _stamp_ns: int) -> None:
         self._send_cached()
 
-    def _read(self, port: Port, msg: Any, topic: str) -> Any:
-        """What `port` reads of `msg`, or _REFUSED with the message refused."""
+    def _read(self, port: Port, msg: Any, topic: str) -> tuple[int, Any] | None:
+        """The header stamp (ns) of `msg` and what `port` reads of it, or None with the message refused."""
         try:
-            return port.take(msg)
+            stamp_ns = cdr.header_stamp_ns(msg) if port.raw else cv.to_ns(msg.header.stamp)
+            return stamp_ns, port.take(msg)
         except cv.ImplausibleError as exc:
             self._refuse(topic, IMPLAUSIBLE, str(exc))
-        except ValueError as exc:
+        except (ValueError, AttributeError) as exc:
             self._refuse(topic, MALFORMED, str(exc))
-        return _REFUSED
+        return None

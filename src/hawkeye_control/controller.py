@@ -171,7 +171,8 @@ class FormationMotion:
     def still(cls) -> FormationMotion:
         return cls(np.zeros(2), np.zeros(2))
 
-    def after(self, previous: Reference, reference: Reference, before: Reference | None) -> FormationMotion:
+    @classmethod
+    def at(cls, reference: Reference, previous: Reference, before: Reference | None) -> FormationMotion:
         """The motion at `reference`, which came after `previous` (and that after `before`, if known)."""
         dt = (reference.stamp_ns - previous.stamp_ns) * 1e-9
         acceleration = (reference.slot_velocity - previous.slot_velocity) / dt  # at the middle of dt
@@ -179,7 +180,7 @@ class FormationMotion:
         if before is not None and previous.stamp_ns > before.stamp_ns:
             dt0 = (previous.stamp_ns - before.stamp_ns) * 1e-9
             jerk = (acceleration - (previous.slot_velocity - before.slot_velocity) / dt0) / (0.5 * (dt + dt0))
-        return FormationMotion(acceleration + 0.5 * dt * jerk, jerk)
+        return cls(acceleration + 0.5 * dt * jerk, jerk)
 
     def velocity_change(self, dt: float) -> np.ndarray:
         """How much the velocity changes over dt (s)."""
@@ -232,11 +233,6 @@ class ControlLoop:
         self._stamp: int | None = None
         self._before: tuple | None = None
 
-    @property
-    def last_stamp(self) -> int | None:
-        """The last frame stepped (ns)."""
-        return self._stamp
-
     def step(self, stamp_ns: int, delay_s: float, reference: Reference | Lost = LOST,
              pose: np.ndarray | None | Lost = LOST) -> Command | None:
         """The command for the frame of `stamp_ns` (ns) on what came of it: its `reference` and its `pose` report
@@ -262,7 +258,7 @@ class ControlLoop:
             self._before = copy.deepcopy((self.core, self._reference, self._previous, self._motion))
         if reference is not LOST:
             if last is not None and reference.stamp_ns > last.stamp_ns:
-                self._motion = self._motion.after(last, reference, self._previous)
+                self._motion = FormationMotion.at(reference, last, self._previous)
                 self._previous = last
             self._reference = reference
         estimate = (None if ref.own is None else ref.own[:3]) if pose is LOST else pose

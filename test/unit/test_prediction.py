@@ -147,7 +147,7 @@ def test_the_formation_motion_of_three_references_is_exact_on_a_cubic_path() -> 
         return np.array([t * t + 2.0 * t, 0.0])
 
     refs = [Reference(round(t * 1e9), np.zeros(2), np.zeros(2), np.zeros(2), velocity(t)) for t in (0.9, 1.0, 1.2)]
-    motion = FormationMotion.still().after(refs[1], refs[2], refs[0])
+    motion = FormationMotion.at(refs[2], refs[1], refs[0])
     np.testing.assert_allclose(motion.acceleration, [2.0 * 1.2 + 2.0, 0.0])
     np.testing.assert_allclose(motion.jerk, [2.0, 0.0])
     np.testing.assert_allclose(refs[2].slot_velocity + motion.velocity_change(0.3), velocity(1.5))
