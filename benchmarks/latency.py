@@ -1,7 +1,7 @@
 """Where a step's time goes, and how the graph keeps up in real time, side by side with the toy lockstep chain.
 
-Runs, one after another on this machine: the toy chain (`../shared/bench/chain`: eight rclpy processes passing a
-512x512 frame, no work; the floor for a step of a graph here); the scenarios in lockstep through the launcher
+Runs, one after another on this machine: the toy chain (`benchmarks/chain_floor.py`: eight rclpy processes passing
+a 512x512 frame, no work; the floor for a step of a graph here); the scenarios in lockstep through the launcher
 (`scripts/bringup.py`, one process per node, recording on), each `--duration` simulated seconds, with the chain
 again after each; then the default scenario in real time, twice (see below). Each graph run's per-node step traces
 (hawkeye_common.timing, summarised by hawkeye_tools.step_timing) give, per node, CPU per step, its work per step,
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import subprocess
 import sys
@@ -35,19 +34,14 @@ CASES = {"camera": "config/paper.yaml", "ideal": "config/paper_ideal.yaml", "har
 LAYOUTS = {"default": [], "containers": ["--container", "camera,detector,planner", "--container", "usv_*/controller"]}
 
 
-def chain_ms(script: Path, steps: int, domain_id: int) -> float:
-    """Mean ms a step of the toy chain, as its run.sh prints it. A chain that stalls before its first step (its
-    processes had not all discovered each other: it has no start barrier) is run again, up to three times."""
-    env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "CHAIN_VENV": str(Path(sys.prefix))}
-    for _ in range(3):
-        proc = subprocess.run(["bash", str(script), "events", str(steps)], cwd=ROOT, env=env, capture_output=True,
-                              text=True, timeout=300)
-        found = re.search(r"\(([\d.]+) ms/step\)", proc.stdout + proc.stderr)
-        if found is not None:
-            return float(found.group(1))
-        if "STALL at step 0 " not in proc.stdout + proc.stderr:
-            break
-    raise RuntimeError(f"the toy chain printed no step time:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+def chain_ms(steps: int, domain_id: int) -> float:
+    """Mean ms a step of the toy chain (benchmarks/chain_floor.py), as it prints it."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "chain_floor.py"), "--steps", str(steps),
+                           "--domain-id", str(domain_id)], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    found = re.search(r"\(([\d.]+) ms/step\)", proc.stdout)
+    if proc.returncode != 0 or found is None:
+        raise RuntimeError(f"the toy chain printed no step time:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+    return float(found.group(1))
 
 
 def graph_run(config: str, out: Path, duration: float | None, realtime: bool, domain_id: int,
@@ -70,7 +64,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--realtime-duration", type=float, default=60.0, help="simulated s of the real-time run")
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
     parser.add_argument("--no-realtime", action="store_true")
-    parser.add_argument("--chain", type=Path, default=ROOT.parent / "shared" / "bench" / "chain" / "run.sh")
     parser.add_argument("--chain-steps", type=int, default=400)
     parser.add_argument("--domain-id", type=int, default=91)
     parser.add_argument("--json", type=Path, help="also write the figures here")
@@ -79,11 +72,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         # The chain before and after each run: these machines' speed drifts within minutes.
         chains = figures["chain_ms"]
-        chains.append(chain_ms(args.chain, args.chain_steps, args.domain_id))
+        chains.append(chain_ms(args.chain_steps, args.domain_id))
         print(f"toy chain: {chains[-1]:.2f} ms a step", flush=True)
         for case in args.cases:
             summary = graph_run(CASES[case], Path(tmp) / case, args.duration, False, args.domain_id)
-            chains.append(chain_ms(args.chain, args.chain_steps, args.domain_id))
+            chains.append(chain_ms(args.chain_steps, args.domain_id))
             step, chain = summary["timing"]["step_ms"]["mean"], (chains[-2] + chains[-1]) / 2
             figures["lockstep"][case] = {"timing": summary["timing"], "chain_ms": chain, "ratio": step / chain}
             print(f"{case} ({CASES[case]}, lockstep): {step:.2f} ms a step; toy chain {chains[-1]:.2f} ms",
