@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from hawkeye_tools.bringup import RUN_KEYS, metric_differences
+from hawkeye_eval.summary import RUN_KEYS, metric_differences
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("convergence_times_s", "steady_state_max_error_m", "min_separation_m", "max_abs_error_after_convergence_m",

@@ -4,7 +4,7 @@ Runs, one after another on this machine: the toy chain (`benchmarks/chain_floor.
 a 512x512 frame, no work; the floor for a step of a graph here); the scenarios in lockstep through the launcher
 (`scripts/bringup.py`, one process per node, recording on), each `--duration` simulated seconds, with the chain
 again after each; then the default scenario in real time, twice (see below). Each graph run's per-node step traces
-(hawkeye_common.timing, summarised by hawkeye_tools.step_timing) give, per node, CPU per step, its work per step,
+(hawkeye_common.timing, summarised by hawkeye_eval.step_timing) give, per node, CPU per step, its work per step,
 and when after the sim published a step it had its inputs and had answered: so render (the camera's work), image
 transport (from the camera's answer to the detector's inputs), detection, planning, each controller, the plant (the
 sim's work), the recorder and the evaluator. Printed: each lockstep run's mean step time and its ratio to the
@@ -26,7 +26,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from hawkeye_tools.step_timing import print_timing
+from hawkeye_eval.step_timing import print_timing
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {"camera": "config/paper.yaml", "ideal": "config/paper_ideal.yaml", "harsh": "config/harsh.yaml"}

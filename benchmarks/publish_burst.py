@@ -26,7 +26,7 @@ POLICIES = ("other", "nice 10", "batch", "idle")
 
 
 def _start(policy: str) -> None:
-    from hawkeye_tools.bringup import _child_setup
+    from hawkeye_tools.bringup.supervisor import _child_setup
 
     if policy == "nice 10":
         _child_setup("other")
@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.publisher:
         print(" ".join(f"{t:.9f}" for t in publisher(args.topics, args.readers, args.bursts)))
         return 0
-    from hawkeye_tools.bringup import STAGE_POLICY
+    from hawkeye_tools.bringup.plan import STAGE_POLICY
 
     print(f"bursts of {args.topics} messages, {args.readers} readers each spending {args.work_ms:g} ms on a message:")
     for reader_policy in POLICIES:

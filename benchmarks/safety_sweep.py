@@ -13,9 +13,9 @@ distribution of the first two per N, and the scenarios that miss 2.0 m or 1.1 T.
 
 Over the radio (`--delays MS ... --losses PERCENT ...`) every pose report and reference reaches its controller MS
 milliseconds after it was sent, plus or minus a quarter of that (uniform), and is lost with probability PERCENT, each
-draw seeded by the scenario's seed; the controllers run with the launcher's real-time settings
-(hawkeye_tools.bringup.realtime_overrides). Printed per run besides: the delay and loss, t_c / T at +/-0.02 m and the
-steady-state error; then per delay and loss the least separation and how many runs miss 2.0 m or, at +/-0.02 m,
+draw seeded by the scenario's seed; the controllers run at real-time pacing, as the launcher gives it
+(hawkeye_tools.bringup.plan.paced_in_process). Printed per run besides: the delay and loss, t_c / T at +/-0.02 m and
+the steady-state error; then per delay and loss the least separation and how many runs miss 2.0 m or, at +/-0.02 m,
 --max-ratio T.
 
     .venv/bin/python benchmarks/safety_sweep.py [--count 200] [--usvs 4 6 8] [--jobs 2] [--set safety.horizon_s=5]
@@ -36,10 +36,9 @@ import numpy as np
 import yaml
 
 from hawkeye_common.config import from_params
-from hawkeye_common.scenario import read_scenario
 from hawkeye_common.usv import HullConfig, SafetyConfig
 from hawkeye_eval.metrics import bound_paths, min_separation
-from hawkeye_tools.bringup import realtime_overrides
+from hawkeye_tools.bringup.plan import paced_in_process
 from hawkeye_tools.in_process import run_in_process
 from hawkeye_tools.links import Links
 from hawkeye_tools.scenario_generator import HOLD_S, SHAPES, generate, write
@@ -63,7 +62,7 @@ def run_one(job: tuple) -> tuple:
     overrides = {"/sim": {"duration_s": float(math.ceil(1.6 * scenario.bound_s + HOLD_S))}, "/**": shared}
     links = None if delay is None else Links.radio(delay, delay / 4, loss, seed)
     if links is not None:
-        overrides.update(realtime_overrides(read_scenario(path)))
+        overrides["/**"] = {**shared, **paced_in_process("realtime")["/**"]}
     result = run_in_process(path, overrides, log_level="error", links=links)
     metrics, record = result.metrics, result.record
     t_c, bound = metrics["convergence_times_s"]["0.005"], metrics["physical_bound_s"]

@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 
 from hawkeye_common.scenario import load_scenario
-from hawkeye_tools.bringup import metric_differences
+from hawkeye_eval.summary import metric_differences
 from hawkeye_tools.hosts import Hosts, HostsError, environment, unavailable
 from hawkeye_tools.scenario_nodes import scenario_nodes
 

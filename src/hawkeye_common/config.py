@@ -1,5 +1,10 @@
 """Frozen-dataclass configuration: one source of names, defaults, units and docs for ROS parameters.
 
+A field may have a second default for real-time pacing (`param(..., realtime=...)`): a node that takes such a
+config also declares `pacing` (PacingConfig), and the field's default is the one of the pacing it runs with. The
+launcher sets `pacing` and nothing else of the kind, so what a node runs with in real time is its declared defaults,
+which `hawkeye config show --pacing realtime` prints.
+
 A config class is a frozen dataclass whose fields are declared with :func:`param`; its `__post_init__`
 validates values and raises :class:`ConfigError` naming the offending key. Nodes turn such a class into
 declared ROS parameters with :func:`hawkeye_common.ros_params.declare_config`; without a node, :func:`from_params`
@@ -13,6 +18,7 @@ import dataclasses
 import math
 import typing
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
 T = TypeVar("T")
@@ -26,9 +32,16 @@ class ConfigError(ValueError):
         self.key = key
 
 
-def param(default: Any, description: str, units: str = "") -> Any:
-    """A dataclass field that is also a ROS parameter (lists become tuples so the class stays hashable)."""
-    meta = {"description": description, "units": units}
+PACINGS = ("lockstep", "realtime")
+_SAME = object()
+
+
+def param(default: Any, description: str, units: str = "", realtime: Any = _SAME) -> Any:
+    """A dataclass field that is also a ROS parameter (lists become tuples so the class stays hashable); `realtime`:
+    its default under real-time pacing, if that differs."""
+    meta: dict[str, Any] = {"description": description, "units": units}
+    if realtime is not _SAME:
+        meta["realtime"] = realtime
     if isinstance(default, list):
         value = tuple(default)
         return dataclasses.field(default_factory=lambda: value, metadata=meta)
@@ -86,23 +99,46 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     return value
 
 
-def field_default(f: dataclasses.Field) -> Any:
-    """A config field's default value."""
+def field_default(f: dataclasses.Field, pacing: str = "lockstep") -> Any:
+    """A config field's default value under `pacing`."""
+    if pacing == "realtime" and "realtime" in f.metadata:
+        return f.metadata["realtime"]
     return f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
 
 
 def field_description(f: dataclasses.Field) -> str:
-    """A config field's description, its units after it in brackets: what its ROS parameter's descriptor says."""
+    """A config field's description, its units after it in brackets and its real-time default if it has one: what
+    its ROS parameter's descriptor says."""
     units = f.metadata.get("units", "")
-    return f.metadata.get("description", "") + (f" [{units}]" if units else "")
+    text = f.metadata.get("description", "") + (f" [{units}]" if units else "")
+    if "realtime" in f.metadata:
+        text += f" (default {field_default(f)!r} in lockstep, {f.metadata['realtime']!r} in real time)"
+    return text
 
 
-def build_config(cls: type[T], values: Mapping[str, Any], prefix: str = "") -> T:
-    """`cls` from {field name: value} (the defaults for missing fields), each value coerced to its field's type; a
-    ConfigError names the parameter, `prefix` + field."""
+def paced(cls: type) -> bool:
+    """Whether a config class has a field whose default depends on the pacing."""
+    return any("realtime" in f.metadata for f in dataclasses.fields(cls))
+
+
+@dataclass(frozen=True)
+class PacingConfig:
+    """The pacing a node's paced parameters take their defaults for."""
+
+    pacing: str = param("lockstep", "the run's pacing, 'lockstep' or 'realtime': the defaults of the parameters "
+                        "that differ between them (the launcher sets it with the sim's)")
+
+    def __post_init__(self) -> None:
+        require(self.pacing in PACINGS, "pacing", f"must be one of {PACINGS}, got {self.pacing!r}")
+
+
+def build_config(cls: type[T], values: Mapping[str, Any], prefix: str = "", pacing: str = "lockstep") -> T:
+    """`cls` from {field name: value} (the defaults of `pacing` for missing fields), each value coerced to its field's
+    type; a ConfigError names the parameter, `prefix` + field."""
     hints = typing.get_type_hints(cls)
-    kwargs = {f.name: _coerce(prefix + f.name, values[f.name], hints[f.name])
-              for f in dataclasses.fields(cls) if f.init and f.name in values}
+    fields = [f for f in dataclasses.fields(cls) if f.init]
+    values = {**{f.name: field_default(f, pacing) for f in fields if "realtime" in f.metadata}, **values}
+    kwargs = {f.name: _coerce(prefix + f.name, values[f.name], hints[f.name]) for f in fields if f.name in values}
     try:
         return cls(**kwargs)
     except ConfigError as exc:
@@ -115,8 +151,9 @@ def from_params(cls: type[T], params: Mapping[str, Any], prefix: str = "") -> T:
     """`cls` from a flat parameter mapping, as a node declares it: the keys named `prefix` + a field of cls (the
     others are ignored), the defaults for the rest."""
     names = {f.name for f in dataclasses.fields(cls)}
+    pacing = from_params(PacingConfig, params).pacing if paced(cls) else "lockstep"
     return build_config(cls, {key[len(prefix):]: value for key, value in params.items()
-                              if key.startswith(prefix) and key[len(prefix):] in names}, prefix)
+                              if key.startswith(prefix) and key[len(prefix):] in names}, prefix, pacing)
 
 
 class Params(Protocol):
@@ -147,6 +184,8 @@ class RecordingParams(MappingParams):
 
     def config(self, cls: type[T], prefix: str = "") -> T:
         cfg = from_params(cls, self.values, prefix)
+        if paced(cls):
+            self.built.append(("", from_params(PacingConfig, self.values)))
         self.built.append((prefix, cfg))
         return cfg
 

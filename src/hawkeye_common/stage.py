@@ -11,12 +11,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 from rclpy.qos import QoSProfile
 
 from hawkeye_common.config import Params
 from hawkeye_common.topics import STATE_QOS
+
+if TYPE_CHECKING:
+    from hawkeye_common.stage_runner import FramePolicy
 
 
 @dataclass(frozen=True)
@@ -64,20 +67,13 @@ class Stage:
     arrived once); for inputs that do not change from frame to frame, such as camera_info.
     outputs: `step`'s answer, one message per port; re-published as they were when the stamp is re-sent.
     extras: published after the answer, once, off the lockstep's critical path (controller internals for plots).
-    wants_frame_age: the runner sets `frame_age_s`, which a step may call.
-    input_timeout_s: > 0: once the last step taken is older than this on the node's clock, the node publishes
-    `timed_out`'s messages, again and again, until a step is taken (a safe state while inputs do not come).
     latest_only: a node that falls behind skips to its newest complete stamp (real-time pacing); in lockstep, with
     one step in flight, every stamp runs.
-    partial_after_s: > 0: a stamp that has some of its inputs, the first of them this long ago (steady clock), is
-    stepped with those alone (the others taken as lost on their way; `step` gets only the keys that came), and one
-    that has an input of `sufficient` is stepped at once; an input of it that comes after all has the stamp stepped
-    again with it (a correction: `step` is called for the same stamp with more keys, and takes its partial step
-    back). 0: every step has all its inputs, as lockstep needs.
-    sufficient: inputs that carry what the stage needs of the others (the controller's reference carries its pose
-    report), for partial steps.
-    blind_after_s: > 0 (sim time): once nothing has been published for this long (steady clock) and the clock has
-    reached a frame of which nothing has come, the node publishes `blind(stamp)`.
+    policy: None (every stamp is stepped with all its inputs, as lockstep needs), or a
+    hawkeye_common.stage_runner.FramePolicy that has stamps stepped with part of their inputs, answered without a
+    step, or a safe state published (the controller's: hawkeye_control.input_loss).
+    frame_age_s(stamp_ns): wall time (s) since the node's clock reached a stamp: how old that frame's data are now;
+    0 where time stands still until a step is answered (in process, in lockstep). The runner sets it.
     """
 
     name: ClassVar[str]  # the node's name, unless remapped
@@ -88,29 +84,13 @@ class Stage:
         self.latched: dict[Hashable, Port] = {}
         self.outputs: list[Port] = []
         self.extras: list[Port] = []
-        # Wall time (s) since the node's clock reached a stamp: how old that frame's data are now. 0 where time
-        # stands still until a step is answered (in process, in lockstep); a StageRunner measures it if the stage
-        # wants it.
-        self.wants_frame_age = False
         self.frame_age_s: Callable[[int], float] = lambda stamp_ns: 0.0
-        self.input_timeout_s = 0.0
-        self.partial_after_s = 0.0
-        self.sufficient: frozenset[Hashable] = frozenset()
-        self.blind_after_s = 0.0
+        self.policy: FramePolicy | None = None
 
     def step(self, stamp_ns: int, msgs: Mapping[Hashable, Any]) -> Answer | None:
         """The answer to the inputs of `stamp_ns` (keys of `inputs` and `latched`), or None when they are rejected
         (the stage logs why): nothing is published for that stamp."""
         raise NotImplementedError
-
-    def blind(self, stamp_ns: int) -> Sequence[tuple[int, Any]]:
-        """What to publish, as (output index, message), for the frame of `stamp_ns` of which nothing has come
-        (`blind_after_s`): no step is taken."""
-        return ()
-
-    def timed_out(self) -> Sequence[tuple[int, Any]]:
-        """What to publish, as (output index, message), while no step's inputs have come for `input_timeout_s`."""
-        return ()
 
 
 class StageFactory(Protocol):

@@ -69,7 +69,7 @@ class StageNode(HawkeyeNode):
             self._subscribe(port, lambda msg, key=key: self._take(key, msg), raw=port.raw)
         for key, port in stage.latched.items():
             self._subscribe(port, lambda msg, key=key: runner.take_latched(key, msg, self._clock_ns()))
-        # One steady timer, set to the runner's next deadline after every event (partial steps, blind answers).
+        # One steady timer, set to the runner's next deadline after every event (its policy's waits).
         self._timer = self.create_timer(1.0, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._timer.cancel()
         if sim_time:  # a step whose inputs came before its /clock is taken when the clock gets there
@@ -78,9 +78,9 @@ class StageNode(HawkeyeNode):
                 post_callback=lambda _jump: self._on_clock())
         else:
             runner.started(self.get_clock().now().nanoseconds)
-        if stage.input_timeout_s > 0.0:  # on the node's clock: in lockstep, time waits for the inputs
-            self.create_timer(stage.input_timeout_s / 4,
-                              lambda: runner.check_inputs(self.get_clock().now().nanoseconds))
+        if stage.policy is not None and stage.policy.watch_period_s > 0.0:
+            # On the node's clock: in lockstep, time waits for the inputs.
+            self.create_timer(stage.policy.watch_period_s, lambda: runner.watch(self.get_clock().now().nanoseconds))
 
     def _take(self, key: Hashable, msg: Any) -> None:
         self.runner.take(key, msg, self._clock_ns(), time.monotonic_ns())

@@ -1,5 +1,5 @@
 """Where a node's time goes, per step: wall-clock marks per stamp and the process's CPU time, written at exit when
-`HAWKEYE_TRACE_DIR` is set (the launcher sets it; hawkeye_tools.step_timing reads the traces).
+`HAWKEYE_TRACE_DIR` is set (the launcher sets it; hawkeye_eval.step_timing reads the traces).
 
 A mark is the steady clock (CLOCK_MONOTONIC, one clock for every process of the host, so marks of two nodes can be
 compared) at a named point of a step: `ready` (the step's inputs complete), `start` and `end` of the node's work

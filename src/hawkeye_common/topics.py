@@ -17,6 +17,9 @@ EVALUATOR_DONE = "evaluator/step_done"  # std_msgs/Header: the evaluator has eve
 
 # Reliable with room for a slow recorder or evaluator; lockstep itself never has more than one step in flight.
 STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200)
+# What comes over the UAV's radio in real time: best effort, as a reliable stream would hold every later frame back
+# until a lost one is sent again.
+RADIO_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST, depth=200)
 IMAGE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=20)
 # What a publisher or subscription takes to let a params file set its reliability, history and depth, as ROS 2's
 # `qos_overrides` parameters (`qos_overrides./usv_1/pose.subscription.reliability: best_effort`); every stage's

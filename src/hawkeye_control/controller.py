@@ -60,12 +60,18 @@ class Command:
     sighting: Sighting
 
 
+# In real time a reference follows its pose report by the planner's few milliseconds, more on a loaded machine (10 ms
+# answered some lossless frames on a reference carried forward, docs/experiments/faults.md): hence 20 ms before a
+# reference is taken as lost. A blind command waits a little more than the 50 ms between frames, so that a pipeline
+# slower than a frame, whose answers all come late but regularly, is not interrupted by blind commands.
 @dataclass(frozen=True)
 class LatencyConfig:
+    """How the controller deals with time in real time (each default of real-time pacing given with it)."""
+
     compensate_latency: bool = param(False, "act on the pose and reference predicted to when the command reaches "
                                      "the hull: the frame's age once its inputs are complete plus "
-                                     "command_delay_s (real time; off in lockstep, where the sim applies each "
-                                     "command at its frame's time)")
+                                     "command_delay_s (off in lockstep, where the sim applies each command at its "
+                                     "frame's time)", realtime=True)
     command_delay_s: float = param(0.002, "time from the inputs being complete to the command reaching the hull, "
                                    "beyond the frame's age: the controller's own work and the transport", "s")
     partial_after_s: float = param(0.0, "over a lossy radio: answer a frame whose reference came without its pose "
@@ -73,11 +79,12 @@ class LatencyConfig:
                                    "report), and one whose reference has not come this long (steady clock) after "
                                    "the report on the last reference carried forward (`carried_forward`), for at "
                                    "most input_timeout_s; a reference that comes later after all has the frame "
-                                   "answered again with it (real time; 0 = wait for both, as lockstep must)", "s")
+                                   "answered again with it (0 = wait for both, as lockstep must)", "s",
+                                   realtime=0.02)
     blind_after_s: float = param(0.0, "once no command has been sent for this long (steady clock) and the clock has "
                                  "reached a frame of which nothing has come, command on the pose dead-reckoned "
                                  "under the commands sent and the last reference carried forward, without taking "
-                                 "a step (real time; 0 = never, as lockstep must)", "s")
+                                 "a step (0 = never, as lockstep must)", "s", realtime=0.06)
 
     def __post_init__(self) -> None:
         for key in ("command_delay_s", "partial_after_s", "blind_after_s"):

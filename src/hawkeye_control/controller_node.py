@@ -5,13 +5,14 @@ frame it answers), then the sliding surface and the adapted gains R and Pi on
 work is hawkeye_control.controller.ControlLoop over UsvController: `law` picks the fuzzy adaptive terminal SMC
 (default) or a baseline (hawkeye_control.baselines); a USV reported "not seen" is controlled on its dead-reckoned pose
 for at most `predict_horizon_s` (0 by default), then commanded to stop with its controller state held (and not
-published) until it is seen again; `wave_filter.*` acts on the low-frequency part of the position; with
-`compensate_latency` (the launcher's real time) the law and the safety layers act on the hulls predicted to when the
-command reaches its hull, from the frame's age (the steady clock since /clock reached its stamp); with
-`partial_after_s` (the launcher's real time) a frame whose pose report or reference was lost on the radio is answered
-without it, and again with it if it comes late; with `blind_after_s` a frame of which nothing came is commanded on
-the dead-reckoned pose (cmd_vel only: no ack, no step answered). With no inputs for `input_timeout_s` (the planner
-or the detector gone), it commands a stop until they come again. Sees no ground truth."""
+published) until it is seen again; `wave_filter.*` acts on the low-frequency part of the position. With `pacing`
+realtime its defaults are those of a radio that delays and loses messages (LatencyConfig): the pose report and the
+reference are subscribed best effort; `compensate_latency`: the law and the safety layers act on the hulls predicted
+to when the command reaches its hull, from the frame's age (the steady clock since /clock reached its stamp);
+`partial_after_s`: a frame whose pose report or reference was lost on the radio is answered without it, and again
+with it if it comes late; `blind_after_s`: a frame of which nothing came is commanded on the dead-reckoned pose
+(cmd_vel only: no ack, no step answered). With no inputs for `input_timeout_s` (the planner or the detector gone), it
+commands a stop until they come again. Sees no ground truth."""
 
 from __future__ import annotations
 
@@ -23,14 +24,15 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hawkeye_common import conversions as cv
-from hawkeye_common.config import Params
+from hawkeye_common.config import PacingConfig, Params
 from hawkeye_common.stage import Answer, Logger, Port, Stage
 from hawkeye_common.stage_node import run_stage
-from hawkeye_common.topics import CONTROLLER_STATE
+from hawkeye_common.topics import CONTROLLER_STATE, RADIO_QOS, STATE_QOS
 from hawkeye_common.usv import ControlPointConfig, HullConfig, SafetyConfig, UsvLimits
 from hawkeye_control.baselines import ControlLawConfig
 from hawkeye_control.controller import LOST, Command, ControlLoop, LatencyConfig, Sighting, UsvController
 from hawkeye_control.fsmc import FsmcConfig
+from hawkeye_control.input_loss import InputLossPolicy
 from hawkeye_control.prediction import LossConfig
 from hawkeye_control.wave_filter import WaveFilterConfig
 
@@ -41,23 +43,23 @@ class ControllerStage(Stage):
     def __init__(self, params: Params, logger: Logger) -> None:
         super().__init__()
         self.logger = logger
+        radio = RADIO_QOS if params.config(PacingConfig).pacing == "realtime" else STATE_QOS
         loss = params.config(LossConfig)
         core = UsvController(params.config(FsmcConfig), params.config(ControlLawConfig), params.config(UsvLimits),
                              params.config(ControlPointConfig), loss, params.config(WaveFilterConfig, "wave_filter."),
                              params.config(SafetyConfig, "safety."), params.config(HullConfig, "hull."))
         self.latency = params.config(LatencyConfig)
-        self.input_timeout_s = loss.input_timeout_s
-        self.partial_after_s = self.latency.partial_after_s
-        self.sufficient = frozenset({"reference"})  # it carries the pose report (`own`), which comes before it
-        self.blind_after_s = self.latency.blind_after_s
+        # The reference carries the pose report (`own`), which comes before it: it suffices for a step.
+        self.policy = InputLossPolicy(self.latency.partial_after_s, self.latency.blind_after_s,
+                                      frozenset({"reference"}), loss.input_timeout_s, self.blind, self.timed_out)
         # A frame stepped in part is stepped again when the rest comes late: only with partial steps.
-        self.loop = ControlLoop(core, loss.input_timeout_s, corrections=self.partial_after_s > 0.0)
-        self.wants_frame_age = self.latency.compensate_latency
-        if self.wants_frame_age:
+        self.loop = ControlLoop(core, loss.input_timeout_s, corrections=self.latency.partial_after_s > 0.0)
+        if self.latency.compensate_latency:
             logger.info(f"compensating latency: each frame's age + {self.latency.command_delay_s:g} s")
         # Both read from their CDR (hawkeye_common.cdr): rclpy's message objects cost more than the law.
-        self.inputs = {"pose": Port("pose", PoseStamped, raw=True, read=cv.pose2d),
-                       "reference": Port("reference", MultiDOFJointTrajectory, raw=True, read=cv.reference_from_cdr)}
+        self.inputs = {"pose": Port("pose", PoseStamped, radio, raw=True, read=cv.pose2d),
+                       "reference": Port("reference", MultiDOFJointTrajectory, radio, raw=True,
+                                         read=cv.reference_from_cdr)}
         # cmd_vel first: the sim takes a step as answered once the ack has come and cmd_vel matches it.
         self.outputs = [Port("cmd_vel", Twist), Port("lockstep/ack", TwistStamped)]
         self.extras = [Port(f"~/{name}", Vector3Stamped) for name in CONTROLLER_STATE.values()]
@@ -84,6 +86,7 @@ class ControllerStage(Stage):
                       lambda: [cv.vector_stamped(stamp_ns, getattr(out, key)) for key in CONTROLLER_STATE])
 
     def blind(self, stamp_ns: int) -> list[tuple[int, Any]]:
+        """cmd_vel for a frame of which nothing came, worked out without a step (InputLossPolicy)."""
         cmd = self.loop.blind(stamp_ns, self._delay_s(stamp_ns))
         if cmd is None:
             return []
@@ -97,7 +100,8 @@ class ControllerStage(Stage):
             self.logger.warning("own USV not seen: on its predicted pose", throttle_duration_sec=2.0)
 
     def timed_out(self) -> list[tuple[int, Any]]:
-        return [(0, Twist())]  # stop; no ack: no step was answered
+        """The safe state while no inputs come (InputLossPolicy): stop; no ack, as no step was answered."""
+        return [(0, Twist())]
 
 
 def _twist(cmd: Command) -> Twist:

@@ -68,7 +68,13 @@ def parser(complete: bool = False) -> argparse.ArgumentParser:
             importlib.import_module(OFFLINE_VERBS[name]).arguments(verbs.add_parser(name, help=help_text))
         else:
             verbs.add_parser(name, help=help_text, add_help=False)
-    topic = verbs.add_parser("topic", help="topics of the graph").add_subparsers(dest="cmd", required=True)
+    _topic_verbs(verbs.add_parser("topic", help="topics of the graph").add_subparsers(dest="cmd", required=True))
+    _node_verbs(verbs.add_parser("node", help="nodes of the graph").add_subparsers(dest="cmd", required=True))
+    _param_verbs(verbs.add_parser("param", help="parameters of a node").add_subparsers(dest="cmd", required=True))
+    return p
+
+
+def _topic_verbs(topic: Any) -> None:
     t_list = topic.add_parser("list", help="list topics")
     t_list.add_argument("-t", "--show-types", action="store_true", help="also show each topic's type")
     t_list.set_defaults(func=cmd_topic_list)
@@ -93,6 +99,10 @@ def parser(complete: bool = False) -> argparse.ArgumentParser:
     info.set_defaults(func=cmd_topic_info)
     _periodic(topic, "bw", "bandwidth of the serialized messages", cmd_topic_bw, 100,
               "number of messages in the statistics")
+    _topic_pub(topic)
+
+
+def _topic_pub(topic: Any) -> None:
     pub = topic.add_parser("pub", help="publish a message given as YAML")
     pub.add_argument("topic")
     pub.add_argument("message_type", help="e.g. geometry_msgs/msg/Twist")
@@ -109,13 +119,17 @@ def parser(complete: bool = False) -> argparse.ArgumentParser:
                      help="give up waiting for subscriptions / acknowledgements after this many seconds")
     pub.add_argument("--keep-alive", type=float, default=0.1, help="seconds to stay alive after the last message")
     pub.set_defaults(func=cmd_topic_pub)
-    node = verbs.add_parser("node", help="nodes of the graph").add_subparsers(dest="cmd", required=True)
+
+
+def _node_verbs(node: Any) -> None:
     node.add_parser("list", help="list nodes").set_defaults(func=cmd_node_list)
     n_info = node.add_parser("info", help="a node's publishers, subscribers, services and actions")
     n_info.add_argument("node", help="full node name, e.g. /usv_1/controller")
     n_info.add_argument("--include-hidden", action="store_true", help="also show hidden topics and services")
     n_info.set_defaults(func=cmd_node_info)
-    param = verbs.add_parser("param", help="parameters of a node").add_subparsers(dest="cmd", required=True)
+
+
+def _param_verbs(param: Any) -> None:
     for verb, func, help_text, extra in (("list", cmd_param_list, "list parameter names", ()),
                                          ("get", cmd_param_get, "print a parameter's value", ("name",)),
                                          ("set", cmd_param_set, "set a parameter (VALUE is YAML)", ("name", "value")),
@@ -130,7 +144,6 @@ def parser(complete: bool = False) -> argparse.ArgumentParser:
             sub.add_argument("--hide-type", action="store_true", help="print only the value")
         sub.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node's services")
         sub.set_defaults(func=func)
-    return p
 
 
 # Verbs handed over whole, before any ROS context exists: those that work on files, and the live view (a node of

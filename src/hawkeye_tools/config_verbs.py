@@ -2,7 +2,7 @@
 
     hawkeye config generate --seed S [--usvs N] [--shape v|line|ring|grid|random] [-o FILE]
     hawkeye config check FILE
-    hawkeye config show FILE [NODE]
+    hawkeye config show FILE [NODE] [--pacing lockstep|realtime]
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ import importlib
 import sys
 from pathlib import Path
 from typing import Any
+
+from hawkeye_common.config import PACINGS
 
 # verb -> (module, prefix of its `arguments` and `main`)
 VERBS = {"generate": ("hawkeye_tools.scenario_generator", ""), "check": (__name__, "check_"),
@@ -33,15 +35,17 @@ def show_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """`p` with `hawkeye config show`'s arguments."""
     check_arguments(p)
     p.add_argument("node", nargs="?", help="only this node, e.g. /planner or usv_1/controller")
+    p.add_argument("--pacing", choices=PACINGS, help="for a run at this pacing (default: the sim's in the file; "
+                   "the launcher's --realtime is realtime)")
     return p
 
 
-def _checked(verb: str, path: Path) -> Any:
-    """The scenario_check.ScenarioCheck of `path`, or None when it has problems (each on stderr)."""
+def _checked(verb: str, path: Path, pacing: str | None = None) -> Any:
+    """The scenario_check.ScenarioCheck of `path` at `pacing`, or None when it has problems (each on stderr)."""
     from hawkeye_tools.scenario_check import ScenarioError, check_scenario  # after argparse: --help stays fast
 
     try:
-        checked = check_scenario(path)
+        checked = check_scenario(path, pacing)
     except ScenarioError as exc:
         print(f"hawkeye config {verb}: {exc}", file=sys.stderr)
         return None
@@ -72,7 +76,7 @@ def show_main(argv: list[str] | None = None) -> int:
     args = show_arguments(argparse.ArgumentParser(
         prog="hawkeye config show", description="Print the parameters each node of a scenario's graph takes, "
         "with where each value comes from, its description and units, as a params file.")).parse_args(argv)
-    checked = _checked("show", args.file)
+    checked = _checked("show", args.file, args.pacing)
     if checked is None:
         return 2
     only = None

@@ -65,7 +65,7 @@ class InProcessError(RuntimeError):
 @dataclass(frozen=True)
 class InProcessResult:
     """The run's metrics (the evaluator's keys), its per-step record, and with links what each stage did with its
-    inputs (hawkeye_tools.bringup.inputs_summary's form: node -> answers and refusals)."""
+    inputs (hawkeye_eval.step_timing.inputs_summary's form: node -> answers and refusals)."""
 
     metrics: dict
     record: RunRecord
@@ -430,10 +430,11 @@ class _Linked:
     def _clock(self, node: _Node) -> None:
         runner, clock_ns = node.runner, self._clock_ns
         runner.clock(clock_ns, self.now_ns)
-        timeout_ns = round(node.stage.input_timeout_s * 1e9)
-        if timeout_ns > 0 and clock_ns >= node.next_check_ns:  # as the node's timer on its clock
-            node.next_check_ns = clock_ns + timeout_ns // 4
-            runner.check_inputs(clock_ns)
+        policy = node.stage.policy
+        period_ns = 0 if policy is None else round(policy.watch_period_s * 1e9)
+        if period_ns > 0 and clock_ns >= node.next_check_ns:  # as the node's timer on its clock
+            node.next_check_ns = clock_ns + period_ns
+            runner.watch(clock_ns)
         self._arm(node)
 
     def _answered(self, i: int) -> bool:

@@ -56,6 +56,7 @@ class ScenarioCheck:
     path: Path
     nodes: dict[str, dict[str, Declared]]
     problems: list[str]
+    pacing: str = "lockstep"
 
 
 class _Silent:
@@ -110,11 +111,14 @@ def declared_parameters(spec: NodeSpec, values: dict[str, Any]) -> dict[str, tup
     return {**ros, **params.declared(), **qos}
 
 
-def _launcher_sets(bringup: dict) -> dict[str, dict]:
-    """What the launcher sets that a node requires, as a params file that wins over the scenario's."""
-    return {"/evaluator": {"ros__parameters": {"output": SET_BY_LAUNCHER,
-                                               "band_m": float(bringup.get("band_m", DEFAULT_BAND_M))}},
-            "/recorder": {"ros__parameters": {"output": SET_BY_LAUNCHER}}}
+def _launcher_sets(bringup: dict, pacing: str, nodes: list[str]) -> dict[str, dict]:
+    """What the launcher sets that a node requires, as a params file that wins over the scenario's: the outputs, the
+    band and the run's `pacing` (given to each of `nodes`; a node that does not declare it does not take it)."""
+    out: dict[str, dict] = {fqn: {"ros__parameters": {"pacing": pacing}} for fqn in nodes}
+    out["/evaluator"]["ros__parameters"].update(output=SET_BY_LAUNCHER,
+                                                band_m=float(bringup.get("band_m", DEFAULT_BAND_M)))
+    out["/recorder"]["ros__parameters"]["output"] = SET_BY_LAUNCHER
+    return out
 
 
 def _sources(fqn: str, flat: dict[str, dict[str, Any]], launcher: dict) -> dict[str, str]:
@@ -132,11 +136,13 @@ def _unknown(path: Path, key: str, name: str, named: list[str], known: set[str],
             + (f"; did you mean '{close[0]}'?)" if close else ")"))
 
 
-def check_scenario(scenario: Path | Scenario) -> ScenarioCheck:
-    """Every node's parameters from a scenario (or the file at a path), and the file's problems. Raises
-    ScenarioError if a file is not a scenario at all (unreadable, no n_usv, an unknown /bringup key)."""
+def check_scenario(scenario: Path | Scenario, pacing: str | None = None) -> ScenarioCheck:
+    """Every node's parameters from a scenario (or the file at a path) for a run at `pacing` (default: the sim's in
+    the file), and the file's problems. Raises ScenarioError if a file is not a scenario at all (unreadable, no
+    n_usv, an unknown /bringup key)."""
     if not isinstance(scenario, Scenario):
         scenario = read_scenario(scenario)
+    pacing = pacing or str(scenario.parameters_of("/sim").get("pacing", "lockstep"))
     path, data = scenario.path, scenario.data
     perception, n_usv = scenario.perception, scenario.n_usv
     specs = scenario_nodes(perception, n_usv, record=True)
@@ -144,7 +150,7 @@ def check_scenario(scenario: Path | Scenario) -> ScenarioCheck:
     # and the live view, which runs on request.
     others = [s for p in PERCEPTIONS if p != perception for s in scenario_nodes(p, n_usv, record=False)
               if s not in specs] + [FOXGLOVE]
-    launcher = _launcher_sets(scenario.bringup)
+    launcher = _launcher_sets(scenario.bringup, pacing, [s.fully_qualified_name for s in specs + others])
     problems: list[str] = []
     flat: dict[str, dict[str, Any]] = {}  # each good section's parameters by name
     for key in data:
@@ -187,12 +193,12 @@ def check_scenario(scenario: Path | Scenario) -> ScenarioCheck:
                 problems.append(_unknown(path, key, name, named, names, len(named) == len(specs + others)))
             elif name.startswith(QOS_PREFIX) and (why := _qos_problem(name, value)):
                 problems.append(f"{path}: section '{key}': parameter '{name}': {why}")
-    return ScenarioCheck(path, nodes, problems)
+    return ScenarioCheck(path, nodes, problems, pacing)
 
 
-def require_valid(scenario: Path | Scenario) -> ScenarioCheck:
+def require_valid(scenario: Path | Scenario, pacing: str | None = None) -> ScenarioCheck:
     """check_scenario, raising ScenarioError with every problem (one a line) unless there are none."""
-    checked = check_scenario(scenario)
+    checked = check_scenario(scenario, pacing)
     if checked.problems:
         raise ScenarioError("\n".join(checked.problems))
     return checked
@@ -204,9 +210,10 @@ def _yaml_value(value: Any) -> str:
 
 def render(checked: ScenarioCheck, only: list[str] | None = None) -> str:
     """The nodes' effective parameters as a params file, each line's comment its source and description."""
-    lines = [f"# Each node's parameters as {checked.path} sets them; a comment says where a value comes from (the "
+    lines = [f"# Each node's parameters as {checked.path} sets them for a run at {checked.pacing} pacing; a comment says where a value comes from (the "
              f"section, '{LAUNCHER}' or '{DEFAULT}') and what it means.",
-             "# The launcher also sets each run's output paths, start-up waits and, in real time, radio links."]
+             "# The launcher also sets each run's output paths and the sim's start-up waits (in the params file it "
+             "writes beside the summary)."]
     for fqn in only or checked.nodes:
         lines += [f"{fqn}:", "  ros__parameters:"]
         entries = [(f"    {name}: {_yaml_value(d.value)}", f"# {d.source}: {d.description}")

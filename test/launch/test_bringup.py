@@ -54,6 +54,13 @@ def test_short_ideal_run_records_and_summarises(tmp_path):
     assert "/usv_4/reference" in reported and "/evaluator/step_done" in reported and "/diagnostics" in reported
     assert "recorded = published on all" in proc.stdout
     assert "[sim]" in proc.stdout and "[bringup] summary" in proc.stdout
+    # What the launcher gave the nodes is kept beside the summary, named in the output, and is all it gave them.
+    params = tmp_path / "summary.params.yaml"
+    assert summary["parameters"] == str(params) and f"[bringup] the launcher's parameters: {params}" in proc.stdout
+    given = yaml.safe_load(params.read_text())
+    assert given["/sim"]["ros__parameters"]["duration_s"] == 5.0
+    assert {k: v["ros__parameters"] for k, v in given.items() if k.startswith("/usv_")} == {
+        f"/usv_{i}/controller": {"pacing": "lockstep"} for i in range(1, 5)}
     # The bag keeps the scenario, and alone gives the same metrics as the live evaluator (`hawkeye analyze`).
     from hawkeye_bag.layout import bag_scenario
     from hawkeye_eval.analyze import analyze
@@ -160,7 +167,7 @@ def test_ctrl_c_stops_every_node(tmp_path):
 
 def test_a_node_stuck_after_sigint_has_its_stack_logged_then_is_terminated(capsys):
     from hawkeye_common.node_main import STACK_DUMP_SIGNAL
-    from hawkeye_tools.bringup import Child, Launcher
+    from hawkeye_tools.bringup.supervisor import Child, Launcher
 
     # Stands in for a node stuck in its shutdown: it ignores SIGINT and dumps its stack on the launcher's signal.
     stuck = ("import faulthandler, signal, threading\n"
@@ -242,12 +249,13 @@ def test_each_process_takes_its_scheduling_policy(tmp_path):
     import argparse
     import functools
 
-    from hawkeye_tools.bringup import _child_setup, build_children
+    from hawkeye_tools.bringup.plan import processes
+    from hawkeye_tools.bringup.supervisor import _child_setup
     from hawkeye_tools.scenario_nodes import scenario_nodes
 
     specs = scenario_nodes("camera", 2, record=True)
     args = argparse.Namespace(container=["usv_*/controller"], config=ROOT / "config" / "paper.yaml", log_level=None)
-    policies = {c.name: c.policy for c in build_children(args, specs, tmp_path / "overrides.yaml")}
+    policies = {c.name: c.policy for c in processes(args, specs, tmp_path / "overrides.yaml")}
     assert policies == {"recorder": "idle", "evaluator": "idle", "sim": "other", "camera": "batch",
                         "detector": "batch", "planner": "batch", "container_1": "batch"}
     expected = {"other": os.sched_getscheduler(0), "batch": os.SCHED_BATCH, "idle": os.SCHED_IDLE}
@@ -259,7 +267,7 @@ def test_each_process_takes_its_scheduling_policy(tmp_path):
 
 
 def test_containers_group_pipeline_stages_and_refuse_the_rest():
-    from hawkeye_tools.bringup import containers
+    from hawkeye_tools.bringup.plan import containers
     from hawkeye_tools.scenario_nodes import scenario_nodes
 
     specs = scenario_nodes("camera", 3, record=True)
@@ -275,7 +283,7 @@ def test_containers_group_pipeline_stages_and_refuse_the_rest():
 
 
 def test_a_child_that_dies_is_restarted_after_its_delay_and_one_that_keeps_dying_stops_the_run(tmp_path, capsys):
-    from hawkeye_tools.bringup import Child, Launcher, RespawnPolicy
+    from hawkeye_tools.bringup.supervisor import Child, Launcher, RespawnPolicy
 
     marker = tmp_path / "died_once"
     # Dies at its first start, then runs until stopped.
@@ -321,16 +329,14 @@ def test_a_child_that_dies_is_restarted_after_its_delay_and_one_that_keeps_dying
 def test_only_pipeline_stages_respawn():
     import argparse
 
-    from hawkeye_tools.bringup import build_children, mark_respawn
+    from hawkeye_tools.bringup.plan import processes, with_respawn
     from hawkeye_tools.scenario_nodes import scenario_nodes
 
     specs = scenario_nodes("camera", 2, record=True)
     args = argparse.Namespace(container=["usv_*/controller"], config=ROOT / "config" / "paper.yaml", log_level=None)
 
     def marked(patterns):
-        children = build_children(args, specs, Path("overrides.yaml"))
-        mark_respawn(children, patterns)
-        return [c.name for c in children if c.respawn]
+        return [c.name for c in with_respawn(processes(args, specs, Path("overrides.yaml")), patterns) if c.respawn]
 
     assert marked("*") == ["camera", "detector", "planner", "container_1"]
     assert marked("planner,usv_2/controller") == ["planner", "container_1"]  # a container restarts as a whole
@@ -352,7 +358,7 @@ def test_only_pipeline_stages_respawn():
 def test_prefixes_go_before_the_commands_of_the_nodes_they_name():
     import argparse
 
-    from hawkeye_tools.bringup import apply_prefixes, build_children
+    from hawkeye_tools.bringup.plan import processes, with_prefixes
     from hawkeye_tools.scenario_nodes import scenario_nodes
 
     specs = scenario_nodes("ideal", 2, record=False)
@@ -360,9 +366,7 @@ def test_prefixes_go_before_the_commands_of_the_nodes_they_name():
                               log_level=None)
 
     def argv(options):
-        children = build_children(args, specs, Path("overrides.yaml"))
-        apply_prefixes(children, options)
-        return {c.name: c.argv for c in children}
+        return {c.name: c.argv for c in with_prefixes(processes(args, specs, Path("overrides.yaml")), options)}
 
     plain = argv([])
     prefixed = argv(["sim,evaluator=ip netns exec 'the world'", "usv_2/controller=nice -n 5"])
@@ -379,38 +383,58 @@ def test_prefixes_go_before_the_commands_of_the_nodes_they_name():
     assert bad.returncode == 2 and "no node processes to prefix" in bad.stderr
 
 
-def test_in_real_time_the_controllers_take_the_radio_best_effort_and_answer_frames_partly_lost(tmp_path):
+def test_in_real_time_the_launcher_sets_the_pacing_and_the_controllers_take_its_defaults(tmp_path):
+    """--realtime gives `pacing` to the sim and the controllers, and nothing else of theirs: in real time the
+    controllers take the radio best effort and answer frames partly lost by their declared defaults, which `config
+    show --pacing realtime` prints; what the scenario sets itself stays."""
     import argparse
 
     import rclpy
 
     from hawkeye_common.scenario import read_scenario
-    from hawkeye_tools.bringup import BLIND_AFTER_S, PARTIAL_AFTER_S, overrides
+    from hawkeye_tools.bringup.plan import RunFiles, as_params_file, graph_parameters
+    from hawkeye_tools.scenario_check import check_scenario
 
-    scenario = tmp_path / "s.yaml"
+    path = tmp_path / "s.yaml"
     data = yaml.safe_load((ROOT / "config" / "paper_ideal.yaml").read_text())
     data["/**"]["ros__parameters"]["n_usv"] = 2
     data["/usv_2/controller"] = {"ros__parameters": {
         "partial_after_s": 0.05, "qos_overrides": {"/usv_2/pose": {"subscription": {"reliability": "reliable"}}}}}
-    scenario.write_text(yaml.safe_dump(data))
+    path.write_text(yaml.safe_dump(data))
+    scenario = read_scenario(path)
 
-    def controllers(realtime: bool) -> dict:
-        args = argparse.Namespace(config=scenario, duration=None, realtime=realtime, command_delay=0.0, foxglove=None)
-        out = overrides(args, read_scenario(scenario), tmp_path / "m.json", None, ["planner"], [])
-        return {k: v["ros__parameters"] for k, v in out.items() if k.startswith("/usv_")}
+    def launcher_sets(realtime: bool) -> dict:
+        args = argparse.Namespace(realtime=realtime, duration=None, foxglove=None)
+        pacing = "realtime" if realtime else "lockstep"
+        return graph_parameters(args, scenario, check_scenario(scenario, pacing), RunFiles(tmp_path / "s.json"),
+                                ["planner"], [])
 
-    fresh = {"subscription": {"reliability": "best_effort"}}
-    assert controllers(False) == {}  # lockstep: every stream reliable, every frame whole
-    assert controllers(True) == {
-        "/usv_1/controller": {"partial_after_s": PARTIAL_AFTER_S, "blind_after_s": BLIND_AFTER_S,
-                              "qos_overrides": {"/usv_1/pose": fresh, "/usv_1/reference": fresh}},
-        "/usv_2/controller": {"blind_after_s": BLIND_AFTER_S,  # what the scenario sets stays
-                              "qos_overrides": {"/usv_2/reference": fresh}}}
+    for realtime in (False, True):
+        sets = launcher_sets(realtime)
+        pacing = "realtime" if realtime else "lockstep"
+        assert {k: v for k, v in sets.items() if k.startswith("/usv_")} == {
+            f"/usv_{i}/controller": {"pacing": pacing} for i in (1, 2)}
+        assert sets["/sim"]["pacing"] == pacing
+    lockstep, realtime = check_scenario(scenario, "lockstep").nodes, check_scenario(scenario, "realtime").nodes
+
+    def value(nodes: dict, node: str, name: str) -> object:
+        return nodes[node][name].value
+
+    for name, lockstep_value, realtime_value in (("partial_after_s", 0.0, 0.02), ("blind_after_s", 0.0, 0.06),
+                                                 ("compensate_latency", False, True)):
+        assert value(lockstep, "/usv_1/controller", name) == lockstep_value
+        assert value(realtime, "/usv_1/controller", name) == realtime_value
+    radio = "qos_overrides./usv_{i}/{topic}.subscription.reliability"
+    assert value(lockstep, "/usv_1/controller", radio.format(i=1, topic="pose")) == "reliable"
+    assert {value(realtime, "/usv_1/controller", radio.format(i=1, topic=t)) for t in ("pose", "reference")} == {
+        "best_effort"}
+    # What the scenario sets stays.
+    assert value(realtime, "/usv_2/controller", "partial_after_s") == 0.05
+    assert value(realtime, "/usv_2/controller", radio.format(i=2, topic="pose")) == "reliable"
+    assert value(realtime, "/usv_2/controller", radio.format(i=2, topic="reference")) == "best_effort"
     # The file as the launcher writes it is one rcl parses (yaml.safe_dump would write anchors for shared objects).
-    written = tmp_path / "overrides.yaml"
-    args = argparse.Namespace(config=scenario, duration=None, realtime=True, command_delay=0.0, foxglove=None)
-    written.write_text(yaml.safe_dump(overrides(args, read_scenario(scenario), tmp_path / "m.json", None, ["planner"],
-                                                [])))
+    written = tmp_path / "launcher.yaml"
+    written.write_text(yaml.safe_dump(as_params_file(launcher_sets(True))))
     context = rclpy.Context()
     context.init(["--ros-args", "--params-file", str(written)], domain_id=150)
     context.try_shutdown()

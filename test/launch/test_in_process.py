@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message
 
 from hawkeye_bag.layout import mcap_file
 from hawkeye_bag.messages import message_class
-from hawkeye_tools.bringup import RUN_KEYS, metric_differences
+from hawkeye_eval.summary import RUN_KEYS, metric_differences
 
 # Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("domains 160-169")]

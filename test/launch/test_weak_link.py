@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from hawkeye_common.scenario import load_scenario
-from hawkeye_tools.bringup import metric_differences
+from hawkeye_eval.summary import metric_differences
 from hawkeye_tools.hosts import Hosts, environment, unavailable
 from hawkeye_tools.scenario_nodes import scenario_nodes
 

@@ -8,6 +8,7 @@ import importlib
 from pathlib import Path
 
 import pytest
+import yaml
 from rclpy.parameter import Parameter
 
 from conftest import new_context
@@ -17,6 +18,7 @@ from hawkeye_common.scenario import load_scenario
 from hawkeye_common.stage_node import StageNode
 from hawkeye_eval.evaluator_node import EvaluatorNode
 from hawkeye_sim.sim_node import SimNode
+from hawkeye_tools.bringup.plan import as_params_file, paced
 from hawkeye_tools.recorder_node import RecorderNode
 from hawkeye_planner.apf_node import PlannerStage
 from hawkeye_tools.scenario_check import LAUNCHER, SET_BY_LAUNCHER, check_scenario
@@ -40,12 +42,18 @@ def _plain(value):
     return list(value) if isinstance(value, (tuple, list)) else value
 
 
-@pytest.mark.parametrize("scenario", ["harsh.yaml", "paper_ideal.yaml"])
-def test_each_node_declares_what_the_check_says_with_the_same_values(scenario: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("scenario", "pacing"), [("harsh.yaml", "lockstep"), ("paper_ideal.yaml", "lockstep"),
+                                                  ("paper_ideal.yaml", "realtime")])
+def test_each_node_declares_what_the_check_says_with_the_same_values(scenario: str, pacing: str,
+                                                                      tmp_path: Path) -> None:
+    """Given the scenario and the pacing the launcher sets, every node declares what `config show --pacing` says,
+    with the same values: real time's defaults included."""
     path = ROOT / "config" / scenario
-    checked = check_scenario(path)
+    checked = check_scenario(path, pacing)
     assert checked.problems == []
-    ctx = new_context(["--ros-args", "--params-file", str(path)])
+    launcher = tmp_path / "launcher.yaml"
+    launcher.write_text(yaml.safe_dump(as_params_file(paced(checked, pacing))))
+    ctx = new_context(["--ros-args", "--params-file", str(path), "--params-file", str(launcher)])
     bringup, shared = load_scenario(path)
     specs = scenario_nodes(bringup["perception"], shared["n_usv"], record=True)
     assert [s.fully_qualified_name for s in specs] == list(checked.nodes)
@@ -56,7 +64,7 @@ def test_each_node_declares_what_the_check_says_with_the_same_values(scenario: s
                 expected = checked.nodes[spec.fully_qualified_name]
                 assert set(node._parameters) == set(expected), spec.name
                 for name, declared in expected.items():
-                    if declared.source != LAUNCHER:
+                    if declared.source != LAUNCHER or name == "pacing":
                         assert _plain(node.get_parameter(name).value) == _plain(declared.value), (spec.name, name)
                 check_own_sections(node, [str(path)])
             finally:

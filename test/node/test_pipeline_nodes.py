@@ -500,11 +500,10 @@ def test_a_controller_compensating_latency_times_each_frame_from_its_clock(ros_c
     from rosgraph_msgs.msg import Clock
 
     sim_time = Parameter("use_sim_time", value=True)
-    plain = StageNode(ControllerStage, context=ros_context, namespace="usv_1", parameter_overrides=[sim_time])
     node = StageNode(ControllerStage, context=ros_context, namespace="usv_2",
                      parameter_overrides=[sim_time, Parameter("compensate_latency", value=True)])
     driver = rclpy.create_node("driver", context=ros_context)
-    for n in (plain, node, driver):
+    for n in (node, driver):
         executor.add_node(n)
     clock = driver.create_publisher(Clock, topics.CLOCK, 10)
     stamp, later = 1_250_000_000, 1_300_000_000
@@ -518,8 +517,7 @@ def test_a_controller_compensating_latency_times_each_frame_from_its_clock(ros_c
     age = node.stage.frame_age_s(stamp)  # as of the last event, the clock's reaching `later`
     assert 0.02 <= age <= time.monotonic() - before
     assert node.stage.frame_age_s(later + 1) == 0.0  # a stamp its clock has not reached
-    assert not plain.stage.wants_frame_age and plain.stage.frame_age_s(stamp) == 0.0
-    for n in (plain, node, driver):
+    for n in (node, driver):
         n.destroy_node()
 
 
@@ -594,15 +592,15 @@ def test_refused_inputs_are_counted_per_reason_and_leave_the_step_to_the_good_on
 def test_a_controller_restarted_in_the_middle_of_a_run_misses_its_inputs_only_from_its_first_clock(
         ros_context, executor):
     c = _SimTimeController(ros_context, executor, Parameter("input_timeout_s", value=0.5))
-    runner = c.node.runner
-    runner.check_inputs(c.node.get_clock().now().nanoseconds)
-    assert not runner.timed_out  # no /clock yet: no time has gone by
+    runner, policy = c.node.runner, c.node.stage.policy
+    runner.watch(c.node.get_clock().now().nanoseconds)
+    assert not policy.timed_out  # no /clock yet: no time has gone by
     c.at(15_000_000_000)  # it joins the run at 15 s
-    runner.check_inputs(c.node.get_clock().now().nanoseconds)
-    assert not runner.timed_out
+    runner.watch(c.node.get_clock().now().nanoseconds)
+    assert not policy.timed_out
     c.at(15_600_000_000)
-    runner.check_inputs(c.node.get_clock().now().nanoseconds)
-    assert runner.timed_out
+    runner.watch(c.node.get_clock().now().nanoseconds)
+    assert policy.timed_out
     spin_until(executor, lambda: c.cmds and c.cmds[-1] == Twist())
 
 

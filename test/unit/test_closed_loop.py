@@ -15,10 +15,9 @@ import yaml
 
 from hawkeye_common import conversions as cv
 from hawkeye_common import topics
-from hawkeye_common.scenario import read_scenario
 from hawkeye_eval import metrics
 from hawkeye_eval.evaluate import RunRecord
-from hawkeye_tools.bringup import realtime_overrides
+from hawkeye_tools.bringup.plan import paced_in_process
 from hawkeye_tools.in_process import run_in_process
 from hawkeye_tools.links import Links
 
@@ -297,7 +296,7 @@ def test_over_a_late_lossy_radio_the_formation_holds_and_the_run_is_its_seeds() 
     blind when nothing came; the formation is within 2 cm by 1.3 times its bound and holds there (measured: 7.2 mm).
     The same seed gives the same run."""
     path = CONFIG / "paper_ideal.yaml"
-    overrides = realtime_overrides(read_scenario(path))
+    overrides = paced_in_process("realtime")
     first = run_in_process(path, overrides, links=Links.radio(100, 25, 30, 3), log_level="error")
     m = first.metrics
     assert m["convergence_times_s"]["0.02"] <= 1.3 * m["physical_bound_s"]

@@ -15,7 +15,7 @@ from hawkeye_common.config import ConfigError, MappingParams
 from hawkeye_common.scene import AppearanceConfig
 from hawkeye_perception.detector import DetectorConfig, check_colours, colour_margins
 from hawkeye_perception.detector_node import detector_hulls
-from hawkeye_tools import bringup
+from hawkeye_tools.bringup import main as bringup
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULTS = DetectorConfig()

@@ -13,8 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hawkeye_common.scenario import read_scenario
-from hawkeye_tools.bringup import realtime_overrides
+from hawkeye_tools.bringup.plan import paced_in_process
 from hawkeye_tools.in_process import run_in_process
 from hawkeye_tools.links import Links
 from hawkeye_tools.scenario_generator import HOLD_S, SHAPES, generate, write
@@ -51,7 +50,7 @@ def test_over_a_late_lossy_radio_generated_scenarios_keep_their_hulls_apart(seed
     path = tmp_path / f"scenario_{seed}.yaml"
     write(scenario, path)
     overrides = {"/sim": {"duration_s": float(math.ceil(1.2 * scenario.bound_s))},
-                 **realtime_overrides(read_scenario(path))}
+                 **paced_in_process("realtime")}
     links = Links.radio(delay_ms, delay_ms / 4, loss_percent, seed)
     metrics = run_in_process(path, overrides, log_level="error", links=links).metrics
     assert metrics["min_separation_m"] >= MIN_SEPARATION_M, (seed, n, shape, delay_ms, loss_percent)

@@ -1,4 +1,4 @@
-"""Step traces (hawkeye_common.timing) and what the launcher makes of them (hawkeye_tools.step_timing), against
+"""Step traces (hawkeye_common.timing) and what the launcher makes of them (hawkeye_eval.step_timing), against
 traces built by hand; and the settings every process starts with (hawkeye_common.dds, hawkeye_common.memory)."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pytest
 
 from hawkeye_common.dds import NETWORK_PROFILES_FILE, PROFILES_FILE, default_environment
 from hawkeye_common.timing import StepTrace, trace_file
-from hawkeye_tools.step_timing import load_traces, timing_summary
+from hawkeye_eval.step_timing import load_traces, timing_summary
 
 MS = 1_000_000
 STEP = 50 * MS  # ns of sim time a step
