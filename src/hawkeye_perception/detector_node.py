@@ -23,7 +23,8 @@ from hawkeye_common.scene import AppearanceConfig, CameraConfig
 from hawkeye_common.stage import Answer, Logger, Port, Stage
 from hawkeye_common.usv import HullConfig
 from hawkeye_common.stage_node import run_stage
-from hawkeye_perception.detector import ColourDetector, DetectorConfig, check_colours
+from hawkeye_perception.colours import check_colours
+from hawkeye_perception.detector import ColourDetector, DetectorConfig
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The hull colours' separability check (hawkeye_perception.detector.check_colours), the detector node's start-up
+"""The hull colours' separability check (hawkeye_perception.colours.check_colours), the detector node's start-up
 check built on it (detector_node.detector_hulls) and the launcher's, which stop a scenario whose colours the detector
 cannot tell apart before any node starts, with one line naming the two hulls, the key and the file."""
 
@@ -13,7 +13,8 @@ import yaml
 from hawkeye_common.appearance import DEFAULT_HULL_COLOURS, DEFAULT_SEA_RGB, HullAppearance, default_hulls
 from hawkeye_common.config import ConfigError, MappingParams
 from hawkeye_common.scene import AppearanceConfig
-from hawkeye_perception.detector import DetectorConfig, check_colours, colour_margins
+from hawkeye_perception.colours import check_colours, colour_margins
+from hawkeye_perception.detector import DetectorConfig
 from hawkeye_perception.detector_node import detector_hulls
 from hawkeye_tools import bringup
 

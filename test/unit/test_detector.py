@@ -258,7 +258,7 @@ def test_seeds_from_the_pixels_off_the_sea_match_the_whole_image_search(seed: in
     """Few pixels off the sea: seeds come from the exact test on those alone; many: a projection of the whole image
     thins them first. Both must give the same seeds and detections, also for colours at the edge of a hull's
     seeds."""
-    import hawkeye_perception.detector as detector_module
+    import hawkeye_perception.segmentation as segmentation
 
     rng = np.random.default_rng(seed)
     states = random_layout(rng)
@@ -277,11 +277,12 @@ def test_seeds_from_the_pixels_off_the_sea_match_the_whole_image_search(seed: in
             image[rows + dr, cols + dc] = np.rint(colours).astype(np.uint8)
     seeds, found = {}, {}
     for share in (0.0, 1.0):
-        monkeypatch.setattr(detector_module, "_SPARSE_SHARE", share)
+        monkeypatch.setattr(segmentation, "_SPARSE_SHARE", share)
         detector = ColourDetector(INTR, HULLS, SEA)
         calls: list[list[tuple[np.ndarray, np.ndarray]]] = []
-        original = detector._claimed
-        detector._claimed = lambda i, s, *a: (calls.append(s), original(i, s, *a))[1]  # type: ignore[method-assign]
+        finder = detector._seed_finder
+        original = finder.find
+        finder.find = lambda image: (calls.append(original(image)), calls[-1])[1]  # type: ignore[method-assign]
         found[share] = detector.detect(image, CAM, camera_rotation())
         seeds[share] = calls[0]
     as_sets = {share: [set(zip(r.tolist(), c.tolist())) for r, c in seeds[share]] for share in seeds}
@@ -293,7 +294,7 @@ def test_seeds_from_the_pixels_off_the_sea_match_the_whole_image_search(seed: in
 
 
 def test_channel_medians_are_numpys() -> None:
-    from hawkeye_perception.detector import channel_medians
+    from hawkeye_perception.colours import channel_medians
 
     rng = np.random.default_rng(1)
     for n in (1, 2, 7, 16384):

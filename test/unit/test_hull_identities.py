@@ -28,7 +28,7 @@ NOISY = RenderConfig(n_usv=N, noise_std_dn=2.0)
 PARKED = np.column_stack((UAV[0] + 22.0 * np.cos(np.arange(N) * 2.0 * math.pi / N),
                           UAV[1] + 22.0 * np.sin(np.arange(N) * 2.0 * math.pi / N), np.arange(N) * 0.7))
 # The pairs of default colours nearest to being taken for each other (the smallest margins of
-# hawkeye_perception.detector.colour_margins: rose and red, rose and magenta, spring green and green, spring
+# hawkeye_perception.colours.colour_margins: rose and red, rose and magenta, spring green and green, spring
 # green and cyan), and two of the paper's four.
 CLOSE_PAIRS = [(0, 7), (3, 7), (1, 6), (4, 6), (0, 1), (2, 3)]
 Frame = list[float | None]
