@@ -1,6 +1,6 @@
 """The pixel box around projected points: the image region a renderer samples for a hull or the occluder.
 
-Shared by :mod:`hawkeye_sim.renderer` and :mod:`hawkeye_sim.occluder`, so neither imports the other for it.
+Shared by :mod:`hawkeye_sim.hull_sampling` and :mod:`hawkeye_sim.occluder`, so neither imports the other for it.
 """
 
 from __future__ import annotations

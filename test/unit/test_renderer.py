@@ -306,24 +306,24 @@ def test_a_still_hull_is_sampled_only_along_its_outline_with_every_sample_as_bef
                             beam_m=float(rng.uniform(0.3, 1.5)), marker_fraction=float(rng.uniform(0.1, 0.5)))
              for _ in range(4)]
     renderer = HawkEyeRenderer(INTR, hulls, SEA, supersample=int(rng.integers(2, 9)))
-    n = renderer._lattice.shape[0]
+    n = renderer.sampler.lattice.shape[0]
     skipped = 0
     for k in range(40):
         cam = np.array([0.0, 0.0, rng.uniform(8.0, 60.0)])
         rot = camera_rotation(*rng.uniform(-0.3, 0.3, 2), rng.uniform(-math.pi, math.pi))
         states = np.column_stack((rng.uniform(-20, 20, 4), rng.uniform(-20, 20, 4), rng.uniform(-4, 4, 4)))
         for hull, state in zip(hulls, states):
-            box = renderer._pixel_box(hull, state, cam, rot)
+            box = renderer.sampler.pixel_box(hull, state, cam, rot)
             if box is None:
                 continue
-            ground = renderer._box_samples(box, cam, rot)
+            ground = renderer.sampler.box_samples(box, cam, rot)
             dx, dy = ground[:, 0] - state[0], ground[:, 1] - state[1]
             c, s = math.cos(state[2]), math.sin(state[2])
             along, across = c * dx + s * dy, -s * dx + c * dy
             on = (np.abs(across) <= 0.5 * hull.beam_m) & (np.abs(along) <= 0.5 * hull.length_m)
             bow = along >= 0.5 * hull.length_m - hull.marker_fraction * hull.length_m
             shape = (box[1] - box[0], box[3] - box[2], n)
-            body, marker = renderer._sample_masks(hull, state, box, cam, rot)
+            body, marker = renderer.sampler.sample_masks(hull, state, box, cam, rot)
             np.testing.assert_array_equal(body, (on & ~bow).reshape(shape))
             np.testing.assert_array_equal(marker, (on & bow).reshape(shape))
             skipped += int(np.all(body | marker, axis=2).sum() + np.all(~(body | marker), axis=2).sum())
