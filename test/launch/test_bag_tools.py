@@ -20,7 +20,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Image
 
 from hawkeye_bag.writer import BagWriter
-from hawkeye_tools.bag_tools import format_info, read_info
+from hawkeye_tools.bag_info import format_info, read_info
 from hawkeye_tools.recorder_node import RecorderNode
 
 # Multi-process runs; the module's tests share fixed DDS domains, so they run in one pytest-xdist worker.
@@ -150,7 +150,7 @@ def test_a_recorder_killed_with_sigkill_leaves_its_completed_chunks_readable(tmp
     # reindex makes it whole: a finished file with every message of its completed chunks, and its metadata.yaml.
     from rosbags.rosbag2 import Reader
 
-    from hawkeye_tools.bag_tools import reindex
+    from hawkeye_tools.bag_reindex import reindex
 
     out = subprocess.run([sys.executable, "-m", "hawkeye_tools.bag_tools", "reindex", str(bag)], capture_output=True,
                          text=True)

@@ -368,7 +368,7 @@ def test_bag_record_records_until_ctrl_c(chatter, tmp_path):
 
     from rclpy.duration import Duration
 
-    from hawkeye_tools.bag_tools import read_info
+    from hawkeye_tools.bag_info import read_info
 
     node = rclpy.create_node("cli_record_source", context=chatter)
     pub = node.create_publisher(Twist, "/cli_record", 50)

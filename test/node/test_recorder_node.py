@@ -305,7 +305,7 @@ def test_process_sigint_takes_in_everything_delivered_before_it_finishes(tmp_pat
     """A burst acknowledged by the recorder's reader just before SIGINT is all in the bag, and so is the
     publisher's final report: `bag info` finds published = recorded."""
     from hawkeye_common.node_main import HawkeyeNode
-    from hawkeye_tools.bag_tools import read_info
+    from hawkeye_tools.bag_info import read_info
 
     bag_dir = tmp_path / "burst"
     proc = _recorder_process(f"output:={bag_dir}")

@@ -263,7 +263,7 @@ def test_writer_misuse_is_reported(tmp_path: Path) -> None:
 
 
 def test_bag_info_compares_recorded_with_published_counts():
-    from hawkeye_tools.bag_tools import BagInfo, TopicInfo, format_info
+    from hawkeye_tools.bag_info import BagInfo, TopicInfo, format_info
 
     topics = [TopicInfo("/a", "std_msgs/msg/String", 3), TopicInfo("/b", "std_msgs/msg/String", 2),
               TopicInfo("/rosout", "rcl_interfaces/msg/Log", 7)]
@@ -282,7 +282,7 @@ def test_bag_info_compares_recorded_with_published_counts():
 
 def test_bag_info_reads_every_prefix_of_a_bag_the_messages_of_its_whole_chunks(tmp_path: Path) -> None:
     """A file cut anywhere (a recorder killed, or read while it writes), even inside its magic or empty."""
-    from hawkeye_tools.bag_tools import read_info
+    from hawkeye_tools.bag_info import read_info
 
     with BagWriter(tmp_path / "whole", chunk_size=200) as bag:
         bag.add_topic("/cmd", "geometry_msgs/msg/Twist", QOS)
