@@ -119,7 +119,7 @@ def test_sim_holds_the_first_step_until_waited_nodes_announce_and_the_recorder_s
             watcher.create_subscription(pub.msg_type, pub.topic_name, lambda _m: None, STATE_QOS)
     spin_until(executor, lambda: len(odom) >= 1)
     assert checks[-1] == []
-    assert sim._started
+    assert sim.core.started
 
 
 def test_a_recorder_limited_to_some_topics_holds_the_first_step_for_those_alone(ros_context, executor) -> None:
@@ -131,10 +131,10 @@ def test_a_recorder_limited_to_some_topics_holds_the_first_step_for_those_alone(
     executor.add_node(watcher)
     watcher.announce_ready()
     spin_until(executor, lambda: sim.barrier.pending() == ["/watcher on /clock"])
-    assert not sim._started
+    assert not sim.core.started
     clock = _listen(watcher, ClockMsg, "/clock", 10)
     spin_until(executor, lambda: len(clock) >= 1)
-    assert sim._started
+    assert sim.core.started
 
 
 def test_a_container_names_its_members_as_module_stage_and_node():

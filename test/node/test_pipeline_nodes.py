@@ -27,7 +27,8 @@ from hawkeye_common.topics import STATE_QOS
 from hawkeye_control.controller_node import ControllerStage
 from hawkeye_planner.apf_node import PlannerStage
 from hawkeye_sim.ideal_sensor_node import IdealSensorStage
-from hawkeye_sim.sim_node import TOO_MANY_COMMANDS, SimNode
+from hawkeye_sim.sim_node import SimNode
+from hawkeye_sim.world import TOO_MANY_COMMANDS
 
 SLOTS = np.array([[-5.0, -5.0], [-10.0, 10.0], [-10.0, -10.0], [-5.0, 5.0]])
 
@@ -342,7 +343,7 @@ def _run_sim_at_1_mps(ros_context, executor, *params: Parameter, strays: int = 0
 def test_sim_steps_in_lockstep_and_finishes(ros_context, executor):
     sim, gt = _run_sim_at_1_mps(ros_context, executor)
     assert sim.finished.result() == 0
-    assert sim.plant.k == 10 and sim.stale_commands == 0
+    assert sim.plant.k == 10 and sim.core.stale == 0
     # 10 steps of 0.05 s at 1 m/s (the first step may have been re-sent, never integrated twice)
     np.testing.assert_allclose(sim.plant.usv[0], [0.5, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(sim.plant.usv[1], [0.0, 5.5, math.pi / 2], atol=1e-12)
@@ -359,7 +360,7 @@ def test_the_sim_takes_at_most_max_commands_per_step_of_each_usv(ros_context, ex
     assert sim.finished.result() == 0 and sim.plant.k == 10
     np.testing.assert_allclose(sim.plant.usv[0], [0.5, 0.0, 0.0], atol=1e-12)  # as without the strays
     refused = sim.refused[("/" + topics.cmd_vel(1), TOO_MANY_COMMANDS)]
-    assert 5 * 10 <= refused <= 5 * 11 + 5 * sim.resends  # the last step's answer may come after its publication
+    assert 5 * 10 <= refused <= 5 * 11 + 5 * sim.core.resends  # the last step's answer may come after its publication
 
 
 def test_sim_with_fossen_dynamics_and_waves_moves_the_hulls_as_the_core_does(ros_context, executor):
@@ -470,7 +471,7 @@ def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
         return stamp < 100_000_000
 
     sim = _observed_sim(ros_context, executor, 1.0, observes)
-    spin_until(executor, lambda: sim.resends >= 3 and sim.plant.k == 3)
+    spin_until(executor, lambda: sim.core.resends >= 3 and sim.plant.k == 3)
     # One step behind: step 3 came once the observer had step 1; step 4 needs step 2, which it did not take in.
     assert sim.plant.k == 3 and not sim.finished.done()
     assert set(observed) == {0, 50_000_000}
@@ -479,7 +480,7 @@ def test_sim_waits_for_its_observer_in_lockstep(ros_context, executor):
 def test_the_run_ends_only_once_its_observer_has_the_last_step(ros_context, executor):
     take_last = [False]
     sim = _observed_sim(ros_context, executor, 0.1, lambda stamp: stamp < 100_000_000 or take_last[0])
-    spin_until(executor, lambda: sim.resends >= 2)
+    spin_until(executor, lambda: sim.core.resends >= 2)
     assert sim.plant.k == 2 and not sim.finished.done()  # the last step (0.1 s) answered, but not observed
     take_last[0] = True  # the next re-send of the last step is observed
     spin_until(executor, lambda: sim.finished.done())
@@ -492,7 +493,7 @@ def test_realtime_sim_counts_every_unanswered_step_as_stale(ros_context, executo
     executor.add_node(sim)
     spin_until(executor, sim.finished.done)
     # Nobody answers: each of the 7 states (t = 0 .. 0.3 s) was followed by a step on the last (zero) commands.
-    assert sim.plant.k == 6 and sim.stale_commands == 2 * 7
+    assert sim.plant.k == 6 and sim.core.stale == 2 * 7
     np.testing.assert_array_equal(sim.plant.usv[:, :2], [[0.0, 0.0], [0.0, 5.0]])
 
 

@@ -17,7 +17,8 @@ from std_msgs.msg import Header
 
 from hawkeye_common import conversions as cv
 from hawkeye_common.readiness import PUB, PUB_MATCHED, SUB, SUB_MATCHED
-from hawkeye_sim.sim_node import AHEAD_OF_STEP, SimNode
+from hawkeye_sim.run_core import AHEAD_OF_STEP, REJOIN_WAIT_S
+from hawkeye_sim.sim_node import SimNode
 
 STEP_NS = 50_000_000
 FUZZ = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -112,8 +113,6 @@ def test_a_step_a_restarted_node_rejoins_at_waits_until_the_observer_has_taken_i
     """The observer may match the new node's publisher after the sim has: had the sim gone on once the observer
     had the step before, the observer would miss the node's answer, never report the step, and hold back the next
     one for good."""
-    from hawkeye_sim.sim_node import REJOIN_WAIT_S
-
     sim = SimNode(context=ros_context, parameter_overrides=[
         Parameter("duration_s", value=0.5), Parameter("lockstep_timeout_s", value=600.0),
         Parameter("observer_topic", value="evaluator/step_done"), Parameter("wait_for_nodes", value="/usv_2/ctl"),
@@ -127,10 +126,10 @@ def test_a_step_a_restarted_node_rejoins_at_waits_until_the_observer_has_taken_i
         _answer(sim, 1.0)
         _answer(sim, 1.0)
         _observe(sim, 0)
-        assert sim.plant.k == 2 and sim.resends == 0
-        sim._sent_at -= 2 * REJOIN_WAIT_S  # step 2 has waited: the node died and came back
+        assert sim.plant.k == 2 and sim.core.resends == 0
+        sim.core.sent_ns -= 2 * round(REJOIN_WAIT_S * 1e9)  # step 2 has waited: the node died and came back
         sim._on_ready(announcement)
-        assert sim.resends == 1  # re-sent at once
+        assert sim.core.resends == 1  # re-sent at once
         _answer(sim, 1.0)
         _observe(sim, STEP_NS)
         assert sim.plant.k == 2  # answered, but not yet observed

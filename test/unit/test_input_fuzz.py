@@ -16,7 +16,8 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from hawkeye_common import cdr
 from hawkeye_common.lockstep import StampJoin
-from hawkeye_tools.in_process import InProcessGraph, _as_port
+from hawkeye_tools.in_process import InProcessGraph
+from hawkeye_tools.in_process_stages import as_port
 
 ROOT = Path(__file__).resolve().parents[2]
 FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -100,14 +101,14 @@ def test_a_port_refuses_what_it_cannot_read_and_its_stage_takes_what_it_reads(gr
     node = next(n for n in g.nodes if n.spec.name == name)
     ports = {**node.stage.inputs, **node.stage.latched}
     topics = {**node.inputs, **node.latched}
-    good = {k: ports[k].take(_as_port(first[t], ports[k])) for k, t in topics.items()}
+    good = {k: ports[k].take(as_port(first[t], ports[k])) for k, t in topics.items()}
 
     @FUZZ
     @given(st.data())
     def check(data: st.DataObject) -> None:
         key = data.draw(st.sampled_from(sorted(ports, key=str)))
         port = ports[key]
-        msg = data.draw(fuzzed(_as_port(first[topics[key]], port), port.msg_type, port.raw))
+        msg = data.draw(fuzzed(as_port(first[topics[key]], port), port.msg_type, port.raw))
         if port.raw:
             try:
                 cdr.header_stamp_ns(msg)
