@@ -22,7 +22,7 @@ BLIND_WARN_S = 0.25
 
 
 class BagCounts(Protocol):
-    """What a recording summary takes of a bag (hawkeye_tools.bag_tools.BagInfo)."""
+    """What a recording summary takes of a bag (hawkeye_tools.bag_info.BagInfo)."""
 
     message_count: int
     topics: Any  # each with .name and .count

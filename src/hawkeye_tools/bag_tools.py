@@ -24,8 +24,7 @@ from datetime import datetime
 from pathlib import Path
 
 from hawkeye_bag.messages import MessageDefinitionError
-# BagInfo is not used here: the launcher imports it, with read_info, from this module.
-from hawkeye_tools.bag_info import BagError, BagInfo, format_info, read_info  # noqa: F401
+from hawkeye_tools.bag_info import BagError, format_info, read_info
 from hawkeye_tools.bag_play import play
 from hawkeye_tools.bag_reindex import reindex
 

@@ -18,7 +18,7 @@ from hawkeye_common.scenario import Scenario, ScenarioError, read_scenario
 from hawkeye_common.timing import TRACE_DIR_ENV
 from hawkeye_eval.step_timing import inputs_summary, load_traces, timing_summary
 from hawkeye_eval.summary import finish_summary, recording_summary, report
-from hawkeye_tools.bag_tools import read_info
+from hawkeye_tools.bag_info import read_info
 from hawkeye_tools.bringup import plan
 from hawkeye_tools.bringup.args import parse_args
 from hawkeye_tools.bringup.supervisor import RESTART_WINDOW_S, Child, Launcher, RespawnPolicy, watch
