@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 from rclpy.qos import QoSProfile
 
-from hawkeye_common.config import Params
+from hawkeye_common.config import Params, param, require_nonnegative
 from hawkeye_common.topics import STATE_QOS
 
 if TYPE_CHECKING:
@@ -99,3 +99,21 @@ class StageFactory(Protocol):
     name: ClassVar[str]
 
     def __call__(self, params: Params, logger: Logger) -> Stage: ...
+
+
+@dataclass(frozen=True)
+class InputConfig:
+    """How far ahead of its clock a stage node takes what it is sent."""
+
+    max_stamp_lead_s: float = param(0.5, "an input stamped further ahead of the node's clock is refused: on sim "
+                                    "time, what a step's messages may run ahead of its /clock; on the system clock, "
+                                    "how far the clocks of the hosts may disagree", "s")
+
+    def __post_init__(self) -> None:
+        require_nonnegative(self, "max_stamp_lead_s")
+
+
+def build_stage(factory: StageFactory, params: Params, log: Logger) -> tuple[Stage, InputConfig]:
+    """The stage and the input settings a stage node takes from `params`: every parameter it declares but the
+    `qos_overrides` of its ports."""
+    return factory(params, log), params.config(InputConfig)

@@ -12,38 +12,18 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Hashable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 
 from hawkeye_common import topics
-from hawkeye_common.config import Params, param, require_nonnegative
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
-from hawkeye_common.stage import Answer, Logger, Port, Stage, StageFactory
+from hawkeye_common.stage import Answer, Port, StageFactory, build_stage
 from hawkeye_common.stage_runner import StageRunner
 
 _MIN_WAIT_NS = 100_000  # the timer's shortest wait: a deadline already past is polled at once
-
-
-@dataclass(frozen=True)
-class InputConfig:
-    """How far ahead of its clock a stage node takes what it is sent."""
-
-    max_stamp_lead_s: float = param(0.5, "an input stamped further ahead of the node's clock is refused: on sim "
-                                    "time, what a step's messages may run ahead of its /clock; on the system clock, "
-                                    "how far the clocks of the hosts may disagree", "s")
-
-    def __post_init__(self) -> None:
-        require_nonnegative(self, "max_stamp_lead_s")
-
-
-def build_stage(factory: StageFactory, params: Params, log: Logger) -> tuple[Stage, InputConfig]:
-    """The stage and the input settings a stage node takes from `params`: every parameter it declares but the
-    `qos_overrides` of its ports."""
-    return factory(params, log), params.config(InputConfig)
 
 
 class StageNode(HawkeyeNode):

@@ -41,7 +41,7 @@ from hawkeye_common.ros_params import NodeParams
 from hawkeye_common.stage_runner import MALFORMED
 from hawkeye_eval.metrics import formation_errors
 from hawkeye_planner.formation import FormationConfig
-from hawkeye_tools.recorder_node import subscription_qos
+from hawkeye_tools.recording import subscription_qos
 
 NODE_NAME = "foxglove"
 SCENE_TOPIC = "/hawkeye/scene"

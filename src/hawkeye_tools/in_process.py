@@ -44,7 +44,7 @@ from hawkeye_sim.world import World, configure
 from hawkeye_tools.in_process_linked import LinkedRun
 from hawkeye_tools.in_process_stages import InProcessError, InProcessResult, Tap, as_port, build, in_order, type_name
 from hawkeye_tools.links import Links
-from hawkeye_tools.recorder_node import RecorderConfig, qos_profile_dict
+from hawkeye_tools.recording import RecorderConfig, qos_profile_dict
 from hawkeye_tools.scenario_nodes import scenario_nodes
 
 __all__ = ["MAX_COMMAND_DELAY_S", "InProcessError", "InProcessGraph", "InProcessResult", "Tap", "run_in_process"]

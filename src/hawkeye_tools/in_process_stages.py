@@ -1,5 +1,5 @@
 """The stages of an in-process run (hawkeye_tools.in_process): each built from its node's parameters as its node
-builds it (hawkeye_common.stage_node.build_stage), its ports' topics resolved as rcl resolves them, in an order where
+builds it (hawkeye_common.stage.build_stage), its ports' topics resolved as rcl resolves them, in an order where
 each runs after the producers of its inputs; how a port takes a published message; what a run gives."""
 
 from __future__ import annotations
@@ -14,8 +14,7 @@ from rclpy.logging import LoggingSeverity, get_logger
 from rclpy.serialization import deserialize_message, serialize_message
 
 from hawkeye_common.config import MappingParams
-from hawkeye_common.stage import Port, Stage
-from hawkeye_common.stage_node import build_stage
+from hawkeye_common.stage import Port, Stage, build_stage
 from hawkeye_common.stage_runner import StageRunner
 from hawkeye_common.throttled_log import ThrottledLogger
 from hawkeye_eval.evaluate import RunRecord

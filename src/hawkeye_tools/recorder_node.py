@@ -15,116 +15,29 @@ import re
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.expand_topic_name import expand_topic_name
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    LivelinessPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-)
 from rclpy.timer import Timer
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from hawkeye_common.topics import CLOCK, DIAGNOSTICS, NODE_READY
-from hawkeye_common.config import ConfigError, Params, param, require, require_nonnegative, require_positive
+from hawkeye_common.config import ConfigError
 from hawkeye_common.node_main import HawkeyeNode, run
 from hawkeye_common.ros_params import NodeParams
 from hawkeye_bag.messages import MessageDefinitionError, message_class
 from hawkeye_bag.writer import BagWriter, offered_qos_yaml
+from hawkeye_tools.recording import RecorderConfig, configure, qos_profile_dict, subscription_qos
 
 NODE_NAME = "recorder"
-COMPRESSIONS = ("none", "lz4", "zstd")
 # Every node publishes these; recording them is wanted even though this node publishes them too.
 _SHARED_TOPICS = frozenset({"/rosout", "/parameter_events", DIAGNOSTICS, NODE_READY})
 # Stopping: the queues count as drained after this many spins in a row that bring no message.
 _IDLE_SPINS = 3
-
-
-@dataclass(frozen=True)
-class RecorderConfig:
-    """Parameters of the recorder node."""
-
-    output: str = param("", "bag directory to create; must not exist or be empty")
-    topics: tuple[str, ...] = param([], "topics to record; empty records every topic in the graph")
-    compression: str = param("lz4", "MCAP chunk compression: none, lz4 or zstd (lz4 keeps up with 400 camera "
-                             "frames/s and shrinks them about 200 times: benchmarks/recorder_throughput.py)")
-    discovery_period_s: float = param(0.2, "period of the poll that finds new topics", "s")
-    flush_period_s: float = param(1.0, "wall time between writes of what is buffered to the file: a recorder that "
-                                  "is killed (SIGKILL) loses at most this much, which `hawkeye bag reindex` then "
-                                  "makes a whole bag of; 0: written only as each chunk fills", "s")
-    regex: str = param("", "record only the topics a search with this regular expression finds in their fully "
-                       "qualified names (with `topics` too: either), as ros2 bag record -e; empty: no such limit")
-    exclude_regex: str = param("", "record no topic a search with this regular expression finds in its fully "
-                               "qualified name, as ros2 bag record --exclude-regex; empty: none excluded")
-    exclude_topics: tuple[str, ...] = param([], "topics not to record, as ros2 bag record --exclude-topics")
-    scenario_file: str = param("", "the run's scenario params file, kept in the bag (an attachment of its name, "
-                               "which custom_data hawkeye.scenario names) for an analysis of the bag alone; "
-                               "empty keeps none")
-
-    def __post_init__(self) -> None:
-        require(bool(self.output.strip()), "output", "must name the bag directory to write, got an empty string")
-        require(
-            self.compression in COMPRESSIONS,
-            "compression",
-            f"must be one of {', '.join(COMPRESSIONS)}, got {self.compression!r}",
-        )
-        require_positive(self, "discovery_period_s")
-        require_nonnegative(self, "flush_period_s")
-        for key in ("topics", "exclude_topics"):
-            names = getattr(self, key)
-            require(all(name.strip() for name in names), key, f"topic names must be non-empty, got {list(names)!r}")
-        for key in ("regex", "exclude_regex"):
-            try:
-                re.compile(getattr(self, key))
-            except re.error as exc:
-                raise ConfigError(key, f"not a regular expression: {exc}") from None
-
-
-def configure(params: Params) -> RecorderConfig:
-    """The recorder node's parameters (all it declares)."""
-    return params.config(RecorderConfig)
-
-
-def _duration_yaml(ns: int) -> dict[str, int]:
-    """rmw_time_t as rosbag2 writes it; the infinite duration (INT64_MAX ns) becomes {9223372036, 854775807}."""
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def qos_profile_dict(qos: QoSProfile) -> dict[str, Any]:
-    """A publisher's QoS in rosbag2's metadata version-9 form (policies as strings, durations as {sec, nsec})."""
-    return {
-        "history": HistoryPolicy(int(qos.history)).short_key,
-        "depth": int(qos.depth),
-        "reliability": ReliabilityPolicy(int(qos.reliability)).short_key,
-        "durability": DurabilityPolicy(int(qos.durability)).short_key,
-        "deadline": _duration_yaml(qos.deadline.nanoseconds),
-        "lifespan": _duration_yaml(qos.lifespan.nanoseconds),
-        "liveliness": LivelinessPolicy(int(qos.liveliness)).short_key,
-        "liveliness_lease_duration": _duration_yaml(qos.liveliness_lease_duration.nanoseconds),
-        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
-    }
-
-
-def subscription_qos(publishers: list[TopicEndpointInfo]) -> QoSProfile:
-    """Keep-all QoS that matches every publisher: reliable unless some publisher is best effort, transient-local
-    only when all publishers are (rosbag2's adaptation), volatile otherwise."""
-    reliable = all(int(p.qos_profile.reliability) == ReliabilityPolicy.RELIABLE for p in publishers)
-    latched = bool(publishers) and all(
-        int(p.qos_profile.durability) == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers
-    )
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_ALL,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
 
 
 class RecorderNode(HawkeyeNode):

@@ -23,8 +23,7 @@ from hawkeye_common import topics
 from hawkeye_common.config import ConfigError, RecordingParams
 from hawkeye_common.scenario import (PERCEPTIONS, Scenario, ScenarioError, flattened, matches, parameters_of,
                                      read_scenario)
-from hawkeye_common.stage import Port
-from hawkeye_common.stage_node import build_stage
+from hawkeye_common.stage import Port, build_stage
 from hawkeye_eval.evaluate import DEFAULT_BAND_M
 from hawkeye_tools.scenario_nodes import FOXGLOVE, NodeSpec, scenario_nodes
 

@@ -1,6 +1,7 @@
 """The packages' import contracts (pyproject.toml, [tool.importlinter]): each stage package imports only
 hawkeye_common and itself, so that a boat's computer installs its controller without the simulator; the world's step
-and the run core import no rclpy; the tools import nothing of the sim's and the evaluator's node modules."""
+and the run core import no rclpy; the tools import nothing of the sim's, the evaluator's and the stages' node
+modules."""
 
 from __future__ import annotations
 
@@ -29,7 +30,8 @@ def _forbidden(source: str) -> set[str]:
 
 def test_the_contracts_keep_the_run_core_pure_and_the_tools_off_the_node_modules() -> None:
     assert all("rclpy" in _forbidden(module) for module in PURE)
-    assert {"hawkeye_sim.sim_node", "hawkeye_eval.evaluator_node"} <= _forbidden("hawkeye_tools")
+    assert {"hawkeye_sim.sim_node", "hawkeye_eval.evaluator_node",
+            "hawkeye_common.stage_node"} <= _forbidden("hawkeye_tools")
 
 
 def test_the_world_step_and_the_run_core_load_no_rclpy() -> None:
