@@ -58,7 +58,9 @@ def scene(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return uav, vel, states, rates
 
 
-def run(name: str, frames: int) -> None:
+def measure(name: str, frames: int) -> dict[str, float | int]:
+    """Configuration `name` of CONFIGS over `frames` frames from t = 20 s, 0.5 s apart: ms a frame to render and to
+    detect, the detector's position error (RMS and max, m, over the hulls it reported) and the sightings missing."""
     cfg = RenderConfig(**CONFIGS[name])
     camera = CameraConfig()
     sim = CameraSimulator(cfg, camera, default_hulls(4), DEFAULT_SEA_RGB, RandomSea(SEA))
@@ -83,19 +85,22 @@ def run(name: str, frames: int) -> None:
             else:
                 errors.append(math.hypot(det.x - state[0], det.y - state[1]))
     err = np.asarray(errors) if errors else np.array([math.nan])
-    print(f"{name:14s} render {1e3 * render_s / frames:6.1f} ms/frame   detect {1e3 * detect_s / frames:6.1f} "
-          f"ms/frame   error RMS {1e3 * math.sqrt(np.mean(err ** 2)):6.1f} mm, max {1e3 * err.max():6.1f} mm   "
-          f"missing {missing}/{4 * frames}")
+    return {"render_ms": 1e3 * render_s / frames, "detect_ms": 1e3 * detect_s / frames,
+            "error_rms_m": float(math.sqrt(np.mean(err ** 2))), "error_max_m": float(err.max()), "missing": missing,
+            "sightings": 4 * frames}
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=40)
     p.add_argument("--only", nargs="*", choices=list(CONFIGS), default=list(CONFIGS))
-    args = p.parse_args()
+    args = p.parse_args(argv)
     print(f"512x512, supersample 8, {args.frames} frames per configuration, t = 20 .. {20 + 0.5 * args.frames} s")
     for name in args.only:
-        run(name, args.frames)
+        r = measure(name, args.frames)
+        print(f"{name:14s} render {r['render_ms']:6.1f} ms/frame   detect {r['detect_ms']:6.1f} ms/frame   error RMS "
+              f"{1e3 * r['error_rms_m']:6.1f} mm, max {1e3 * r['error_max_m']:6.1f} mm   missing "
+              f"{r['missing']}/{r['sightings']}", flush=True)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@
 For a planner's reference (with the USV's own hull and two neighbours), an odometry and a pose report. Writing:
 the message built from its numbers with rclpy's classes and `serialize_message`, against the bytes written from
 the numbers. Reading: `deserialize_message` and the conversion to numpy (hawkeye_common.conversions), against the
-same conversion from the bytes. Best of 5 repeats, in microseconds a message; each row's figures come from one run.
+same conversion from the bytes. Best of 5 repeats, in microseconds of this thread's CPU a message (other processes
+on a shared machine do not count); each row's figures come from one run.
 
     .venv/bin/python benchmarks/messages.py [--number 2000]
 """
@@ -12,6 +13,7 @@ same conversion from the bytes. Best of 5 repeats, in microseconds a message; ea
 from __future__ import annotations
 
 import argparse
+import time
 import timeit
 from collections.abc import Callable
 from typing import Any
@@ -81,7 +83,24 @@ def _cases() -> list[Case]:
 
 
 def _us(stmt: Callable[[], Any], number: int) -> float:
-    return min(timeit.repeat(stmt, number=number, repeat=5)) / number * 1e6
+    return min(timeit.repeat(stmt, timer=time.thread_time, number=number, repeat=5)) / number * 1e6
+
+
+Row = tuple[str, int, float, float, float, float]
+
+
+def figures(number: int) -> list[Row]:
+    """Per message: (name, its bytes, us to write it through rclpy, as CDR bytes, us to read it through rclpy, from
+    the bytes), each the best of 5 repeats of `number` calls."""
+    rows = []
+    for name, msg_type, write, build, convert, read in _cases():
+        data = write()
+        if deserialize_message(serialize_message(build()), msg_type) != deserialize_message(data, msg_type):
+            raise RuntimeError(f"the {name} built with rclpy's classes is not the one written as bytes")
+        rows.append((name, len(data), _us(lambda: serialize_message(build()), number), _us(write, number),
+                     _us(lambda: convert(deserialize_message(data, msg_type)), number),
+                     _us(lambda: read(data), number)))
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,14 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--number", type=int, default=2000, help="calls per repeat")
     args = parser.parse_args(argv)
     print("us a message     bytes  write: rclpy   cdr   read: rclpy   cdr")
-    for name, msg_type, write, build, convert, read in _cases():
-        data = write()
-        if deserialize_message(serialize_message(build()), msg_type) != deserialize_message(data, msg_type):
-            raise RuntimeError(f"the {name} built with rclpy's classes is not the one written as bytes")
-        figures = (_us(lambda: serialize_message(build()), args.number), _us(write, args.number),
-                   _us(lambda: convert(deserialize_message(data, msg_type)), args.number),
-                   _us(lambda: read(data), args.number))
-        print(f"{name:16s} {len(data):5d}  {figures[0]:11.1f} {figures[1]:5.1f}  {figures[2]:10.1f} {figures[3]:5.1f}")
+    for name, size, *us in figures(args.number):
+        print(f"{name:16s} {size:5d}  {us[0]:11.1f} {us[1]:5.1f}  {us[2]:10.1f} {us[3]:5.1f}")
     return 0
 
 

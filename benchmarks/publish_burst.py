@@ -91,16 +91,19 @@ def publisher(topics: int, readers: int, bursts: int) -> list[float]:
     return times
 
 
-def row(args: argparse.Namespace, reader_policy: str, publisher_policy: str) -> str:
+def burst_ms(reader_policy: str, publisher_policy: str, bursts: int = 200, topics: int = 4, readers: int = 3,
+             work_ms: float = 1.0) -> tuple[float, float]:
+    """(p50, p90) ms of a burst, the readers started under `reader_policy` and the publisher under
+    `publisher_policy` (POLICIES, or a launcher policy name), in this process's ROS_DOMAIN_ID."""
     import numpy as np
 
-    seconds = args.bursts * 0.05 + 40.0
-    argv = [sys.executable, __file__, "--reader", "--topics", str(args.topics), "--work-ms", str(args.work_ms),
+    seconds = bursts * 0.05 + 40.0
+    argv = [sys.executable, __file__, "--reader", "--topics", str(topics), "--work-ms", str(work_ms),
             "--seconds", str(seconds)]
-    procs = [subprocess.Popen(argv, preexec_fn=functools.partial(_start, reader_policy)) for _ in range(args.readers)]
+    procs = [subprocess.Popen(argv, preexec_fn=functools.partial(_start, reader_policy)) for _ in range(readers)]
     try:
-        out = subprocess.run([sys.executable, __file__, "--publisher", "--topics", str(args.topics), "--readers",
-                              str(args.readers), "--bursts", str(args.bursts)], capture_output=True, text=True,
+        out = subprocess.run([sys.executable, __file__, "--publisher", "--topics", str(topics), "--readers",
+                              str(readers), "--bursts", str(bursts)], capture_output=True, text=True,
                              preexec_fn=functools.partial(_start, publisher_policy), timeout=seconds + 60.0)
         if out.returncode != 0:
             raise RuntimeError(f"the publisher failed:\n{out.stderr[-2000:]}")
@@ -111,7 +114,7 @@ def row(args: argparse.Namespace, reader_policy: str, publisher_policy: str) -> 
         for proc in procs:
             proc.wait(timeout=30)
     p50, p90 = np.percentile(times, [50, 90])
-    return f"  readers {reader_policy:8s} publisher {publisher_policy:6s}  burst p50 {p50:6.3f} ms, p90 {p90:6.3f} ms"
+    return float(p50), float(p90)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -137,7 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bursts of {args.topics} messages, {args.readers} readers each spending {args.work_ms:g} ms on a message:")
     for reader_policy in POLICIES:
         for publisher_policy in ("other", STAGE_POLICY):
-            print(row(args, reader_policy, publisher_policy), flush=True)
+            p50, p90 = burst_ms(reader_policy, publisher_policy, args.bursts, args.topics, args.readers, args.work_ms)
+            print(f"  readers {reader_policy:8s} publisher {publisher_policy:6s}  burst p50 {p50:6.3f} ms, p90 "
+                  f"{p90:6.3f} ms", flush=True)
     return 0
 
 

@@ -4,6 +4,7 @@ recorder in its own process, and prints published vs recorded counts, messages/s
 the bag's size on disk.
 
     .venv/bin/python benchmarks/recorder_throughput.py [--rates 20 50 100 200] [--frames 300] [--content noise]
+        [--compression none lz4 zstd] [--domain-id 201]
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Image
 
 from hawkeye_common import conversions as cv
+from hawkeye_common.dds import default_environment
 from hawkeye_common.topics import IMAGE_QOS
 
-DOMAIN = 201
+DOMAIN = 201  # the default --domain-id
 
 
 def camera_frames(content: str, count: int = 40) -> list[np.ndarray]:
@@ -48,14 +50,19 @@ def camera_frames(content: str, count: int = 40) -> list[np.ndarray]:
     return frames
 
 
-def run(rate_hz: float, frames: int, compression: str, workdir: Path, content: list[np.ndarray]) -> dict:
+def run(rate_hz: float, frames: int, compression: str, workdir: Path, content: list[np.ndarray],
+        domain_id: int = DOMAIN) -> dict:
+    """`frames` of `content` published at `rate_hz` and recorded with `compression` into a bag in `workdir`: the
+    counts published and recorded, the recorded messages and MB of image data a second, the bag's MB on disk."""
     bag = workdir / f"bag_{int(rate_hz)}_{compression}"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # The graph's DDS settings on this side too (the recorder takes them itself): a frame in shared memory.
+    default_environment()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec = subprocess.Popen([sys.executable, "-m", "hawkeye_tools.recorder_node", "--ros-args", "-p",
                             f"output:={bag}", "-p", "topics:=['/bench/image']", "-p", f"compression:={compression}"],
                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = rclpy.Context()
-    ctx.init(domain_id=DOMAIN)
+    ctx.init(domain_id=domain_id)
     node = rclpy.create_node("bench_camera", context=ctx)
     pub = node.create_publisher(Image, "/bench/image", IMAGE_QOS)
     ex = SingleThreadedExecutor(context=ctx)
@@ -88,19 +95,20 @@ def run(rate_hz: float, frames: int, compression: str, workdir: Path, content: l
             "bag_MB": size_mb}
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rates", type=float, nargs="+", default=[20.0, 50.0, 100.0, 200.0])
     p.add_argument("--frames", type=int, default=300)
     p.add_argument("--compression", nargs="+", default=["none", "lz4", "zstd"])
     p.add_argument("--content", choices=["camera", "noise"], default="camera", help="what the frames show")
-    args = p.parse_args()
+    p.add_argument("--domain-id", type=int, default=DOMAIN)
+    args = p.parse_args(argv)
     content = camera_frames(args.content)
     print(f"{'rate Hz':>8} {'compr.':>7} {'published':>9} {'recorded':>8} {'msg/s':>8} {'MB/s':>8} {'bag MB':>8}")
     with tempfile.TemporaryDirectory() as tmp:
         for compression in args.compression:
             for rate in args.rates:
-                r = run(rate, args.frames, compression, Path(tmp), content)
+                r = run(rate, args.frames, compression, Path(tmp), content, args.domain_id)
                 print(f"{r['rate_hz']:8.0f} {compression:>7} {r['published']:9d} {r['recorded']:8d} "
                       f"{r['recorded_msgs_per_s']:8.1f} {r['recorded_MB_per_s']:8.1f} {r['bag_MB']:8.1f}",
                       flush=True)

@@ -27,8 +27,10 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import multiprocessing
 import tempfile
 import time
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -75,6 +77,34 @@ def run_one(job: tuple) -> tuple:
             ratio(metrics["convergence_times_s"]["0.02"], bound), metrics["steady_state_max_error_m"])
 
 
+def sweep(seeds: Iterable[int], usvs: Sequence[int], shapes: Sequence[str],
+          radio_runs: Sequence[tuple[float | None, float | None]] = ((None, None),), shared: dict | None = None,
+          jobs: int = 2, on_result: Callable[[tuple], None] | None = None) -> list[tuple]:
+    """run_one's figures of each seed's scenario (seed s: N and shape the combination (s - 1) mod their count of
+    `usvs` and `shapes`) once per (delay ms, loss %) of `radio_runs` ((None, None): in lockstep), `shared`
+    parameters over every node's, in `jobs` processes; `on_result` is called with each as it comes."""
+    combos = list(itertools.product(usvs, shapes))
+    results = []
+    # Fresh interpreters, not forks: a caller with DDS threads (a test's process) would fork them mid-lock.
+    spawn = multiprocessing.get_context("spawn")
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(jobs, mp_context=spawn) as pool:
+        todo = [(seed, *combos[(seed - 1) % len(combos)], tmp, shared or {}, d, x) for seed in seeds
+                for d, x in radio_runs]
+        for r in pool.map(run_one, todo):
+            results.append(r)
+            if on_result is not None:
+                on_result(r)
+    return results
+
+
+def _print_run(r: tuple) -> None:
+    seed, n, shape, sep, t_ratio, ways, _, delay, loss, ratio02, steady = r
+    over = "" if delay is None else (f"  delay {delay:5.0f} ms  loss {loss:4.0f} %  t_c(0.02) / T "
+                                     f"{ratio02:6.3f}  steady {steady * 1e3:7.2f} mm")
+    print(f"seed {seed:4d}  N {n}  {shape:6s}  min separation {sep:6.3f} m  t_c / T {t_ratio:6.3f}  "
+          f"bound's paths {ways:6.3f} m{over}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--count", type=int, default=200)
@@ -101,19 +131,9 @@ def main(argv: list[str] | None = None) -> int:
         if not sep:
             parser.error(f"--set takes NAME=VALUE, got {item!r}")
         shared[name] = yaml.safe_load(value)
-    combos = list(itertools.product(args.usvs, args.shapes))
     start = time.monotonic()
-    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.jobs) as pool:
-        seeds = args.seeds or range(args.first_seed, args.first_seed + args.count)
-        jobs = [(seed, *combos[(seed - 1) % len(combos)], tmp, shared, d, x) for seed in seeds for d, x in radio_runs]
-        results = []
-        for r in pool.map(run_one, jobs):
-            results.append(r)
-            seed, n, shape, sep, t_ratio, ways, _, delay, loss, ratio02, steady = r
-            over = "" if delay is None else (f"  delay {delay:5.0f} ms  loss {loss:4.0f} %  t_c(0.02) / T "
-                                             f"{ratio02:6.3f}  steady {steady * 1e3:7.2f} mm")
-            print(f"seed {seed:4d}  N {n}  {shape:6s}  min separation {sep:6.3f} m  t_c / T {t_ratio:6.3f}  "
-                  f"bound's paths {ways:6.3f} m{over}", flush=True)
+    seeds = args.seeds or range(args.first_seed, args.first_seed + args.count)
+    results = sweep(seeds, args.usvs, args.shapes, radio_runs, shared, args.jobs, on_result=_print_run)
     print(f"{len(results)} runs in {time.monotonic() - start:.0f} s")
     if args.delays:
         for delay, loss in radio_runs:

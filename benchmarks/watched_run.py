@@ -18,15 +18,15 @@ ROOT = Path(__file__).resolve().parents[1]
 @contextlib.contextmanager
 def watched_run(bringup_args: list[str], domain_id: int, node_name: str, log: Path | None = None
                 ) -> Iterator[tuple[subprocess.Popen, object, object]]:
-    """`scripts/bringup.py BRINGUP_ARGS --domain-id DOMAIN_ID` started (its output to `log`, else only its stderr
-    shown), and a node `node_name` in a context of that domain with an executor: yields (launcher, node, executor).
-    On leaving, waits for the launcher to end (its exit code is then `launcher.returncode`) and shuts the node
-    down."""
+    """The launcher (hawkeye_tools.bringup, which `scripts/bringup.py` runs) started with `BRINGUP_ARGS --domain-id
+    DOMAIN_ID` (its output to `log`, else only its stderr shown), and a node `node_name` in a context of that domain
+    with an executor: yields (launcher, node, executor). On leaving, waits for the launcher to end (its exit code is
+    then `launcher.returncode`) and shuts the node down."""
     default_environment()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    argv = [sys.executable, str(ROOT / "scripts" / "bringup.py"), *bringup_args, "--domain-id", str(domain_id)]
+    argv = [sys.executable, "-m", "hawkeye_tools.bringup", *bringup_args, "--domain-id", str(domain_id)]
     out = log.open("w") if log else None
     launcher = subprocess.Popen(argv, cwd=ROOT, stdout=out or subprocess.DEVNULL,
                                 stderr=subprocess.STDOUT if out else None)

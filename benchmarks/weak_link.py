@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def bringup_argv(args: argparse.Namespace, summary: Path, bag: Path, prefixes: list[str]) -> list[str]:
-    return [sys.executable, str(ROOT / "scripts" / "bringup.py"), "--config", str(args.config), "--summary",
+    return [sys.executable, "-m", "hawkeye_tools.bringup", "--config", str(args.config), "--summary",
             str(summary), "--bag", str(bag), "--domain-id", str(args.domain_id),
             *(["--duration", str(args.duration)] if args.duration else []),
             *(["--realtime"] if args.pacing == "realtime" else []), *prefixes]
