@@ -6,6 +6,8 @@ one process, one BLAS thread (as the launcher runs the nodes), and prints ms per
 detection, plus the detector's position error (RMS, max) and the frames a hull was reported missing.
 
     .venv/bin/python benchmarks/camera_render.py [--frames 40] [--only paper harsh]
+
+Checked by test/bench/test_camera_accuracy.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

@@ -16,6 +16,8 @@ reports its step time as a ratio to this one, measured in the same run (absolute
     .venv/bin/python benchmarks/chain_floor.py [--steps 400] [--executor events|single] [--small] [--domain-id 42]
 
 `--small` sends a 1-pixel image instead of the frame. Exit status 1 if the chain did not finish within --timeout s.
+
+test/bench/test_step_time.py measures the graph's step over this floor (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

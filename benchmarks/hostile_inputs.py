@@ -11,6 +11,8 @@ node's count of refused messages per topic and reason (its last /diagnostics rep
 
     .venv/bin/python benchmarks/hostile_inputs.py [--config config/paper_ideal.yaml] [--duration 60] [--start 15]
         [--for 15] [--rate 50] [--types TYPE ...] [--domain-id 94] [--summary PATH] [--log PATH]
+
+Checked by test/bench/test_hostile_inputs.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

@@ -8,6 +8,8 @@ scenario: the median ratio, and whether every run of both gave the same summary 
 
     .venv/bin/python benchmarks/in_process.py [--scenarios config/paper_ideal.yaml config/paper.yaml] [--runs 3]
         [--duration S]
+
+Checked by test/bench/test_in_process_speedup.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

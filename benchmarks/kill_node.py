@@ -9,6 +9,8 @@ approach of two hulls.
 
     .venv/bin/python benchmarks/kill_node.py [--node planner] [--at 15] [--config config/paper_ideal.yaml]
         [--duration 60] [--pacing realtime|lockstep] [--signal KILL] [--domain-id 95] [--summary PATH] [--log PATH]
+
+Checked by test/bench/test_node_restart.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ the real-time runs (one process per node, then with the UAV's stages and the USV
 commands, the camera's rate and the steady-state error.
 
     .venv/bin/python benchmarks/latency.py [--duration 20] [--realtime-duration 60] [--json results/latency.json]
+
+Its lockstep ratios are checked by test/bench/test_step_time.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

@@ -8,6 +8,8 @@ same conversion from the bytes. Best of 5 repeats, in microseconds of this threa
 on a shared machine do not count); each row's figures come from one run.
 
     .venv/bin/python benchmarks/messages.py [--number 2000]
+
+Checked by test/bench/test_message_codec.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

@@ -8,6 +8,8 @@ core do not. Each row starts the readers with one policy, through the launcher's
 default policy and under the pipeline's (STAGE_POLICY).
 
     .venv/bin/python benchmarks/publish_burst.py [--bursts 200] [--readers 3] [--work-ms 1.0] [--domain-id 93]
+
+Checked by test/bench/test_publish_burst_policy.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@ the bag's size on disk.
 
     .venv/bin/python benchmarks/recorder_throughput.py [--rates 20 50 100 200] [--frames 300] [--content noise]
         [--compression none lz4 zstd] [--domain-id 201]
+
+Checked by test/bench/test_recorder_keeps_up.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

@@ -20,6 +20,8 @@ the steady-state error; then per delay and loss the least separation and how man
 
     .venv/bin/python benchmarks/safety_sweep.py [--count 200] [--usvs 4 6 8] [--jobs 2] [--set safety.horizon_s=5]
     .venv/bin/python benchmarks/safety_sweep.py --count 50 --usvs 4 5 6 7 8 --delays 0 50 100 200 --losses 0 30 50
+
+Checked by test/bench/test_keeping_clear_sweep.py (`python3 scripts/test.py -m bench`).
 """
 
 from __future__ import annotations

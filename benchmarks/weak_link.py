@@ -10,6 +10,9 @@ every metric. Needs root (CI runs as root; Debian: apt-get install iproute2 ipta
 
     sudo .venv/bin/python benchmarks/weak_link.py --loss 30 [--pacing realtime|lockstep] [--config config/paper.yaml]
         [--duration S] [--single-host] [--summary PATH] [--bag DIR] [--domain-id 96] [--log PATH]
+
+Its lockstep comparison is checked by test/bench/test_weak_link_equality.py (`python3 scripts/test.py -m
+bench`).
 """
 
 from __future__ import annotations
