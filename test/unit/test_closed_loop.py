@@ -151,7 +151,8 @@ def test_harsh_dynamics_hold_the_formation_in_waves_and_current(harsh_run: RunRe
     in an H_s 0.3 m sea and a turning current, on a gentle sine, the controllers acting on wave-filtered positions,
     for the scenario's 90 s. The formation holds within 0.23 m: the waves alone move a hull that holds the path
     exactly by 0.21 m, 0.17 m of it across the path, where it has no thrust, and wave groups by 0.20 m more
-    (benchmarks/harsh_floor.py; docs/experiments/harsh.md, "What limits the error: the waves' own motion")."""
+    (docs/experiments/scripts/harsh_floor.py; docs/experiments/harsh.md, "What limits the error: the waves' own
+    motion")."""
     run = harsh_run
     assert yaml.safe_load(HARSH.read_text())["/sim"]["ros__parameters"]["usv_dynamics"] == "fossen"
     errors = _errors(run)

@@ -8,7 +8,8 @@ receives. Prints per run: stale commands, image stamp to command (p50, p99 ms), 
 with the view, the CPU (ms per wall second) of the bridge and of the client, and the frames and bytes the client
 received per second. With `--skip RE` each round has a third run whose client shows every channel but those RE finds.
 
-    .venv/bin/python benchmarks/foxglove_view.py [--rounds 2] [--duration 60] [--skip image_raw] [--config F]
+    .venv/bin/python docs/experiments/scripts/foxglove_view.py [--rounds 2] [--duration 60] [--skip image_raw]
+        [--config F]
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from pathlib import Path
 
 from websockets.sync.client import connect
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 IMAGE = "/uav/camera/image_raw"
 
 
@@ -107,7 +108,7 @@ def one_run(config: Path, duration: float, view: bool, domain: int, skip: re.Pat
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
     summary = Path(tempfile.mkdtemp()) / "summary.json"
-    cmd = [sys.executable, str(ROOT / "scripts" / "bringup.py"), "--config", str(config), "--realtime",
+    cmd = [sys.executable, "-m", "hawkeye_tools.bringup", "--config", str(config), "--realtime",
            "--no-record", "--duration", str(duration), "--domain-id", str(domain), "--summary", str(summary)]
     viewer = None
     if view:

@@ -14,7 +14,7 @@ turn could take away: it knows the true orbital velocity of the water ahead of e
 gives, and turns the hull so that its speed cancels the part across the path (yaw rate within the scenario's limit)
 and takes the part along the path off its speed.
 
-    .venv/bin/python benchmarks/harsh_floor.py [--config config/harsh.yaml] [--seeds 1 2 3 4] [--hs 0.2]
+    .venv/bin/python docs/experiments/scripts/harsh_floor.py [--config config/harsh.yaml] [--seeds 1 2 3 4] [--hs 0.2]
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from hawkeye_planner.formation import FormationConfig
 from hawkeye_sim.fossen import FossenUsvConfig, FossenUsvs
 from hawkeye_sim.sea import RandomSea, SeaConfig
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 STEP_S = 0.05
 WINDOW_S = 20.0
 WAVE_S = 4.0  # what a moving average over this removes: the waves as met (periods of 2-5 s)
