@@ -10,6 +10,9 @@ every metric. Needs root (CI runs as root; Debian: apt-get install iproute2 ipta
 
     sudo .venv/bin/python benchmarks/weak_link.py --loss 30 [--pacing realtime|lockstep] [--config config/paper.yaml]
         [--duration S] [--single-host] [--summary PATH] [--bag DIR] [--domain-id 96] [--log PATH]
+
+Its lockstep comparison is checked by test/bench/test_weak_link_equality.py (`python3 scripts/test.py -m
+bench`).
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def bringup_argv(args: argparse.Namespace, summary: Path, bag: Path, prefixes: list[str]) -> list[str]:
-    return [sys.executable, str(ROOT / "scripts" / "bringup.py"), "--config", str(args.config), "--summary",
+    return [sys.executable, "-m", "hawkeye_tools.bringup", "--config", str(args.config), "--summary",
             str(summary), "--bag", str(bag), "--domain-id", str(args.domain_id),
             *(["--duration", str(args.duration)] if args.duration else []),
             *(["--realtime"] if args.pacing == "realtime" else []), *prefixes]
