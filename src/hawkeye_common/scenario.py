@@ -72,6 +72,11 @@ class Scenario:
     def perception(self) -> str:
         return self.bringup.get("perception", "camera")
 
+    @property
+    def pacing(self) -> str:
+        """The sim's pacing in the file: the run's, unless the launcher is told otherwise."""
+        return str(self.parameters_of("/sim").get("pacing", "lockstep"))
+
     def section(self, name: str) -> dict:
         """The `ros__parameters` of the section of key `name` ({} if absent); ScenarioError if it has none."""
         return _section(self.path, self.data, name)

@@ -91,6 +91,8 @@ class InputLossPolicy:
 
     def deadline(self) -> int | None:
         """The steady ns at which `poll` has something to do, None while nothing waits."""
+        if not self._first_input and self._blind_ns <= 0:
+            return None  # no partial wait pending and no blind answers (lockstep): nothing to look at
         runner = self.runner
         incomplete = set(runner.join.incomplete())  # a stamp ahead of the clock waits for the clock first
         due = [t + self._partial_ns for s, t in self._first_input.items() if s in incomplete]

@@ -88,7 +88,9 @@ class InProcessGraph:
         self.limits = from_params(UsvLimits, evaluator)
         self.band_m = float(bringup.get("band_m", DEFAULT_BAND_M))
         self.nodes = [build(spec, params(spec.name), log_level) for spec in self.specs if spec.stage]
-        self.nodes = in_order(self.nodes, {topic for topic, _ in self.sim_outputs()})
+        # The sim's publications: (fully qualified topic, port).
+        self.sim_ports = [(expand_topic_name(p.topic, "sim", "/"), p) for p in world_messages.outputs(self.plant.n_usv)]
+        self.nodes = in_order(self.nodes, {topic for topic, _ in self.sim_ports})
         self.counts: dict[str, dict[str, int]] = {}
         self.bag: BagWriter | None = None
         if bag_dir is not None:
@@ -99,10 +101,6 @@ class InProcessGraph:
         self.listening = bag_dir is not None or tap is not None  # somebody takes the stages' extras
         self._latched = {topic for n in self.nodes for topic in n.latched.values()}
         self._latest: dict[str, Any] = {}  # the last message of each latched topic
-
-    def sim_outputs(self) -> list[tuple[str, Port]]:
-        """The sim's publications: (fully qualified topic, port)."""
-        return [(expand_topic_name(p.topic, "sim", "/"), p) for p in world_messages.outputs(self.plant.n_usv)]
 
     def publish(self, node: str, topic: str, port: Port, msg: Any, bus: dict[str, Any]) -> None:
         """`node` publishes `msg` on `topic` (fully qualified): tapped, counted, put on `bus`, recorded."""
@@ -144,7 +142,7 @@ class InProcessGraph:
 
         def publish() -> None:
             bus.clear()
-            for (topic, port), msg in zip(self.sim_outputs(), world_messages.observations(plant)):
+            for (topic, port), msg in zip(self.sim_ports, world_messages.observations(plant)):
                 self.publish("/sim", topic, port, msg, bus)
 
         core = RunCore(self.world, publish)

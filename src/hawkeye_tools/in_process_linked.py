@@ -153,7 +153,7 @@ class LinkedRun:
     def _publish_step(self) -> None:
         """The run core sends the world's present step: /clock reaches every stage at once, as the nodes' clocks."""
         plant = self.plant
-        for (topic, port), msg in zip(self.g.sim_outputs(), world_messages.observations(plant)):
+        for (topic, port), msg in zip(self.g.sim_ports, world_messages.observations(plant)):
             if topic == topics.CLOCK:
                 self.g.publish("/sim", topic, port, msg, {})
                 for node in self.g.nodes:

@@ -141,7 +141,7 @@ def check_scenario(scenario: Path | Scenario, pacing: str | None = None) -> Scen
     n_usv, an unknown /bringup key)."""
     if not isinstance(scenario, Scenario):
         scenario = read_scenario(scenario)
-    pacing = pacing or str(scenario.parameters_of("/sim").get("pacing", "lockstep"))
+    pacing = pacing or scenario.pacing
     path, data = scenario.path, scenario.data
     perception, n_usv = scenario.perception, scenario.n_usv
     specs = scenario_nodes(perception, n_usv, record=True)
@@ -209,8 +209,8 @@ def _yaml_value(value: Any) -> str:
 
 def render(checked: ScenarioCheck, only: list[str] | None = None) -> str:
     """The nodes' effective parameters as a params file, each line's comment its source and description."""
-    lines = [f"# Each node's parameters as {checked.path} sets them for a run at {checked.pacing} pacing; a comment says where a value comes from (the "
-             f"section, '{LAUNCHER}' or '{DEFAULT}') and what it means.",
+    lines = [f"# Each node's parameters as {checked.path} sets them for a run at {checked.pacing} pacing; a comment "
+             f"says where a value comes from (the section, '{LAUNCHER}' or '{DEFAULT}') and what it means.",
              "# The launcher also sets each run's output paths and the sim's start-up waits (in the params file it "
              "writes beside the summary)."]
     for fqn in only or checked.nodes:

@@ -85,9 +85,9 @@ def fully_qualified(name: str) -> str:
 def run_pacing(args: argparse.Namespace, scenario: Scenario) -> str:
     """The run's pacing: real time with --realtime or with links in process, else the sim's in the scenario (the
     in-process mode without links is always lockstep)."""
-    if getattr(args, "in_process", False):
-        return "realtime" if getattr(args, "links", None) is not None else "lockstep"
-    return "realtime" if args.realtime else str(scenario.parameters_of("/sim").get("pacing", "lockstep"))
+    if args.in_process:
+        return "realtime" if args.links is not None else "lockstep"
+    return "realtime" if args.realtime else scenario.pacing
 
 
 def paced(checked: ScenarioCheck, pacing: str) -> dict[str, dict[str, Any]]:
@@ -109,9 +109,10 @@ def graph_parameters(args: argparse.Namespace, scenario: Scenario, checked: Scen
                      waited: list[str], recorded: list[str]) -> dict[str, dict[str, Any]]:
     """What the launcher gives the graph's nodes, by section (node name) -> parameters. Written as a second params
     file, which wins over the scenario's node sections (a `-p` argument would not: it applies as `/**` and loses to
-    them). The sim waits for `waited` (every node but itself) and, when recording, for the recorder's
-    subscriptions (to `recorded` alone if the scenario limits it, see recorded_topics)."""
-    out = paced(checked, run_pacing(args, scenario))
+    them). The run's pacing is the one the scenario was checked at. The sim waits for `waited` (every node but
+    itself) and, when recording, for the recorder's subscriptions (to `recorded` alone if the scenario limits it,
+    see recorded_topics)."""
+    out = paced(checked, checked.pacing)
     sim: dict[str, Any] = {**out.get("/sim", {}), "wait_for_nodes": ",".join(fully_qualified(n) for n in waited),
                            "recorder": fully_qualified("recorder") if files.bag is not None else "",
                            "observer_topic": "evaluator/step_done"}
